@@ -1,0 +1,178 @@
+"""Configuration: one pydantic model per component, nested in :class:`PulslamConfig`.
+
+Defaults are the paper's Table 1 and equations. Where the paper is silent or ambiguous the
+default is a documented choice (see ``docs/paper-choices.md``). A config is built from the
+defaults, then an optional YAML file, then ``key=value`` overrides with dotted keys
+(``lsd.alpha=0.95``); every value is validated and a bad one raises :class:`ConfigError`
+naming the field.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from pulslam.errors import ConfigError
+from pulslam.explore.config import ExploreConfig
+from pulslam.sims.config import SimConfig
+from pulslam.slam.config import SlamConfig
+from pulslam.yamlio import load_yaml_file, load_yaml_text
+
+
+class RewardConfig(BaseModel):
+    """Reward of eq. 1–2 (``pur``) or of DA-SLAM (``dasl``: eq. 1 without P_t)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    kind: Literal["pur", "dasl"] = "pur"
+    eta: float = Field(1.0, gt=0, description="scale factor η of eq. 1 (Table 1)")
+    efficiency_threshold: float = Field(0.001, ge=0, description="η_t threshold of eq. 2")
+    distance_threshold: float = Field(0.001, ge=0, description="d_t threshold of eq. 2, m")
+    penalty_weight: float = Field(0.1, ge=0, description="weight of −d_t in eq. 2")
+    idle_reward: float = Field(0.001, description="eq. 1 second branch")
+    terminal_reward: float = Field(-100.0, description="eq. 1 third branch")
+
+
+class LSDConfig(BaseModel):
+    """Lightweight Stagnation Detection (eq. 6–12)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    enabled: bool = True
+    alpha: float = Field(0.98, gt=0, lt=1, description="similarity threshold α (eq. 8)")
+    omega: int = Field(10, ge=1, description="continuity threshold Ω (eq. 10), frames")
+    window: float = Field(
+        20.0, gt=0, description="stagnation window T (eq. 11); seconds of simulated time"
+    )
+    beta: float = Field(0.05, gt=0, description="stagnation threshold factor β (eq. 12)")
+
+
+class EnvConfig(BaseModel):
+    """The gymnasium environment (observation, actions, episode end)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    n_beams: int = Field(24, ge=1, le=360, description="N lidar samples in the observation")
+    beam_sampling: Literal["uniform", "min"] = "uniform"
+    forward_speed: float = Field(0.2, gt=0, description="m/s of every action")
+    turn_rate: float = Field(0.4, gt=0, description="rad/s of the turn actions")
+    max_episode_steps: int = Field(5000, ge=1, description="TimeLimit (Table 1)")
+    success_coverage: float | None = Field(None, gt=0, le=1, description="off, as in the paper")
+
+
+class TrainConfig(BaseModel):
+    """PPO hyperparameters: Table 1 where it gives them, else stable-baselines3 defaults."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    total_timesteps: int = Field(350_000, ge=1, description="Table 1 'training iteration'")
+    batch_size: int = Field(64, ge=1, description="Table 1")
+    gamma: float = Field(0.99, gt=0, le=1, description="Table 1")
+    learning_rate: float = Field(3e-4, gt=0, description="Table 1")
+    n_steps: int = Field(2048, ge=1, description="SB3 default (not in Table 1)")
+    n_epochs: int = Field(10, ge=1, description="SB3 default (not in Table 1)")
+    clip_range: float = Field(0.2, gt=0, description="SB3 default (not in Table 1)")
+    ent_coef: float = Field(0.0, ge=0, description="SB3 default (not in Table 1)")
+    gae_lambda: float = Field(0.95, gt=0, le=1, description="SB3 default (not in Table 1)")
+    hidden: list[int] = Field(default_factory=lambda: [64, 64], description="shared backbone")
+    checkpoint_every: int = Field(10_000, ge=1, description="env steps between checkpoints")
+
+
+class PulslamConfig(BaseModel):
+    """Root configuration of a run."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    sim: SimConfig = SimConfig()
+    slam: SlamConfig = SlamConfig()
+    reward: RewardConfig = RewardConfig()
+    lsd: LSDConfig = LSDConfig()
+    env: EnvConfig = EnvConfig()
+    explore: ExploreConfig = ExploreConfig()
+    train: TrainConfig = TrainConfig()
+
+
+def _format_validation_error(err: ValidationError, source: str) -> str:
+    first = err.errors()[0]
+    field = ".".join(str(p) for p in first["loc"]) or "<root>"
+    value = first.get("input")
+    shown = repr(value) if not isinstance(value, dict) else "{…}"
+    return f"{source}: field {field!r} = {shown}: {first['msg']}"
+
+
+def _parse_override(item: str) -> tuple[list[str], Any]:
+    if "=" not in item:
+        raise ConfigError(f"override {item!r} must look like key=value (e.g. lsd.alpha=0.95)")
+    key, raw = item.split("=", 1)
+    parts = [p for p in key.strip().split(".") if p]
+    if not parts:
+        raise ConfigError(f"override {item!r} has an empty key")
+    value = load_yaml_text(raw, source=f"override {key!r}") if raw.strip() else ""
+    return parts, value
+
+
+def _apply_override(data: dict[str, Any], parts: list[str], value: Any, item: str) -> None:
+    node: Any = data
+    model: Any = PulslamConfig
+    for depth, part in enumerate(parts):
+        fields = getattr(model, "model_fields", None)
+        if fields is None or part not in fields:
+            known = ", ".join(sorted(fields)) if fields else "(no sub-fields)"
+            where = ".".join(parts[:depth]) or "<root>"
+            raise ConfigError(f"unknown config key {'.'.join(parts)!r} in {item!r}; "
+                              f"keys under {where}: {known}")
+        if depth == len(parts) - 1:
+            node[part] = value
+            return
+        annotation = fields[part].annotation
+        model = annotation
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"config key {'.'.join(parts[: depth + 1])!r} is not a section")
+
+
+def load_config(
+    path: str | os.PathLike[str] | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
+    base: dict[str, Any] | None = None,
+) -> PulslamConfig:
+    """Build a validated config from defaults, an optional YAML file and ``key=value`` overrides.
+
+    Args:
+        path: a YAML file whose top level mirrors :class:`PulslamConfig` (sections ``sim``,
+            ``slam``, ``reward``, ``lsd``, ``env``, ``explore``, ``train``).
+        overrides: ``"section.field=value"`` strings; values are parsed as YAML scalars.
+        base: a dict applied before the file (e.g. a variant's preset).
+    """
+    data: dict[str, Any] = _deep_copy(base or {})
+    source = "config"
+    if path is not None:
+        loaded = load_yaml_file(path)
+        source = str(path)
+        if loaded is None:
+            loaded = {}
+        if not isinstance(loaded, dict):
+            raise ConfigError(f"{path}: top level must be a mapping of sections, "
+                              f"got {type(loaded).__name__}")
+        _deep_merge(data, loaded)
+    for item in overrides:
+        parts, value = _parse_override(item)
+        _apply_override(data, parts, value, item)
+    try:
+        return PulslamConfig.model_validate(data)
+    except ValidationError as err:
+        raise ConfigError(_format_validation_error(err, source)) from None
+
+
+def _deep_copy(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: _deep_copy(v) if isinstance(v, dict) else v for k, v in d.items()}
+
+
+def _deep_merge(into: dict[str, Any], new: dict[str, Any]) -> None:
+    for key, value in new.items():
+        if isinstance(value, dict) and isinstance(into.get(key), dict):
+            _deep_merge(into[key], value)
+        else:
+            into[key] = value

@@ -1,0 +1,126 @@
+"""The SLAM backend protocol, its result type and the backend registry."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from pulslam.errors import DuplicateNameError, UnknownNameError
+from pulslam.types import FloatArray, Odometry, Pose, Scan
+
+if TYPE_CHECKING:
+    from pulslam.slam.grid import OccupancyGrid
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What a backend knows after one update.
+
+    Attributes:
+        pose: ``(3,) float64`` estimated pose ``(x, y, theta)`` in the world frame.
+        covariance: ``(3, 3) float64`` marginal covariance of ``pose`` (x, y, theta order,
+            expressed in the robot's local frame as GTSAM's Pose2 tangent space does).
+        keyframe_id: index of the newest keyframe in the pose graph (−1 if the backend has none).
+        is_keyframe: whether this update created a keyframe.
+        loop_closures: accepted loop closures so far.
+        rejected_loop_closures: loop-closure candidates rejected by verification so far.
+        degraded: ``True`` when the backend fell back to odometry for this update (bad scan,
+            diverging matcher, optimiser failure); see ``status``.
+        status: short machine-readable reason for the current state (``"ok"``, ``"scan_invalid"``,
+            ``"matcher_diverged"``, ``"optimizer_failed"``, …).
+        extras: backend-specific numbers (matcher fitness, residual, timings).
+    """
+
+    pose: Pose
+    covariance: FloatArray
+    keyframe_id: int = -1
+    is_keyframe: bool = False
+    loop_closures: int = 0
+    rejected_loop_closures: int = 0
+    degraded: bool = False
+    status: str = "ok"
+    extras: dict[str, float] = field(default_factory=dict)
+
+
+@runtime_checkable
+class SlamBackend(Protocol):
+    """A SLAM system consuming one scan and one odometry increment per step."""
+
+    def reset(self, pose: Pose) -> Estimate:
+        """Start a new session at ``pose`` (the world frame's anchor) and clear the map."""
+        ...
+
+    def update(self, scan: Scan, odometry: Odometry) -> Estimate:
+        """Consume the scan taken after moving by ``odometry`` and return the new estimate."""
+        ...
+
+    @property
+    def grid(self) -> OccupancyGrid:
+        """The occupancy grid built from the scans at the estimated poses."""
+        ...
+
+    def d_optimality(self) -> float:
+        """D-optimality f(Σ) of the current pose covariance (Kiefer's definition)."""
+        ...
+
+
+BackendFactory = Callable[..., SlamBackend]
+
+# Registry of backend factories; filled by ``@register_backend`` at import of
+# ``pulslam.slam.backends``. It is a constant mapping of names to classes, not run state.
+_BACKENDS: dict[str, BackendFactory] = {}
+
+
+def register_backend(name: str) -> Callable[[BackendFactory], BackendFactory]:
+    """Class decorator registering a backend factory under ``name``; refuses duplicates."""
+
+    def decorator(factory: BackendFactory) -> BackendFactory:
+        if name in _BACKENDS:
+            raise DuplicateNameError(
+                f"SLAM backend {name!r} is already registered (by {_BACKENDS[name]!r})"
+            )
+        _BACKENDS[name] = factory
+        return factory
+
+    return decorator
+
+
+def backend_names() -> list[str]:
+    """Names of the registered backends, sorted."""
+    _ensure_builtin_backends()
+    return sorted(_BACKENDS)
+
+
+def make_backend(name: str, config: Any = None, **kwargs: Any) -> SlamBackend:
+    """Build the backend registered as ``name`` from an optional config object.
+
+    Args:
+        name: a registered name (``gtsam``, ``odometry``, ``oracle``, …).
+        config: a :class:`pulslam.slam.config.SlamConfig` or ``None`` for the defaults.
+        **kwargs: passed through to the factory (e.g. ``rng``).
+    """
+    _ensure_builtin_backends()
+    if name not in _BACKENDS:
+        raise UnknownNameError(
+            f"unknown SLAM backend {name!r}; known backends: {', '.join(sorted(_BACKENDS))}"
+        )
+    return _BACKENDS[name](config=config, **kwargs)
+
+
+def _ensure_builtin_backends() -> None:
+    # Importing the module runs its @register_backend decorators exactly once.
+    import pulslam.slam.backends  # noqa: F401
+
+
+def covariance_is_valid(cov: FloatArray) -> bool:
+    """``True`` when ``cov`` is a finite, symmetric positive definite 3×3 matrix."""
+    if cov.shape != (3, 3) or not np.all(np.isfinite(cov)):
+        return False
+    try:
+        np.linalg.cholesky(0.5 * (cov + cov.T))
+    except np.linalg.LinAlgError:
+        return False
+    return True
