@@ -42,7 +42,7 @@ class _LimitedSafeLoader(yaml.SafeLoader):
 def load_yaml_text(text: str, source: str = "<string>") -> Any:
     """Parse YAML text safely; errors name ``source``."""
     try:
-        return yaml.load(text, Loader=_LimitedSafeLoader)  # noqa: S506 - safe subclass
+        return yaml.load(text, Loader=_LimitedSafeLoader)  # a SafeLoader subclass
     except ConfigError as err:
         raise ConfigError(f"{source}: {err}") from None
     except yaml.YAMLError as err:

@@ -1,0 +1,45 @@
+"""Helpers shared by the CLI command modules."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pulslam.errors import InvalidArgumentError, ResultsError
+from pulslam.types import Pose
+
+
+def parse_floats(text: str, count: int, option: str) -> list[float]:
+    """Parse ``"a,b,c"`` into ``count`` finite floats; errors name ``option``."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != count:
+        raise InvalidArgumentError(
+            f"{option} {text!r}: expected {count} comma-separated numbers, got {len(parts)}"
+        )
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise InvalidArgumentError(f"{option} {text!r}: not a list of numbers") from None
+    if not all(np.isfinite(values)):
+        raise InvalidArgumentError(f"{option} {text!r}: values must be finite")
+    return values
+
+
+def parse_start(text: str | None) -> Pose | None:
+    """Parse ``--start x,y,theta`` (metres, metres, radians) or ``None``."""
+    if text is None:
+        return None
+    return np.array(parse_floats(text, 3, "--start"), dtype=np.float64)
+
+
+def prepare_out_dir(out: Path, marker: str, force: bool) -> Path:
+    """Create ``out``; refuse to overwrite a folder that already holds ``marker`` unless forced."""
+    if out.exists() and not out.is_dir():
+        raise ResultsError(f"--out {out}: exists and is not a folder")
+    if (out / marker).exists() and not force:
+        raise ResultsError(
+            f"--out {out}: already holds results ({marker}); pass --force to overwrite"
+        )
+    out.mkdir(parents=True, exist_ok=True)
+    return out

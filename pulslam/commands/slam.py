@@ -1,0 +1,95 @@
+"""``pulslam slam``: offline SLAM on a CARMEN log, a ROS bag, or a g2o pose graph."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from pulslam.commands._common import parse_floats, prepare_out_dir
+from pulslam.errors import InvalidArgumentError
+
+
+def slam(
+    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    log: Annotated[Path | None, typer.Option("--log", help="CARMEN log (.log or .gz)")] = None,
+    bag: Annotated[Path | None, typer.Option("--bag", help="ROS 1 .bag or ROS 2 bag")] = None,
+    g2o: Annotated[Path | None, typer.Option("--g2o", help="g2o SE2 pose graph")] = None,
+    backend: Annotated[str, typer.Option(help="SLAM backend for --log / --bag")] = "gtsam",
+    config: Annotated[Path | None, typer.Option(help="YAML config file")] = None,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="config override key=value")
+    ] = None,
+    odom_noise: Annotated[
+        str,
+        typer.Option(
+            help="--log drift per increment: trans_frac,trans_abs_m,rot_frac,rot_abs_deg"
+        ),
+    ] = "0.05,0.01,0.05,0.5",
+    seed: Annotated[int, typer.Option(help="seed of the simulated odometry drift")] = 0,
+    scan_topic: Annotated[str, typer.Option(help="--bag LaserScan topic")] = "/scan",
+    odom_topic: Annotated[str, typer.Option(help="--bag Odometry topic")] = "/odom",
+    max_dt: Annotated[
+        float, typer.Option(help="--bag: largest scan/odometry time gap accepted, s")
+    ] = 0.1,
+    method: Annotated[str, typer.Option(help="--g2o optimiser: lm | isam2")] = "lm",
+    robust: Annotated[
+        str | None, typer.Option(help="--g2o robust kernel: huber | cauchy (default none)")
+    ] = None,
+    ignore_unknown: Annotated[
+        bool, typer.Option("--ignore-unknown", help="--g2o: skip unknown line types")
+    ] = False,
+    force: Annotated[bool, typer.Option("--force", help="overwrite earlier results")] = False,
+) -> None:
+    """Run SLAM offline on recorded data and write trajectory, map, graph and summary."""
+    from pulslam.config import load_config
+
+    sources = [s for s in (log, bag, g2o) if s is not None]
+    if len(sources) != 1:
+        raise InvalidArgumentError("give exactly one of --log, --bag, --g2o")
+    out_dir = prepare_out_dir(out, "summary.json", force)
+    summary: dict[str, Any]
+    if g2o is not None:
+        from pulslam.interop.g2o import optimize_g2o_file
+
+        summary = optimize_g2o_file(
+            g2o, out_dir, method=method, robust=robust, ignore_unknown=ignore_unknown
+        )
+    else:
+        cfg = load_config(config, tuple(set_ or ()))
+        if log is not None:
+            from pulslam.slam.offline import run_carmen_log
+
+            noise = parse_floats(odom_noise, 4, "--odom-noise")
+            summary = run_carmen_log(
+                log, out_dir, backend=backend, config=cfg, seed=seed, odom_noise=tuple(noise)
+            )
+        else:
+            from pulslam.interop.rosbag import run_bag_slam
+
+            assert bag is not None
+            summary = run_bag_slam(
+                bag, out_dir, backend=backend, config=cfg, scan_topic=scan_topic,
+                odom_topic=odom_topic, max_dt=max_dt,
+            )
+    _print_summary(summary, out_dir)
+
+
+def _print_summary(summary: dict[str, Any], out_dir: Path) -> None:
+    table = Table(title=f"pulslam slam → {out_dir}")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for key, value in summary.items():
+        if isinstance(value, float):
+            table.add_row(key, f"{value:.6g}")
+        elif isinstance(value, int | str | bool):
+            table.add_row(key, str(value))
+    Console().print(table)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``pulslam slam`` to ``app``."""
+    app.command("slam")(slam)
