@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "evaluate",
     "demo",
     "record",
+    "notebooks",
 )
 
 app = typer.Typer(

@@ -53,8 +53,20 @@ class SlamBackend(Protocol):
         """Start a new session at ``pose`` (the world frame's anchor) and clear the map."""
         ...
 
-    def update(self, scan: Scan, odometry: Odometry) -> Estimate:
-        """Consume the scan taken after moving by ``odometry`` and return the new estimate."""
+    def update(self, scan: Scan, odometry: Odometry, true_pose: Pose | None = None) -> Estimate:
+        """Consume the scan taken after moving by ``odometry`` and return the new estimate.
+
+        ``true_pose`` is the simulator's ground truth; only the ``oracle`` backend uses it
+        (and requires it), every other backend ignores it.
+        """
+        ...
+
+    def trajectory(self) -> FloatArray:
+        """``(K, 3) float64`` current best estimate of the pose at every update so far.
+
+        Includes the pose given to :meth:`reset` as row 0. After a loop closure the rows of
+        earlier updates move with their keyframes.
+        """
         ...
 
     @property
@@ -110,9 +122,17 @@ def make_backend(name: str, config: Any = None, **kwargs: Any) -> SlamBackend:
     return _BACKENDS[name](config=config, **kwargs)
 
 
+_BUILTIN_BACKEND_MODULES = ("pulslam.slam.backends", "pulslam.slam.gtsam_backend")
+
+
 def _ensure_builtin_backends() -> None:
-    # Importing the module runs its @register_backend decorators exactly once.
-    import pulslam.slam.backends  # noqa: F401
+    # Importing a module runs its @register_backend decorators exactly once.
+    import importlib
+    import importlib.util
+
+    for module in _BUILTIN_BACKEND_MODULES:
+        if importlib.util.find_spec(module) is not None:
+            importlib.import_module(module)
 
 
 def covariance_is_valid(cov: FloatArray) -> bool:
