@@ -75,11 +75,114 @@ class OracleBackendConfig(BaseModel):
     sigma_theta: float = Field(0.01, gt=0, description="σ of θ of the constant covariance, rad")
 
 
+class MatcherConfig(BaseModel):
+    """Scan matcher (``kiss_icp`` by default; ``open3d`` needs the ``pulslam[open3d]`` extra).
+
+    The matcher aligns a scan (2D points lifted to z = 0) to a target point set with KISS-ICP's
+    robust point-to-point ICP, then refines the planar pose with a few point-to-line
+    Gauss–Newton steps whose Hessian, scaled by the residual variance, is the covariance.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    kind: Literal["kiss_icp", "open3d"] = Field("kiss_icp", description="matcher implementation")
+    voxel_size: float = Field(0.1, gt=0, description="KISS-ICP voxel size, m (DESIGN: 0.4 ms)")
+    min_range: float = Field(0.0, ge=0, description="returns closer than this are ignored, m")
+    max_range: float = Field(30.0, gt=0, description="returns farther than this are ignored, m")
+    max_iterations: int = Field(100, ge=1, description="KISS-ICP iterations")
+    convergence: float = Field(1e-4, gt=0, description="KISS-ICP convergence criterion")
+    max_correspondence: float = Field(
+        0.5, gt=0, description="largest point distance accepted as a correspondence, m"
+    )
+    kernel: float = Field(0.1, gt=0, description="Geman–McClure kernel scale of KISS-ICP, m")
+    refine_iterations: int = Field(
+        5, ge=0, description="point-to-line Gauss–Newton steps after KISS-ICP (0 = none)"
+    )
+    inlier_distance: float = Field(
+        0.1, gt=0, description="point-to-line residual counted as an inlier, m"
+    )
+    min_points: int = Field(20, ge=3, description="fewer valid returns = scan unusable")
+    min_fitness: float = Field(
+        0.5, ge=0, le=1, description="inlier fraction below which a match has diverged"
+    )
+    max_rmse: float = Field(0.08, gt=0, description="inlier RMSE above which a match diverged, m")
+    min_sigma_xy: float = Field(0.005, gt=0, description="floor of the match std in x, y, m")
+    min_sigma_theta: float = Field(
+        0.002, gt=0, description="floor of the match std in heading, rad"
+    )
+    max_sigma: float = Field(
+        10.0, gt=0, description="cap of any match std (degenerate directions), m or rad"
+    )
+    covariance_scale: float = Field(
+        4.0, gt=0, description="factor on the Hessian covariance (neighbouring residuals correlate)"
+    )
+
+
+class PoseGraphConfig(BaseModel):
+    """Keyframing and the GTSAM iSAM2 pose graph."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    keyframe_distance: float = Field(0.2, gt=0, description="travel that makes a keyframe, m")
+    keyframe_rotation: float = Field(0.2, gt=0, description="turn that makes a keyframe, rad")
+    prior_sigma_xy: float = Field(1e-3, gt=0, description="std of the prior on the first pose, m")
+    prior_sigma_theta: float = Field(
+        1e-3, gt=0, description="std of the prior on the first pose, rad"
+    )
+    use_odometry_factor: bool = Field(
+        True, description="add the wheel-odometry between factor beside the scan-match factor"
+    )
+    submap_keyframes: int = Field(
+        3, ge=1, description="recent keyframes whose scans form the matching target"
+    )
+    max_odometry_mahalanobis: float = Field(
+        30.0, gt=0, description="match rejected when its squared Mahalanobis distance to the "
+        "odometry prediction exceeds this (odometry covariance)",
+    )
+    degraded_inflation: float = Field(
+        4.0, ge=1, description="factor on the odometry covariance when a keyframe has no match"
+    )
+    relinearize_threshold: float = Field(0.01, gt=0, description="iSAM2 relinearisation threshold")
+    relinearize_skip: int = Field(1, ge=1, description="iSAM2 relinearise every n updates")
+    reintegrate_threshold: float = Field(
+        0.05, gt=0, description="re-integrate the grid when a closure moves a keyframe this far, m"
+    )
+
+
+class LoopClosureConfig(BaseModel):
+    """Loop-closure search among older keyframes and its verification by scan matching."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    enabled: bool = True
+    search_radius: float = Field(3.0, gt=0, description="largest Euclidean candidate distance, m")
+    mahalanobis_gate: float = Field(
+        9.21, gt=0, description="chi-square gate on x, y with the marginal covariance (99 %, 2 dof)"
+    )
+    min_separation: int = Field(
+        20, ge=1, description="candidates are at least this many keyframes older"
+    )
+    max_candidates: int = Field(2, ge=1, description="candidates verified per keyframe")
+    every: int = Field(1, ge=1, description="search at every n-th keyframe")
+    min_fitness: float = Field(0.6, ge=0, le=1, description="inlier fraction to accept a closure")
+    max_rmse: float = Field(0.05, gt=0, description="inlier RMSE to accept a closure, m")
+    max_correction: float = Field(
+        1.0, gt=0, description="largest translation between prediction and match accepted, m"
+    )
+    robust_kernel: Literal["cauchy", "huber", "none"] = Field(
+        "cauchy", description="robust noise model of closure factors"
+    )
+    kernel_width: float = Field(1.0, gt=0, description="robust kernel width (whitened units)")
+
+
 class SlamConfig(BaseModel):
     """SLAM backend settings (the backend itself is chosen by name)."""
 
     model_config = ConfigDict(extra="forbid")
 
     grid: GridConfig = GridConfig()
+    matcher: MatcherConfig = MatcherConfig()
+    pose_graph: PoseGraphConfig = PoseGraphConfig()
+    loop_closure: LoopClosureConfig = LoopClosureConfig()
     odometry: OdometryBackendConfig = OdometryBackendConfig()
     oracle: OracleBackendConfig = OracleBackendConfig()
