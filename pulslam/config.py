@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError
 
 from pulslam.errors import ConfigError
 from pulslam.explore.config import ExploreConfig
@@ -33,6 +33,11 @@ class RewardConfig(BaseModel):
     penalty_weight: float = Field(0.1, ge=0, description="weight of −d_t in eq. 2")
     idle_reward: float = Field(0.001, description="eq. 1 second branch")
     terminal_reward: float = Field(-100.0, description="eq. 1 third branch")
+    done_first: bool = Field(
+        True,
+        description="a terminating step gets terminal_reward even if Δc_t > 0 (False: eq. 1's "
+        "cases read literally top to bottom)",
+    )
 
 
 class LSDConfig(BaseModel):
@@ -47,6 +52,16 @@ class LSDConfig(BaseModel):
         20.0, gt=0, description="stagnation window T (eq. 11); seconds of simulated time"
     )
     beta: float = Field(0.05, gt=0, description="stagnation threshold factor β (eq. 12)")
+    motion: Literal["now", "window"] = Field(
+        "now",
+        description="‖v‖ > 0 of eq. 12: the command at t is non-zero ('now', literal) or on "
+        "every step of the window ('window')",
+    )
+    scan: Literal["observation", "full"] = Field(
+        "observation",
+        description="vector compared by eq. 6: the N-beam observation ŝ_t or the full "
+        "normalised scan",
+    )
 
 
 class EnvConfig(BaseModel):
@@ -76,8 +91,15 @@ class TrainConfig(BaseModel):
     clip_range: float = Field(0.2, gt=0, description="SB3 default (not in Table 1)")
     ent_coef: float = Field(0.0, ge=0, description="SB3 default (not in Table 1)")
     gae_lambda: float = Field(0.95, gt=0, le=1, description="SB3 default (not in Table 1)")
-    hidden: list[int] = Field(default_factory=lambda: [64, 64], description="shared backbone")
-    checkpoint_every: int = Field(10_000, ge=1, description="env steps between checkpoints")
+    vf_coef: float = Field(0.5, ge=0, description="SB3 default (not in Table 1)")
+    max_grad_norm: float = Field(0.5, gt=0, description="SB3 default (not in Table 1)")
+    hidden: list[PositiveInt] = Field(
+        default_factory=lambda: [64, 64], min_length=1, description="shared tanh backbone widths"
+    )
+    checkpoint_every: int = Field(
+        10_000, ge=1, description="env steps between checkpoints (taken at rollout boundaries)"
+    )
+    keep_checkpoints: int = Field(3, ge=1, description="most recent checkpoints kept on disk")
 
 
 class PulslamConfig(BaseModel):

@@ -1,0 +1,79 @@
+"""The agent's lidar observation ``ŝ_t`` (paper eq. 3): N of the 360 ranges, normalised.
+
+Pure functions, shared by the gymnasium environment and the learned-policy explorer.
+
+``ranges`` are metres with ``inf`` = no return (ROS convention) and ``nan`` = invalid reading;
+both normalise to 1 (nothing seen within the maximum range). Finite ranges are divided by
+``range_max`` and clipped to [0, 1].
+
+Sampling of ``N`` of ``M`` beams (``N <= M``): sector ``k`` (``k = 0 … N−1``) holds beams
+``floor(k·M/N) … floor((k+1)·M/N) − 1``.
+
+- ``"uniform"`` (the paper): the first beam of each sector, i.e. beams ``floor(k·M/N)``; with
+  ``M = 360`` and ``N = 24`` every 15th beam, starting with beam 0.
+- ``"min"`` (an option the paper does not have): the minimum normalised range over the sector,
+  so thin obstacles between sampled beams are not missed.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from pulslam.errors import InvalidArgumentError
+from pulslam.types import FloatArray
+
+BeamSampling = Literal["uniform", "min"]
+BEAM_SAMPLINGS: tuple[str, ...] = ("uniform", "min")
+
+
+def normalise_scan(ranges: FloatArray, range_max: float) -> FloatArray:
+    """``(M,) float64`` ranges in metres → ``(M,) float64`` in [0, 1]; ``inf``/``nan`` → 1."""
+    if not (np.isfinite(range_max) and range_max > 0):
+        raise InvalidArgumentError(f"range_max must be a finite number > 0, got {range_max!r}")
+    r = np.asarray(ranges, dtype=np.float64)
+    out = np.clip(r / range_max, 0.0, 1.0)
+    out[~np.isfinite(r)] = 1.0
+    return out
+
+
+def sector_starts(n_total: int, n_beams: int) -> np.ndarray:
+    """``(N + 1,) int64`` sector boundaries ``floor(k·M/N)``, ``k = 0 … N``."""
+    check_n_beams(n_beams, n_total)
+    return (np.arange(n_beams + 1, dtype=np.int64) * n_total) // n_beams
+
+
+def check_n_beams(n_beams: int, n_total: int = 360) -> int:
+    """Validate ``1 <= n_beams <= n_total``."""
+    if isinstance(n_beams, bool) or int(n_beams) != n_beams or not 1 <= n_beams <= n_total:
+        raise InvalidArgumentError(
+            f"n_beams must be an integer in [1, {n_total}] (beams of the scan), got {n_beams!r}"
+        )
+    return int(n_beams)
+
+
+def check_sampling(sampling: str) -> str:
+    """Validate a beam sampling name."""
+    if sampling not in BEAM_SAMPLINGS:
+        raise InvalidArgumentError(
+            f"beam_sampling must be one of {', '.join(BEAM_SAMPLINGS)}; got {sampling!r}"
+        )
+    return sampling
+
+
+def sample_beams(
+    ranges: FloatArray,
+    n_beams: int = 24,
+    sampling: str = "uniform",
+    range_max: float = 3.5,
+) -> FloatArray:
+    """``ŝ_t``: ``(N,) float64`` in [0, 1] from ``(M,)`` ranges in metres (see module notes)."""
+    check_sampling(sampling)
+    r = np.asarray(ranges, dtype=np.float64)
+    if r.ndim != 1:
+        raise InvalidArgumentError(f"ranges must be a 1-D array, got shape {r.shape}")
+    starts = sector_starts(r.size, n_beams)
+    if sampling == "uniform":
+        return normalise_scan(r[starts[:-1]], range_max)
+    return np.minimum.reduceat(normalise_scan(r, range_max), starts[:-1])

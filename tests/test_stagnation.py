@@ -1,0 +1,204 @@
+"""LSD: lidar static detector (eq. 6–10), map stagnation detector (eq. 11–12), ε, LSD."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pulslam.errors import InvalidArgumentError
+from pulslam.stagnation import (
+    LSD,
+    LidarStaticDetector,
+    MapUpdateStagnationDetector,
+    cosine_similarity,
+    epsilon,
+)
+
+A = np.array([1.0, 2.0, 3.0])
+B = np.array([3.0, 2.0, 1.0])  # cos(A, B) = 10 / 14
+
+
+def test_cosine_similarity_eq7() -> None:
+    assert cosine_similarity(A, B) == pytest.approx(10.0 / 14.0, abs=1e-15)
+    assert cosine_similarity(A, 2.0 * A) == pytest.approx(1.0, abs=1e-15)
+    assert cosine_similarity(np.array([5.0, 0.0]), np.array([3.0, 4.0])) == 0.6
+    assert cosine_similarity(np.zeros(3), np.zeros(3)) == 1.0
+    assert cosine_similarity(np.zeros(3), A) == 0.0
+
+
+def test_lidar_counter_and_flag_on_similar_frames() -> None:
+    det = LidarStaticDetector(alpha=0.98, omega=3)
+    flags, counters = [], []
+    for _ in range(5):  # 5 identical frames = 4 similar comparisons
+        flags.append(det.update(A))
+        counters.append(det.counter)
+    assert counters == [0, 1, 2, 3, 4]
+    assert flags == [False, False, False, True, True]  # F = 1 once C >= Ω = 3
+
+
+def test_lidar_exactly_omega_frames() -> None:
+    omega = 10
+    det = LidarStaticDetector(alpha=0.98, omega=omega)
+    det.update(A)
+    for k in range(1, omega):
+        assert det.update(A) is False and det.counter == k
+    assert det.update(A) is True and det.counter == omega
+
+
+def test_lidar_dissimilar_frames_never_count() -> None:
+    det = LidarStaticDetector(alpha=0.98, omega=1)
+    for frame in [A, B, A, B, A]:
+        assert det.update(frame) is False
+        assert det.counter == 0
+    assert det.similarity == pytest.approx(10.0 / 14.0)
+
+
+def test_lidar_counter_resets_after_a_dissimilar_frame() -> None:
+    det = LidarStaticDetector(alpha=0.98, omega=3)
+    seq = [A, A, A, B, B, B, B]
+    counters = []
+    flags = []
+    for frame in seq:
+        flags.append(det.update(frame))
+        counters.append(det.counter)
+    assert counters == [0, 1, 2, 0, 1, 2, 3]
+    assert flags == [False] * 6 + [True]
+
+
+def test_lidar_threshold_is_strict() -> None:
+    # cos = 0.6 exactly: I(t) = 1 only if cos > α
+    det = LidarStaticDetector(alpha=0.6, omega=1)
+    det.update(np.array([5.0, 0.0]))
+    assert det.update(np.array([3.0, 4.0])) is False and det.counter == 0
+    det = LidarStaticDetector(alpha=0.59, omega=1)
+    det.update(np.array([5.0, 0.0]))
+    assert det.update(np.array([3.0, 4.0])) is True and det.counter == 1
+
+
+def test_lidar_reset_forgets_previous_frame() -> None:
+    det = LidarStaticDetector(alpha=0.98, omega=2)
+    for _ in range(3):
+        det.update(A)
+    assert det.counter == 2
+    det.reset()
+    assert det.counter == 0 and math.isnan(det.similarity)
+    assert det.update(A) is False and det.counter == 0  # first frame after reset
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        (dict(alpha=0.0), "alpha"),
+        (dict(alpha=1.0), "alpha"),
+        (dict(alpha=-0.5), "alpha"),
+        (dict(omega=0), "omega"),
+        (dict(omega=2.5), "omega"),
+    ],
+)
+def test_lidar_bad_arguments(kwargs: dict[str, float], name: str) -> None:
+    with pytest.raises(InvalidArgumentError, match=name):
+        LidarStaticDetector(**kwargs)  # type: ignore[arg-type]
+
+
+def test_lidar_rejects_changed_beam_count() -> None:
+    det = LidarStaticDetector()
+    det.update(A)
+    with pytest.raises(InvalidArgumentError, match="beams"):
+        det.update(np.ones(4))
+
+
+def test_epsilon_formula_eq12() -> None:
+    assert epsilon(56.0, 600.0, 0.05) == pytest.approx(0.05 * 56.0 / 600.0, abs=1e-18)
+    assert epsilon(128.0, 400.0) == pytest.approx(0.016)
+    for bad in [dict(area_env=0.0, t_max=1.0), dict(area_env=1.0, t_max=-1.0),
+                dict(area_env=1.0, t_max=1.0, beta=0.0)]:
+        with pytest.raises(InvalidArgumentError, match=next(iter(k for k, v in bad.items()
+                                                                 if v <= 0))):
+            epsilon(**bad)
+
+
+def _run_map(det: MapUpdateStagnationDetector, deltas: list[float], speeds: list[float],
+             dt: float = 0.2) -> list[bool]:
+    return [det.update(d, dt, v) for d, v in zip(deltas, speeds, strict=True)]
+
+
+def test_map_stagnant_while_moving_fires_after_window() -> None:
+    # ε = 0.01 m²/s, T = 20 s, Δt = 0.2 s: the 100th consecutive stagnant step covers T
+    det = MapUpdateStagnationDetector(epsilon=0.01, window=20.0)
+    flags = _run_map(det, [0.0] * 101, [0.2] * 101)
+    assert flags.index(True) == 99
+    assert all(flags[99:])
+    assert det.stagnant_time == pytest.approx(101 * 0.2)
+
+
+def test_map_rate_at_epsilon_is_not_stagnant() -> None:
+    det = MapUpdateStagnationDetector(epsilon=0.01, window=1.0)
+    # Δc / Δt = 0.002 / 0.2 = 0.01 = ε: not < ε
+    assert not any(_run_map(det, [0.002] * 20, [0.2] * 20))
+    assert det.rate == pytest.approx(0.01)
+    flags = _run_map(det, [0.0019] * 5, [0.2] * 5)
+    assert flags == [False, False, False, False, True]
+
+
+def test_map_stagnant_while_standing_never_fires() -> None:
+    for motion in ("now", "window"):
+        det = MapUpdateStagnationDetector(epsilon=0.01, window=2.0, motion=motion)  # type: ignore[arg-type]
+        assert not any(_run_map(det, [0.0] * 500, [0.0] * 500))
+
+
+def test_map_one_productive_step_resets_window() -> None:
+    det = MapUpdateStagnationDetector(epsilon=0.01, window=20.0)
+    deltas = [0.0] * 99 + [0.05] + [0.0] * 100
+    flags = _run_map(det, deltas, [0.2] * 200)
+    assert not any(flags[:199])
+    assert flags[199]
+
+
+def test_map_motion_rule_now_vs_window() -> None:
+    # 50 stagnant steps standing still, then stagnant steps moving
+    deltas = [0.0] * 150
+    speeds = [0.0] * 50 + [0.2] * 100
+    now = _run_map(MapUpdateStagnationDetector(0.01, 20.0, "now"), deltas, speeds)
+    window = _run_map(MapUpdateStagnationDetector(0.01, 20.0, "window"), deltas, speeds)
+    assert now.index(True) == 99  # eq. 12 literally: only the command at t matters
+    assert window.index(True) == 149  # 100 moving stagnant steps needed
+
+
+def test_map_window_in_seconds_with_other_dt() -> None:
+    det = MapUpdateStagnationDetector(epsilon=0.01, window=1.0)
+    assert _run_map(det, [0.0] * 10, [0.2] * 10, dt=0.1).index(True) == 9
+
+
+@pytest.mark.parametrize(
+    ("call", "name"),
+    [
+        (lambda: MapUpdateStagnationDetector(0.01, window=0.0), "window"),
+        (lambda: MapUpdateStagnationDetector(-0.01), "epsilon"),
+        (lambda: MapUpdateStagnationDetector(0.01).update(0.0, 0.0, 0.2), "dt"),
+        (lambda: MapUpdateStagnationDetector(0.01).update(0.0, -0.2, 0.2), "dt"),
+        (lambda: MapUpdateStagnationDetector(0.01, motion="always"), "motion"),  # type: ignore[arg-type]
+    ],
+)
+def test_map_bad_arguments(call, name: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(InvalidArgumentError, match=name):
+        call()
+
+
+def test_lsd_reports_reasons() -> None:
+    lsd = LSD(alpha=0.98, omega=2, window=0.6, epsilon=0.01)
+    # productive and changing: nothing
+    assert lsd.update(A, 0.01, 0.2, 0.2) is None
+    assert lsd.update(B, 0.01, 0.2, 0.2) is None
+    # same scan but the map grows: lidar flag after Ω = 2 similar comparisons
+    assert lsd.update(B, 0.01, 0.2, 0.2) is None
+    assert lsd.update(B, 0.01, 0.2, 0.2) == "lidar_static"
+    lsd.reset()
+    # changing scans, no map growth: map stagnation after 0.6 s = 3 steps
+    reasons = [lsd.update(f, 0.0, 0.2, 0.2) for f in [A, B, A, B]]
+    assert reasons == [None, None, "map_stagnation", "map_stagnation"]
+    lsd.reset()
+    # both fire on the same step: the lidar reason wins
+    reasons = [lsd.update(A, 0.0, 0.2, 0.2) for _ in range(3)]
+    assert reasons == [None, None, "lidar_static"]
