@@ -53,11 +53,22 @@ def slam(
     out_dir = prepare_out_dir(out, "summary.json", force)
     summary: dict[str, Any]
     if g2o is not None:
-        from pulslam.interop.g2o import optimize_g2o_file
+        import sys
+        import warnings
 
-        summary = optimize_g2o_file(
-            g2o, out_dir, method=method, robust=robust, ignore_unknown=ignore_unknown
-        )
+        from pulslam.interop.g2o import G2oWarning, optimize_g2o_file
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", G2oWarning)
+            summary = optimize_g2o_file(
+                g2o, out_dir, method=method, robust=robust, ignore_unknown=ignore_unknown
+            )
+        for warning in caught:
+            if issubclass(warning.category, G2oWarning):
+                print(f"pulslam: warning: {warning.message}", file=sys.stderr)
+            else:
+                warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                                       warning.lineno)
     else:
         cfg = load_config(config, tuple(set_ or ()))
         if log is not None:
