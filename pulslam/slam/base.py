@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from pulslam.errors import DuplicateNameError, UnknownNameError
+from pulslam.errors import DuplicateNameError, SlamError, UnknownNameError
 from pulslam.types import FloatArray, Odometry, Pose, Scan
 
 if TYPE_CHECKING:
@@ -144,3 +144,75 @@ def covariance_is_valid(cov: FloatArray) -> bool:
     except np.linalg.LinAlgError:
         return False
     return True
+
+
+def check_backend(
+    backend: Any,
+    start: Pose,
+    steps: list[tuple[Scan, Odometry, Pose | None]],
+) -> None:
+    """Check that ``backend`` honours the :class:`SlamBackend` contract on a short drive.
+
+    Resets at ``start`` (``(3,)`` world pose), feeds each ``(scan, odometry, true_pose)`` of
+    ``steps`` and checks: the protocol's methods exist; every :class:`Estimate` has a finite
+    ``(3,)`` pose with θ in (−π, π] and a valid ``(3, 3)`` covariance; ``d_optimality()``
+    equals Kiefer's D-criterion of that covariance (rel. 1e-9); ``trajectory()`` has one row
+    per reset/update, row 0 = ``start`` (to 1e-6 m/rad) and the last row = the latest pose;
+    the grid is empty after reset and knows some area once a scan with returns was given;
+    a second reset empties grid and trajectory again.
+
+    Raises:
+        SlamError: listing every violation found.
+    """
+    from pulslam.slam.uncertainty import d_optimality
+
+    problems: list[str] = []
+
+    def check_estimate(est: Any, where: str) -> bool:
+        if not isinstance(est, Estimate):
+            problems.append(f"{where}: returned {type(est).__name__}, not Estimate")
+            return False
+        pose = np.asarray(est.pose)
+        if pose.shape != (3,) or not np.all(np.isfinite(pose)):
+            problems.append(f"{where}: pose {est.pose!r} is not a finite (3,) array")
+            return False
+        if not (-np.pi < pose[2] <= np.pi):
+            problems.append(f"{where}: theta {pose[2]} not in (-pi, pi]")
+        if not covariance_is_valid(np.asarray(est.covariance, dtype=np.float64)):
+            problems.append(f"{where}: covariance is not a finite SPD 3x3 matrix")
+            return False
+        d = backend.d_optimality()
+        ref = d_optimality(est.covariance)
+        if not abs(d - ref) <= 1e-9 * abs(ref):
+            problems.append(f"{where}: d_optimality() = {d}, but D-opt of covariance = {ref}")
+        return True
+
+    if not isinstance(backend, SlamBackend):
+        raise SlamError(f"{type(backend).__name__} lacks SlamBackend methods")
+    start = np.asarray(start, dtype=np.float64)
+    for round_ in range(2):
+        est = backend.reset(start)
+        check_estimate(est, f"reset #{round_}")
+        traj = np.asarray(backend.trajectory())
+        if traj.shape != (1, 3) or not np.allclose(traj[0], start, atol=1e-6):
+            problems.append(f"reset #{round_}: trajectory() is {traj.tolist()}, not [start]")
+        if backend.grid.known_area != 0.0:
+            problems.append(f"reset #{round_}: grid knows {backend.grid.known_area} m², not 0")
+        if round_ == 1:
+            break
+        had_returns = False
+        for k, (scan, odometry, true_pose) in enumerate(steps):
+            est = backend.update(scan, odometry, true_pose)
+            if not check_estimate(est, f"update {k}"):
+                continue
+            had_returns = had_returns or scan.points().shape[0] > 0
+            traj = np.asarray(backend.trajectory())
+            if traj.shape != (k + 2, 3):
+                problems.append(f"update {k}: trajectory() shape {traj.shape}, not ({k + 2}, 3)")
+            elif not np.allclose(traj[-1], est.pose, atol=1e-9):
+                problems.append(f"update {k}: trajectory()[-1] {traj[-1]} != pose {est.pose}")
+        if had_returns and not backend.grid.known_area > 0.0:
+            problems.append("after the updates the grid knows no area")
+    if problems:
+        name = type(backend).__name__
+        raise SlamError(f"{name} breaks the SlamBackend contract: " + "; ".join(problems))
