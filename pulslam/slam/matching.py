@@ -1,0 +1,470 @@
+"""Planar scan matching with a covariance estimated from the scan geometry.
+
+Frames and conventions: a *source* point set ``(N, 2)`` in the frame of the scan being
+registered, a *target* point set ``(M, 2)`` in the reference frame, and an initial guess
+``(3,)`` = the pose of the source frame expressed in the target frame (``x``, ``y`` [m],
+``theta`` [rad]). A :class:`MatchResult` gives the refined pose in the same convention and a
+``(3, 3)`` covariance in the *local* (right-perturbation) tangent space of that pose, the
+convention of ``gtsam.BetweenFactorPose2`` noise models: ``T = T̂ ⊕ ξ``, ``ξ ~ N(0, Σ)``.
+
+Matchers:
+
+* :class:`KissIcpMatcher` (``kiss_icp``, the default): KISS-ICP's robust point-to-point ICP on
+  the 2D points lifted to z = 0 (no deskewing), followed by a few point-to-line Gauss–Newton
+  steps. The covariance is the point-to-line Hessian at convergence, ``Σ = s·σ̂²·H⁻¹`` with
+  ``σ̂²`` the residual variance and ``s`` = ``covariance_scale``. The point-to-point Hessian
+  of the issue text has an isotropic translation block (``Σ Jᵀ J = N·I``) whatever the
+  geometry, so it cannot make a corridor uncertain along its axis; the point-to-line Hessian
+  (the "Hessian method" of Bengtsson & Baerveldt 2003) can, and is used instead.
+* :class:`Open3dMatcher` (``open3d``, extra ``pulslam[open3d]``): Open3D point-to-point ICP,
+  covariance from ``get_information_matrix_from_point_clouds`` scaled by the residual variance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from pulslam.errors import InvalidArgumentError
+from pulslam.slam.config import MatcherConfig
+from pulslam.types import FloatArray, Pose, compose, wrap_angle
+
+
+@dataclass(frozen=True)
+class MatchResult:
+    """Outcome of one registration.
+
+    Attributes:
+        delta: ``(3,)`` pose of the source frame in the target frame (x, y [m], theta [rad]).
+        covariance: ``(3, 3)`` covariance of ``delta`` in its local tangent space.
+        fitness: fraction of source points with an inlier correspondence, in [0, 1].
+        rmse: RMS point-to-line residual of the inliers, m.
+        n_inliers: number of inlier correspondences.
+        converged: ``True`` when the match passed the fitness / residual / sanity checks.
+        status: ``"ok"``, ``"too_few_points"``, ``"diverged"`` or ``"poor_fit"``.
+    """
+
+    delta: Pose
+    covariance: FloatArray
+    fitness: float
+    rmse: float
+    n_inliers: int
+    converged: bool
+    status: str
+
+
+@runtime_checkable
+class ScanMatcher(Protocol):
+    """Registers a source point set to a target point set."""
+
+    def match(self, source: FloatArray, target: FloatArray, initial_guess: Pose) -> MatchResult:
+        """Pose of ``source``'s frame in ``target``'s frame, starting from ``initial_guess``."""
+        ...
+
+
+def pose_to_matrix(pose: Pose) -> FloatArray:
+    """``(4, 4)`` homogeneous transform of a planar pose lifted to 3D (z = 0)."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    mat = np.eye(4)
+    mat[0, 0], mat[0, 1], mat[1, 0], mat[1, 1] = c, -s, s, c
+    mat[0, 3], mat[1, 3] = pose[0], pose[1]
+    return mat
+
+
+def matrix_to_pose(mat: FloatArray) -> Pose:
+    """Planar pose ``(3,)`` of a ``(4, 4)`` transform (yaw from the rotation's first column)."""
+    return np.array([mat[0, 3], mat[1, 3], np.arctan2(mat[1, 0], mat[0, 0])], dtype=np.float64)
+
+
+def transform_points(pose: Pose, points: FloatArray) -> FloatArray:
+    """``(N, 2)`` points mapped from ``pose``'s frame into its parent frame."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    x, y = points[:, 0], points[:, 1]
+    return np.column_stack((c * x - s * y + pose[0], s * x + c * y + pose[1]))
+
+
+def clean_points(points: FloatArray, min_range: float, max_range: float) -> FloatArray:
+    """The finite rows of ``(N, 2)`` ``points`` whose norm lies in ``[min_range, max_range]``."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    ok = np.all(np.isfinite(pts), axis=1)
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    ok &= (r >= min_range) & (r <= max_range)
+    return pts[ok]
+
+
+@dataclass(frozen=True)
+class LineTarget:
+    """A target point set prepared for point-to-line residuals.
+
+    Attributes:
+        points: ``(M, 2)`` target points (reference frame), only those with a reliable normal.
+        normals: ``(M, 2)`` unit normals of the local line through each point.
+        tree: k-d tree over ``points``.
+    """
+
+    points: FloatArray
+    normals: FloatArray
+    tree: Any
+
+
+def prepare_line_target(
+    target: FloatArray, *, neighbours: int = 6, radius: float = 0.3, max_flatness: float = 0.3
+) -> LineTarget:
+    """Estimate a normal for each target point from its neighbours (2×2 PCA).
+
+    A point keeps its normal when at least three neighbours lie within ``radius`` and the
+    ratio of the smaller to the larger principal standard deviation is ≤ ``max_flatness``
+    (the neighbourhood looks like a line); other points are dropped.
+    """
+    tree = cKDTree(target)
+    k = min(neighbours, len(target))
+    dist, idx = tree.query(target, k=k, distance_upper_bound=radius)
+    valid = np.isfinite(dist)
+    idx = np.where(valid, idx, 0)
+    nb = target[idx]  # (M, k, 2)
+    w = valid[..., None].astype(np.float64)
+    count = valid.sum(axis=1)
+    mean = (nb * w).sum(axis=1) / np.maximum(count, 1)[:, None]
+    d = (nb - mean[:, None, :]) * w
+    sxx = (d[..., 0] ** 2).sum(axis=1)
+    syy = (d[..., 1] ** 2).sum(axis=1)
+    sxy = (d[..., 0] * d[..., 1]).sum(axis=1)
+    phi = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)  # direction of the line
+    half_tr = 0.5 * (sxx + syy)
+    disc = np.sqrt(np.maximum(0.25 * (sxx - syy) ** 2 + sxy**2, 0.0))
+    lam_big, lam_small = half_tr + disc, np.maximum(half_tr - disc, 0.0)
+    flat = np.sqrt(lam_small) <= max_flatness * np.sqrt(np.maximum(lam_big, 1e-18))
+    keep = (count >= 3) & flat & (lam_big > 0)
+    normals = np.column_stack((-np.sin(phi), np.cos(phi)))
+    pts = target[keep]
+    return LineTarget(points=pts, normals=normals[keep], tree=cKDTree(pts) if len(pts) else None)
+
+
+@dataclass(frozen=True)
+class _LineFit:
+    pose: Pose
+    hessian: FloatArray
+    residual_var: float
+    fitness: float
+    rmse: float
+    n_inliers: int
+
+
+def point_to_line_refine(
+    source: FloatArray,
+    target: LineTarget,
+    guess: Pose,
+    *,
+    iterations: int,
+    max_correspondence: float,
+    inlier_distance: float,
+) -> _LineFit:
+    """Gauss–Newton on point-to-line residuals ``nᵀ(R p + t − m)`` with right perturbations.
+
+    Returns the refined pose, the Hessian ``Σ Jᵀ J`` of the inliers at the final pose (local
+    tangent space, order x, y, theta), the residual variance, fitness and inlier RMSE.
+    """
+    pose = np.asarray(guess, dtype=np.float64).copy()
+    n_src = len(source)
+    done = False
+    for step in range(iterations + 1):
+        moved = transform_points(pose, source)
+        if target.tree is None:
+            dist = np.full(n_src, np.inf)
+            idx = np.zeros(n_src, dtype=np.int64)
+        else:
+            dist, idx = target.tree.query(moved, k=1, distance_upper_bound=max_correspondence)
+        found = np.isfinite(dist)
+        idx = np.where(found, idx, 0)
+        if len(target.points) == 0:
+            found[:] = False
+        normal = target.normals[idx] if len(target.points) else np.zeros((n_src, 2))
+        m = target.points[idx] if len(target.points) else np.zeros((n_src, 2))
+        r = np.einsum("ij,ij->i", normal, moved - m)
+        inl = found & (np.abs(r) <= inlier_distance)
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        # n^T R [I, perp(p)]: rotate the normal into the source frame.
+        nl = np.column_stack((c * normal[:, 0] + s * normal[:, 1],
+                              -s * normal[:, 0] + c * normal[:, 1]))
+        jac = np.column_stack((nl[:, 0], nl[:, 1],
+                               -nl[:, 0] * source[:, 1] + nl[:, 1] * source[:, 0]))
+        j_in, r_in = jac[inl], r[inl]
+        # Cauchy-like weights keep the refinement robust to the inlier band's edge.
+        w = 1.0 / (1.0 + (r_in / (0.5 * inlier_distance)) ** 2)
+        hess = (j_in * w[:, None]).T @ j_in
+        if done or step == iterations or len(r_in) < 3:
+            break
+        grad = (j_in * w[:, None]).T @ r_in
+        try:
+            xi = -np.linalg.solve(hess + 1e-9 * np.eye(3), grad)
+        except np.linalg.LinAlgError:
+            break
+        pose = compose(pose, xi)
+        # After a negligible step, one more pass evaluates the residuals at the final pose.
+        done = bool(np.hypot(xi[0], xi[1]) < 1e-6 and abs(xi[2]) < 1e-7)
+    n_in = int(inl.sum())
+    hess_plain = j_in.T @ j_in
+    dof = max(n_in - 3, 1)
+    var = float(np.sum(r_in**2) / dof) if n_in else float("inf")
+    rmse = float(np.sqrt(np.mean(r_in**2))) if n_in else float("inf")
+    return _LineFit(pose=pose, hessian=hess_plain, residual_var=var,
+                    fitness=n_in / max(n_src, 1), rmse=rmse, n_inliers=n_in)
+
+
+def covariance_from_hessian(
+    hessian: FloatArray,
+    residual_var: float,
+    *,
+    scale: float,
+    min_sigma_xy: float,
+    min_sigma_theta: float,
+    max_sigma: float,
+) -> FloatArray:
+    """``Σ = scale·σ²·H⁻¹`` with each eigen-variance capped at ``max_sigma²`` and a floor.
+
+    Directions the geometry does not constrain (a corridor's axis: a near-zero eigenvalue of
+    ``H``) get the cap rather than an infinite variance; the diagonal floor
+    ``diag(min_sigma_xy², min_sigma_xy², min_sigma_theta²)`` is added afterwards.
+    """
+    h = 0.5 * (hessian + hessian.T)
+    lam, vec = np.linalg.eigh(h)
+    var_cap = max_sigma**2
+    with np.errstate(divide="ignore"):
+        var = np.where(lam > 0, scale * residual_var / np.maximum(lam, 1e-300), var_cap)
+    var = np.minimum(var, var_cap)
+    cov = (vec * var) @ vec.T
+    cov += np.diag([min_sigma_xy**2, min_sigma_xy**2, min_sigma_theta**2])
+    return 0.5 * (cov + cov.T)
+
+
+def _failed(guess: Pose, status: str, max_sigma: float) -> MatchResult:
+    return MatchResult(delta=np.asarray(guess, dtype=np.float64).copy(),
+                       covariance=np.eye(3) * max_sigma**2, fitness=0.0, rmse=float("inf"),
+                       n_inliers=0, converged=False, status=status)
+
+
+class KissIcpMatcher:
+    """KISS-ICP registration of 2D scans lifted to z = 0, with a point-to-line covariance.
+
+    Args:
+        voxel_size: KISS-ICP voxel size, m; the source is down-sampled at half of it.
+        min_range, max_range: returns outside ``[min_range, max_range]`` (m, from the frame's
+            origin) are ignored in both point sets.
+        max_iterations, convergence: KISS-ICP's iteration cap and convergence criterion.
+        max_correspondence: largest correspondence distance, m (KISS-ICP and refinement).
+        kernel: KISS-ICP's robust kernel scale, m.
+        refine_iterations: point-to-line Gauss–Newton steps after KISS-ICP.
+        inlier_distance: |point-to-line residual| counted as an inlier, m.
+        min_points: fewer valid points in either set → ``too_few_points``.
+        min_fitness, max_rmse: below / above these the match is ``poor_fit`` (not converged).
+        min_sigma_xy, min_sigma_theta, max_sigma, covariance_scale: see
+            :func:`covariance_from_hessian`.
+    """
+
+    def __init__(
+        self,
+        voxel_size: float = 0.1,
+        min_range: float = 0.0,
+        max_range: float = 30.0,
+        max_iterations: int = 100,
+        convergence: float = 1e-4,
+        max_correspondence: float = 0.5,
+        kernel: float = 0.1,
+        refine_iterations: int = 5,
+        inlier_distance: float = 0.1,
+        min_points: int = 20,
+        min_fitness: float = 0.5,
+        max_rmse: float = 0.08,
+        min_sigma_xy: float = 0.005,
+        min_sigma_theta: float = 0.002,
+        max_sigma: float = 10.0,
+        covariance_scale: float = 4.0,
+    ) -> None:
+        from kiss_icp.registration import Registration
+
+        if voxel_size <= 0 or max_range <= min_range:
+            raise InvalidArgumentError(
+                f"need voxel_size > 0 and max_range > min_range, got voxel_size={voxel_size}, "
+                f"range [{min_range}, {max_range}]"
+            )
+        self.voxel_size = voxel_size
+        self.min_range = min_range
+        self.max_range = max_range
+        self.max_correspondence = max_correspondence
+        self.kernel = kernel
+        self.refine_iterations = refine_iterations
+        self.inlier_distance = inlier_distance
+        self.min_points = min_points
+        self.min_fitness = min_fitness
+        self.max_rmse = max_rmse
+        self.min_sigma_xy = min_sigma_xy
+        self.min_sigma_theta = min_sigma_theta
+        self.max_sigma = max_sigma
+        self.covariance_scale = covariance_scale
+        self._registration = Registration(
+            max_num_iterations=max_iterations, convergence_criterion=convergence,
+            max_num_threads=1,
+        )
+
+    @classmethod
+    def from_config(cls, config: MatcherConfig) -> KissIcpMatcher:
+        """Build from a :class:`MatcherConfig`."""
+        fields = config.model_dump(exclude={"kind"})
+        return cls(**fields)
+
+    def _kiss_align(self, source: FloatArray, target: FloatArray, guess: Pose) -> Pose | None:
+        from kiss_icp.mapping import VoxelHashMap
+        from kiss_icp.voxelization import voxel_down_sample
+
+        src3 = np.column_stack((source, np.zeros(len(source))))
+        tgt3 = np.column_stack((target, np.zeros(len(target))))
+        src3 = voxel_down_sample(src3, 0.5 * self.voxel_size)
+        vmap = VoxelHashMap(voxel_size=self.voxel_size, max_distance=1e9,
+                            max_points_per_voxel=20)
+        vmap.add_points(tgt3)
+        mat = self._registration.align_points_to_map(
+            points=src3, voxel_map=vmap, initial_guess=pose_to_matrix(guess),
+            max_correspondance_distance=self.max_correspondence, kernel=self.kernel,
+        )
+        mat = np.asarray(mat, dtype=np.float64)
+        if not np.all(np.isfinite(mat)):
+            return None
+        # Out-of-plane motion means the 6-DoF solve left the plane: treat as diverged.
+        if abs(mat[2, 3]) > 0.05 or abs(mat[2, 2]) < np.cos(np.radians(2.0)):
+            return None
+        return matrix_to_pose(mat)
+
+    def match(self, source: FloatArray, target: FloatArray, initial_guess: Pose) -> MatchResult:
+        """Register ``source`` (its frame) to ``target`` (reference frame); see module doc."""
+        guess = np.asarray(initial_guess, dtype=np.float64)
+        if guess.shape != (3,) or not np.all(np.isfinite(guess)):
+            raise InvalidArgumentError(f"initial_guess must be 3 finite numbers, got {guess!r}")
+        src = clean_points(source, self.min_range, self.max_range)
+        tgt = clean_points(target, 0.0, np.inf)
+        if len(src) < self.min_points or len(tgt) < self.min_points:
+            return _failed(guess, "too_few_points", self.max_sigma)
+        aligned = self._kiss_align(src, tgt, guess)
+        if aligned is None:
+            return _failed(guess, "diverged", self.max_sigma)
+        return self._finish(src, tgt, aligned)
+
+    def _finish(self, src: FloatArray, tgt: FloatArray, aligned: Pose) -> MatchResult:
+        line_target = prepare_line_target(tgt, radius=max(0.3, 3.0 * self.voxel_size))
+        fit = point_to_line_refine(
+            src, line_target, aligned, iterations=self.refine_iterations,
+            max_correspondence=self.max_correspondence, inlier_distance=self.inlier_distance,
+        )
+        if fit.n_inliers < max(3, self.min_points // 2) or not np.all(np.isfinite(fit.pose)):
+            return _failed(aligned, "diverged", self.max_sigma)
+        cov = covariance_from_hessian(
+            fit.hessian, fit.residual_var, scale=self.covariance_scale,
+            min_sigma_xy=self.min_sigma_xy, min_sigma_theta=self.min_sigma_theta,
+            max_sigma=self.max_sigma,
+        )
+        ok = fit.fitness >= self.min_fitness and fit.rmse <= self.max_rmse
+        pose = np.array([fit.pose[0], fit.pose[1], wrap_angle(fit.pose[2])])
+        return MatchResult(delta=pose, covariance=cov, fitness=fit.fitness, rmse=fit.rmse,
+                           n_inliers=fit.n_inliers, converged=ok,
+                           status="ok" if ok else "poor_fit")
+
+
+class Open3dMatcher:
+    """Open3D point-to-point ICP (optional extra ``pulslam[open3d]``).
+
+    The covariance is the inverse of the planar block (tx, ty, yaw) of Open3D's
+    ``get_information_matrix_from_point_clouds`` (6×6, order rx, ry, rz, tx, ty, tz) after
+    marginalising the out-of-plane directions, times the residual variance, plus the floor
+    of :func:`covariance_from_hessian`. Fitness and RMSE are Open3D's.
+    """
+
+    def __init__(
+        self,
+        max_correspondence: float = 0.5,
+        max_iterations: int = 100,
+        min_range: float = 0.0,
+        max_range: float = 30.0,
+        min_points: int = 20,
+        min_fitness: float = 0.5,
+        max_rmse: float = 0.08,
+        min_sigma_xy: float = 0.005,
+        min_sigma_theta: float = 0.002,
+        max_sigma: float = 10.0,
+        covariance_scale: float = 4.0,
+    ) -> None:
+        try:
+            import open3d  # noqa: F401
+        except (ImportError, OSError) as err:
+            raise ImportError(
+                "the 'open3d' scan matcher needs the optional extra: pip install 'pulslam[open3d]'"
+                " (and the system library libusb-1.0-0)"
+            ) from err
+        self.max_correspondence = max_correspondence
+        self.max_iterations = max_iterations
+        self.min_range, self.max_range = min_range, max_range
+        self.min_points = min_points
+        self.min_fitness, self.max_rmse = min_fitness, max_rmse
+        self.min_sigma_xy, self.min_sigma_theta = min_sigma_xy, min_sigma_theta
+        self.max_sigma, self.covariance_scale = max_sigma, covariance_scale
+
+    @classmethod
+    def from_config(cls, config: MatcherConfig) -> Open3dMatcher:
+        """Build from a :class:`MatcherConfig` (KISS-ICP-only fields are ignored)."""
+        return cls(
+            max_correspondence=config.max_correspondence, max_iterations=config.max_iterations,
+            min_range=config.min_range, max_range=config.max_range, min_points=config.min_points,
+            min_fitness=config.min_fitness, max_rmse=config.max_rmse,
+            min_sigma_xy=config.min_sigma_xy, min_sigma_theta=config.min_sigma_theta,
+            max_sigma=config.max_sigma, covariance_scale=config.covariance_scale,
+        )
+
+    def match(self, source: FloatArray, target: FloatArray, initial_guess: Pose) -> MatchResult:
+        """Register ``source`` to ``target`` with Open3D ICP; see the class doc."""
+        import open3d as o3d
+
+        guess = np.asarray(initial_guess, dtype=np.float64)
+        src = clean_points(source, self.min_range, self.max_range)
+        tgt = clean_points(target, 0.0, np.inf)
+        if len(src) < self.min_points or len(tgt) < self.min_points:
+            return _failed(guess, "too_few_points", self.max_sigma)
+        reg = o3d.pipelines.registration
+        pc_s = o3d.geometry.PointCloud(
+            o3d.utility.Vector3dVector(np.column_stack((src, np.zeros(len(src))))))
+        pc_t = o3d.geometry.PointCloud(
+            o3d.utility.Vector3dVector(np.column_stack((tgt, np.zeros(len(tgt))))))
+        result = reg.registration_icp(
+            pc_s, pc_t, self.max_correspondence, pose_to_matrix(guess),
+            reg.TransformationEstimationPointToPoint(),
+            reg.ICPConvergenceCriteria(max_iteration=self.max_iterations),
+        )
+        mat = np.asarray(result.transformation, dtype=np.float64)
+        if not np.all(np.isfinite(mat)) or len(result.correspondence_set) < 3:
+            return _failed(guess, "diverged", self.max_sigma)
+        info6 = np.asarray(reg.get_information_matrix_from_point_clouds(
+            pc_s, pc_t, self.max_correspondence, mat), dtype=np.float64)
+        keep, drop = [3, 4, 2], [0, 1, 5]
+        a = info6[np.ix_(keep, keep)]
+        b = info6[np.ix_(keep, drop)]
+        c = info6[np.ix_(drop, drop)]
+        info3 = a - b @ np.linalg.pinv(c) @ b.T
+        rmse = float(result.inlier_rmse)
+        cov = covariance_from_hessian(
+            info3, max(rmse, 1e-6) ** 2, scale=self.covariance_scale,
+            min_sigma_xy=self.min_sigma_xy, min_sigma_theta=self.min_sigma_theta,
+            max_sigma=self.max_sigma,
+        )
+        ok = result.fitness >= self.min_fitness and rmse <= self.max_rmse
+        return MatchResult(delta=matrix_to_pose(mat), covariance=cov,
+                           fitness=float(result.fitness), rmse=rmse,
+                           n_inliers=len(result.correspondence_set), converged=ok,
+                           status="ok" if ok else "poor_fit")
+
+
+def make_matcher(config: MatcherConfig | None = None) -> ScanMatcher:
+    """The matcher named by ``config.kind`` (``kiss_icp`` default, ``open3d`` optional)."""
+    cfg = config or MatcherConfig()
+    if cfg.kind == "open3d":
+        return Open3dMatcher.from_config(cfg)
+    return KissIcpMatcher.from_config(cfg)

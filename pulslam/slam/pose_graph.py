@@ -1,0 +1,290 @@
+"""A small wrapper over GTSAM iSAM2 for planar pose graphs.
+
+Nodes are keyframe poses ``x_i`` (``gtsam.symbol('x', i)``, ``i`` = keyframe index ≥ 0) in the
+world frame. Factors: a prior on the first pose, between factors (odometry and scan matching),
+loop-closure between factors with an optional robust noise model. Only factors added since the
+last :meth:`PoseGraph.update` are submitted to iSAM2.
+
+Covariances follow GTSAM's Pose2 convention: ``(3, 3)`` in the local (right-perturbation)
+tangent space, order ``x``, ``y``, ``theta`` (metres, radians). A between factor's covariance
+is that of the measured relative pose ``x_i⁻¹ ⊕ x_j`` in the frame of that relative pose.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gtsam
+import numpy as np
+
+from pulslam.errors import InvalidArgumentError, SlamError
+from pulslam.types import FloatArray, Pose
+
+
+def key(i: int) -> int:
+    """GTSAM key of keyframe ``i`` (symbol ``x``)."""
+    return int(gtsam.symbol("x", int(i)))
+
+
+@dataclass(frozen=True)
+class Edge:
+    """A relative-pose constraint as recorded for export (e.g. g2o ``EDGE_SE2``).
+
+    Attributes:
+        i, j: keyframe indices; the measurement is ``x_i⁻¹ ⊕ x_j``.
+        delta: ``(3,)`` measured relative pose (x, y [m], theta [rad]).
+        information: ``(3, 3)`` inverse of the measurement covariance (local tangent space).
+        kind: ``"odometry"``, ``"match"`` or ``"loop"``.
+    """
+
+    i: int
+    j: int
+    delta: Pose
+    information: FloatArray
+    kind: str
+
+
+def _pose2(p: Pose) -> gtsam.Pose2:
+    return gtsam.Pose2(float(p[0]), float(p[1]), float(p[2]))
+
+
+def _as_array(p: gtsam.Pose2) -> Pose:
+    return np.array([p.x(), p.y(), p.theta()], dtype=np.float64)
+
+
+def _check_covariance(cov: FloatArray, what: str) -> FloatArray:
+    c = np.asarray(cov, dtype=np.float64)
+    if c.shape != (3, 3) or not np.all(np.isfinite(c)):
+        raise InvalidArgumentError(f"{what} covariance must be a finite 3×3 matrix, got {c!r}")
+    c = 0.5 * (c + c.T)
+    try:
+        np.linalg.cholesky(c)
+    except np.linalg.LinAlgError:
+        raise InvalidArgumentError(f"{what} covariance is not positive definite: {c!r}") from None
+    return c
+
+
+def robust_noise(
+    covariance: FloatArray, kernel: str | None, width: float = 1.0
+) -> gtsam.noiseModel.Base:
+    """Gaussian noise model of ``covariance``, wrapped in a robust m-estimator when asked.
+
+    Args:
+        covariance: ``(3, 3)`` positive definite.
+        kernel: ``"cauchy"``, ``"huber"`` or ``None`` / ``"none"`` (plain Gaussian).
+        width: the kernel's width in whitened (Mahalanobis) units.
+    """
+    base = gtsam.noiseModel.Gaussian.Covariance(covariance)
+    if kernel in (None, "none"):
+        return base
+    if kernel == "cauchy":
+        est = gtsam.noiseModel.mEstimator.Cauchy.Create(width)
+    elif kernel == "huber":
+        est = gtsam.noiseModel.mEstimator.Huber.Create(width)
+    else:
+        raise InvalidArgumentError(f"robust kernel must be cauchy, huber or none, got {kernel!r}")
+    return gtsam.noiseModel.Robust.Create(est, base)
+
+
+class PoseGraph:
+    """Incremental planar pose graph (GTSAM iSAM2).
+
+    Args:
+        relinearize_threshold: iSAM2 relinearisation threshold (tangent-space step size).
+        relinearize_skip: iSAM2 considers relinearising every this many updates.
+    """
+
+    def __init__(self, relinearize_threshold: float = 0.01, relinearize_skip: int = 1) -> None:
+        self._params = gtsam.ISAM2Params()
+        self._params.setRelinearizeThreshold(relinearize_threshold)
+        self._params.relinearizeSkip = relinearize_skip
+        self._isam = gtsam.ISAM2(self._params)
+        self._graph = gtsam.NonlinearFactorGraph()  # committed factors
+        self._initial = gtsam.Values()  # committed initial values
+        self._pending_graph = gtsam.NonlinearFactorGraph()
+        self._pending_values = gtsam.Values()
+        self._pending_edges: list[Edge] = []
+        self._pending_keys: list[int] = []
+        self._edges: list[Edge] = []
+        self._n_nodes = 0
+        self._cov_cache: dict[int, FloatArray] = {}
+
+    # ------------------------------------------------------------------ building
+    @property
+    def n_nodes(self) -> int:
+        """Number of committed poses."""
+        return self._n_nodes
+
+    @property
+    def edges(self) -> list[Edge]:
+        """Committed between constraints in insertion order (priors are not listed)."""
+        return list(self._edges)
+
+    def add_pose(self, i: int, initial: Pose) -> None:
+        """Declare pose ``x_i`` with its initial guess; ``i`` must be the next index."""
+        expected = self._n_nodes + len(self._pending_keys)
+        if i != expected:
+            raise InvalidArgumentError(f"pose indices must be consecutive: expected {expected}, "
+                                       f"got {i}")
+        p = np.asarray(initial, dtype=np.float64)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise InvalidArgumentError(f"initial pose must be 3 finite numbers, got {p!r}")
+        self._pending_values.insert(key(i), _pose2(p))
+        self._pending_keys.append(i)
+
+    def add_prior(self, i: int, pose: Pose, covariance: FloatArray) -> None:
+        """Prior factor on ``x_i`` (anchors the graph's gauge)."""
+        cov = _check_covariance(covariance, "prior")
+        self._pending_graph.add(gtsam.PriorFactorPose2(
+            key(i), _pose2(pose), gtsam.noiseModel.Gaussian.Covariance(cov)))
+
+    def add_between(
+        self,
+        i: int,
+        j: int,
+        delta: Pose,
+        covariance: FloatArray | None = None,
+        *,
+        information: FloatArray | None = None,
+        kind: str = "odometry",
+        robust: str | None = None,
+        kernel_width: float = 1.0,
+    ) -> None:
+        """Between factor ``x_i⁻¹ ⊕ x_j = delta`` with a covariance (or an information matrix).
+
+        An ``information`` matrix may be singular (a direction with no information); GTSAM
+        then raises an indeterminant-system error in :meth:`update` if nothing else
+        constrains that direction.
+        """
+        d = np.asarray(delta, dtype=np.float64)
+        if d.shape != (3,) or not np.all(np.isfinite(d)):
+            raise InvalidArgumentError(f"between delta must be 3 finite numbers, got {d!r}")
+        if information is not None:
+            info = 0.5 * (np.asarray(information, dtype=np.float64)
+                          + np.asarray(information, dtype=np.float64).T)
+            if info.shape != (3, 3) or not np.all(np.isfinite(info)):
+                raise InvalidArgumentError(f"information must be a finite 3×3, got {info!r}")
+            noise = gtsam.noiseModel.Gaussian.Information(info)
+            if robust not in (None, "none"):
+                noise = robust_noise(np.linalg.pinv(info), robust, kernel_width)
+        else:
+            if covariance is None:
+                raise InvalidArgumentError("add_between needs a covariance or an information")
+            cov = _check_covariance(covariance, f"{kind} factor")
+            info = np.linalg.inv(cov)
+            noise = robust_noise(cov, robust, kernel_width)
+        self._pending_graph.add(gtsam.BetweenFactorPose2(key(i), key(j), _pose2(d), noise))
+        self._pending_edges.append(Edge(i=i, j=j, delta=d.copy(), information=info, kind=kind))
+
+    # ------------------------------------------------------------------ solving
+    def update(self, extra_iterations: int = 0) -> None:
+        """Submit the pending factors and poses to iSAM2.
+
+        ``extra_iterations`` further iSAM2 updates follow, each forcing the relinearisation of
+        every variable (a full Gauss–Newton step, O(n)): use them to converge tightly after a
+        large change such as a loop closure; routine keyframe updates use none.
+
+        Raises:
+            SlamError: GTSAM found the system indeterminant (or failed otherwise). The pending
+                factors and poses are discarded and the graph is rebuilt from the committed
+                ones, so the caller can add replacement factors and call ``update`` again.
+        """
+        try:
+            self._isam.update(self._pending_graph, self._pending_values)
+            if extra_iterations:
+                forced = gtsam.ISAM2UpdateParams()
+                forced.force_relinearize = True
+                forced.forceFullSolve = True
+                empty_graph, empty_values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+                for _ in range(extra_iterations):
+                    self._isam.update(empty_graph, empty_values, forced)
+        except RuntimeError as err:
+            self._discard_pending()
+            self._rebuild()
+            raise SlamError(f"iSAM2 update failed, pending factors dropped: "
+                            f"{' '.join(str(err).split()[:12])}") from err
+        self._graph.push_back(self._pending_graph)
+        self._initial.insert(self._pending_values)
+        self._edges.extend(self._pending_edges)
+        self._n_nodes += len(self._pending_keys)
+        self._discard_pending()
+        self._cov_cache.clear()
+
+    def _discard_pending(self) -> None:
+        self._pending_graph = gtsam.NonlinearFactorGraph()
+        self._pending_values = gtsam.Values()
+        self._pending_edges = []
+        self._pending_keys = []
+
+    def _rebuild(self) -> None:
+        values = gtsam.Values()
+        try:
+            current = self._isam.calculateEstimate()
+        except RuntimeError:
+            current = self._initial
+        for i in range(self._n_nodes):
+            k = key(i)
+            src = current if current.exists(k) else self._initial
+            values.insert(k, src.atPose2(k))
+        self._isam = gtsam.ISAM2(self._params)
+        if self._n_nodes:
+            self._isam.update(self._graph, values)
+        self._cov_cache.clear()
+
+    # ------------------------------------------------------------------ queries
+    def estimate(self, i: int) -> Pose:
+        """Current estimate ``(3,)`` of ``x_i``."""
+        self._check_key(i)
+        return _as_array(self._isam.calculateEstimatePose2(key(i)))
+
+    def estimates(self) -> FloatArray:
+        """``(n_nodes, 3)`` current estimates of all committed poses, in index order."""
+        if self._n_nodes == 0:
+            return np.zeros((0, 3))
+        values = self._isam.calculateEstimate()
+        out = np.empty((self._n_nodes, 3))
+        for i in range(self._n_nodes):
+            p = values.atPose2(key(i))
+            out[i] = (p.x(), p.y(), p.theta())
+        return out
+
+    def marginal_covariance(self, i: int) -> FloatArray:
+        """Full ``(3, 3)`` marginal covariance of ``x_i`` (local frame; cached until update)."""
+        self._check_key(i)
+        if i not in self._cov_cache:
+            try:
+                cov = np.asarray(self._isam.marginalCovariance(key(i)), dtype=np.float64)
+            except RuntimeError as err:
+                raise SlamError(f"marginal covariance of x{i} failed: {err}") from err
+            self._cov_cache[i] = 0.5 * (cov + cov.T)
+        return self._cov_cache[i].copy()
+
+    def joint_marginal_covariance(self, indices: list[int]) -> FloatArray:
+        """``(3k, 3k)`` joint marginal covariance of the poses ``indices`` (in that order)."""
+        for i in indices:
+            self._check_key(i)
+        values = self._isam.calculateEstimate()
+        marginals = gtsam.Marginals(self._graph, values)
+        keys = gtsam.KeyVector([key(i) for i in indices])
+        return np.asarray(marginals.jointMarginalCovariance(keys).fullMatrix(), dtype=np.float64)
+
+    def log_det_information(self) -> float:
+        """``log det Λ`` of the whole graph's information matrix at the current estimate.
+
+        The graph is linearised at the estimate and eliminated (multifrontal QR/Cholesky on a
+        fill-reducing ordering); ``log det Λ = 2 Σ log |diag R|``. Nothing is inverted. Robust
+        factors enter with their current weights.
+        """
+        if self._n_nodes == 0:
+            raise SlamError("the pose graph is empty")
+        linear = self._graph.linearize(self._isam.calculateEstimate())
+        bayes_tree = linear.eliminateMultifrontal()
+        return 2.0 * float(bayes_tree.logDeterminant())
+
+    def error(self) -> float:
+        """Total nonlinear error ``½ Σ ‖r‖²_Σ`` of the committed graph at the estimate."""
+        return float(self._graph.error(self._isam.calculateEstimate()))
+
+    def _check_key(self, i: int) -> None:
+        if not 0 <= i < self._n_nodes:
+            raise InvalidArgumentError(f"pose index {i} out of range [0, {self._n_nodes})")
