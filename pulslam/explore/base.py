@@ -1,0 +1,381 @@
+"""The ``Explorer`` protocol, the explorer registry and the goal-seeking base class.
+
+An explorer drives an :class:`pulslam.run.ExplorationRun` one step at a time:
+``reset(run)`` once per episode, then ``command(run) -> (v, ω)`` every step, or ``None``
+when the method declares exploration finished. An explorer may set the attribute
+``termination_reason`` (a short string) before returning ``None``; the episode loop
+(:func:`pulslam.explore.runner.run_episode`) reports it, ``"finished"`` when absent.
+
+Explorers act only on what the robot knows: ``run.grid`` (the SLAM map), ``run.estimate``
+(the SLAM pose) and the latest lidar scan; never the true pose or the world raster.
+
+Names are registered with :func:`register_explorer` (duplicates refused) and built with
+:func:`make_explorer`; ``frontier`` and ``rrt`` live in this package, ``policy`` (the RL
+agent) in :mod:`pulslam.explore.policy`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pulslam.errors import DuplicateNameError, InvalidArgumentError, UnknownNameError
+from pulslam.explore.config import ExploreConfig, PlannerConfig
+from pulslam.explore.planning import (
+    Costmap,
+    DistanceField,
+    PurePursuit,
+    build_costmap,
+    dijkstra_field,
+    nearest_traversable,
+    path_hits_obstacle,
+    scan_blocks_forward,
+    smooth_path,
+)
+from pulslam.types import FloatArray
+
+IntArray = NDArray[np.int64]
+
+
+@runtime_checkable
+class Explorer(Protocol):
+    """An exploration method stepping an ``ExplorationRun`` with velocity commands."""
+
+    def reset(self, run: Any) -> None:
+        """Prepare for a new episode on ``run`` (already reset)."""
+        ...
+
+    def command(self, run: Any) -> tuple[float, float] | None:
+        """``(v [m/s], ω [rad/s])`` for the next step, or ``None`` when finished."""
+        ...
+
+
+ExplorerFactory = Callable[..., Explorer]
+
+# Registry of explorer factories, filled by ``@register_explorer`` when the modules that
+# define them are imported; a constant mapping of names to factories, not run state.
+_EXPLORERS: dict[str, ExplorerFactory] = {}
+
+_BUILTIN_MODULES = (
+    "pulslam.explore.frontier",
+    "pulslam.explore.rrt",
+    "pulslam.explore.policy",
+)
+
+
+def register_explorer(name: str) -> Callable[[ExplorerFactory], ExplorerFactory]:
+    """Decorator registering ``factory(config=None, seed=None, **kwargs)`` as ``name``.
+
+    Raises:
+        DuplicateNameError: ``name`` is already registered.
+    """
+
+    def decorator(factory: ExplorerFactory) -> ExplorerFactory:
+        if name in _EXPLORERS:
+            raise DuplicateNameError(
+                f"explorer {name!r} is already registered (by {_EXPLORERS[name]!r})"
+            )
+        _EXPLORERS[name] = factory
+        return factory
+
+    return decorator
+
+
+def _ensure_builtin() -> None:
+    for module in _BUILTIN_MODULES:
+        if importlib.util.find_spec(module) is not None:
+            importlib.import_module(module)
+
+
+def explorer_names() -> list[str]:
+    """Registered explorer names, sorted."""
+    _ensure_builtin()
+    return sorted(_EXPLORERS)
+
+
+def make_explorer(
+    name: str, config: Any = None, seed: int | None = None, **kwargs: Any
+) -> Explorer:
+    """Build the explorer registered as ``name``.
+
+    Args:
+        name: ``frontier``, ``rrt``, ``policy`` or another registered name.
+        config: a :class:`pulslam.config.PulslamConfig`, an :class:`ExploreConfig` or
+            ``None`` (defaults); handed to the factory as given.
+        seed: seed of the explorer's own random generator (RRT sampling).
+        **kwargs: passed to the factory.
+
+    Raises:
+        UnknownNameError: ``name`` is not registered (the message lists the known names).
+    """
+    _ensure_builtin()
+    if name not in _EXPLORERS:
+        known = ", ".join(sorted(_EXPLORERS)) or "(none)"
+        raise UnknownNameError(f"unknown exploration method {name!r}; known methods: {known}")
+    return _EXPLORERS[name](config=config, seed=seed, **kwargs)
+
+
+def as_explore_config(config: Any) -> ExploreConfig:
+    """The :class:`ExploreConfig` inside ``config`` (a root config, itself, or defaults)."""
+    if config is None:
+        return ExploreConfig()
+    if isinstance(config, ExploreConfig):
+        return config
+    explore = getattr(config, "explore", None)
+    if isinstance(explore, ExploreConfig):
+        return explore
+    raise InvalidArgumentError(
+        f"explorer config must be a PulslamConfig, an ExploreConfig or None, got "
+        f"{type(config).__name__}"
+    )
+
+
+def latest_scan(run: Any) -> Any:
+    """The newest lidar :class:`pulslam.types.Scan` the run holds, or ``None``."""
+    scan = getattr(run, "scan", None)
+    if scan is None:
+        report = getattr(run, "last_report", None)
+        scan = getattr(report, "scan", None)
+    return scan
+
+
+@dataclass(frozen=True)
+class PlanContext:
+    """What a goal-seeking explorer knows at a decision.
+
+    Attributes:
+        state: ``(H, W) int8`` SLAM grid state (−1 unknown, 0 free, 100 occupied).
+        costmap: the inflated costmap built from ``state``.
+        field: path distances from ``robot_cell`` over ``costmap``.
+        robot_cell: ``(2,) int64`` traversable cell the plans start from (the robot's cell,
+            or the nearest traversable one when the estimate lies in the inflation).
+        pose: ``(3,)`` SLAM pose estimate ``(x, y, θ)``.
+        time: simulated seconds since the episode began.
+    """
+
+    state: NDArray[np.int8]
+    costmap: Costmap
+    field: DistanceField
+    robot_cell: IntArray
+    pose: FloatArray
+    time: float
+
+
+class GoalExplorer:
+    """Shared machinery of the frontier and RRT explorers: pick a goal, plan, follow.
+
+    At every decision (each ``replan_period`` of simulated time, when the goal is reached,
+    when the path ahead comes within the inflation radius of a newly mapped obstacle, or
+    when the lidar sees an obstacle in the robot's corridor) the explorer builds the costmap
+    from the SLAM grid, runs Dijkstra from the robot, asks :meth:`choose_goals` for goal
+    cells (best first), and follows the smoothed path to the first goal that is not
+    blacklisted. Goals are blacklisted (within ``blacklist_radius``) when the path distance
+    to them has not shrunk by ``progress_epsilon`` for ``progress_timeout`` seconds
+    (explore_lite's rule), or when they are reached and proposed again. No goal left →
+    ``command`` returns ``None`` with ``termination_reason = "finished"``.
+
+    Subclasses implement :meth:`choose_goals` and may override :meth:`on_reset` and
+    :meth:`on_step` (called every step, e.g. to grow RRTs).
+    """
+
+    def __init__(
+        self,
+        planner: PlannerConfig,
+        progress_timeout: float = 30.0,
+        progress_epsilon: float = 0.05,
+        blacklist_radius: float = 0.25,
+        same_goal_radius: float = 0.5,
+    ) -> None:
+        self.planner = planner
+        self.progress_timeout = float(progress_timeout)
+        self.progress_epsilon = float(progress_epsilon)
+        self.blacklist_radius = float(blacklist_radius)
+        self.same_goal_radius = float(same_goal_radius)
+        self.follower = PurePursuit(
+            max_linear_speed=planner.max_linear_speed,
+            max_angular_speed=planner.max_angular_speed,
+            lookahead=planner.lookahead,
+            goal_tolerance=planner.goal_tolerance,
+            rotate_threshold=planner.rotate_threshold,
+        )
+        self._clear()
+
+    # ------------------------------------------------------------------ episode state
+    def _clear(self) -> None:
+        self.termination_reason: str | None = None
+        self.blacklist: list[FloatArray] = []
+        self.goal: FloatArray | None = None
+        self.path: FloatArray | None = None
+        self.decisions = 0
+        self.planning_seconds: list[float] = []
+        self._reached: list[FloatArray] = []
+        self._best_distance = np.inf
+        self._last_progress = 0.0
+        self._next_plan = -np.inf
+        self._stuck_since: float | None = None
+
+    def reset(self, run: Any) -> None:
+        """Forget goals, blacklist and plans; start a new episode on ``run``."""
+        self._clear()
+        self.on_reset(run)
+
+    def on_reset(self, run: Any) -> None:
+        """Hook for subclasses (called by :meth:`reset`)."""
+
+    def on_step(self, run: Any) -> None:
+        """Hook for subclasses, called at the start of every :meth:`command`."""
+
+    def choose_goals(self, ctx: PlanContext) -> list[tuple[IntArray, float]]:
+        """Candidate goal cells ``(cell, path_distance_m)``, best first (to override)."""
+        raise NotImplementedError
+
+    @property
+    def inflation_radius(self) -> float:
+        """Metres: robot radius + margin; cells this close to obstacles are lethal."""
+        return self.planner.robot_radius + self.planner.inflation_margin
+
+    # ------------------------------------------------------------------------- helpers
+    def build_costmap(self, run: Any) -> tuple[NDArray[np.int8], Costmap]:
+        """The SLAM grid's state and its inflated costmap (re-read every decision)."""
+        grid = run.grid
+        state = grid.state()
+        p = self.planner
+        costmap = build_costmap(
+            state, grid.resolution, np.asarray(grid.origin), self.inflation_radius,
+            unknown_traversable=p.unknown_traversable, cost_weight=p.cost_weight,
+            cost_decay=p.cost_decay,
+        )
+        return state, costmap
+
+    def is_blacklisted(self, xy: FloatArray) -> bool:
+        """Whether world point ``xy`` lies within ``blacklist_radius`` of a blacklisted goal."""
+        return any(np.hypot(*(xy - b)) <= self.blacklist_radius for b in self.blacklist)
+
+    def _near(self, xy: FloatArray, points: list[FloatArray], radius: float) -> bool:
+        return any(np.hypot(*(xy - p)) <= radius for p in points)
+
+    # -------------------------------------------------------------------------- control
+    def command(self, run: Any) -> tuple[float, float] | None:
+        """Next ``(v, ω)`` towards the current goal, or ``None`` when exploration is over."""
+        self.on_step(run)
+        pose = np.asarray(run.estimate.pose, dtype=np.float64)
+        t = float(run.time)
+        replan = self.path is None or t >= self._next_plan
+        if not replan and self._path_blocked(run, pose):
+            replan = True
+        if replan:
+            outcome = self._decide(run, pose, t)
+            if outcome != "ok":
+                return self._handle(outcome, t)
+        cmd = self.follower.command(pose)
+        if cmd is None:
+            # Goal reached: remember it, choose the next one right away.
+            if self.goal is not None:
+                self._reached.append(self.goal.copy())
+            outcome = self._decide(run, pose, t)
+            if outcome != "ok":
+                return self._handle(outcome, t)
+            cmd = self.follower.command(pose)
+            if cmd is None:
+                return (0.0, 0.0)
+        v, omega = cmd
+        scan = latest_scan(run)
+        if v > 0 and scan is not None and scan_blocks_forward(
+            np.asarray(scan.ranges), np.asarray(scan.angles), self.planner.robot_radius,
+            self.planner.scan_stop_distance + v * 0.2,
+        ):
+            # The lidar sees something in the way: stop, turn towards the path, replan soon.
+            self._next_plan = min(self._next_plan, t + 0.2)
+            v = 0.0
+        return float(v), float(omega)
+
+    def _handle(self, outcome: str, t: float) -> tuple[float, float] | None:
+        if outcome == "finished":
+            self.termination_reason = "finished"
+            return None
+        # "stuck": no traversable cell near the estimate; turn in place to gather scans.
+        if self._stuck_since is None:
+            self._stuck_since = t
+        if t - self._stuck_since > self.progress_timeout:
+            self.termination_reason = "stuck"
+            return None
+        self._next_plan = t + self.planner.replan_period
+        return (0.0, self.planner.max_angular_speed)
+
+    def _path_blocked(self, run: Any, pose: FloatArray) -> bool:
+        path = self.follower.path
+        if len(path) == 0:
+            return True
+        ahead = path[self.follower._progress :]
+        ahead = ahead[np.hypot(ahead[:, 0] - pose[0], ahead[:, 1] - pose[1]) > 0.25][:60]
+        grid = run.grid
+        return path_hits_obstacle(
+            grid.occupied_mask(), grid.resolution, np.asarray(grid.origin), ahead,
+            self.inflation_radius - 0.5 * grid.resolution,
+        )
+
+    def _decide(self, run: Any, pose: FloatArray, t: float) -> str:
+        import time as _time
+
+        t0 = _time.perf_counter()
+        try:
+            return self._decide_inner(run, pose, t)
+        finally:
+            self.planning_seconds.append(_time.perf_counter() - t0)
+            self.decisions += 1
+
+    def _decide_inner(self, run: Any, pose: FloatArray, t: float) -> str:
+        state, costmap = self.build_costmap(run)
+        start = nearest_traversable(costmap, pose[:2], self.planner.start_escape_radius)
+        if start is None:
+            if self.decisions == 0:
+                raise InvalidArgumentError(
+                    f"no reachable free space around the start pose ({pose[0]:.3f}, "
+                    f"{pose[1]:.3f}): no traversable cell within "
+                    f"{self.planner.start_escape_radius} m after inflating obstacles by "
+                    f"{self.inflation_radius:.3f} m"
+                )
+            return "stuck"
+        self._stuck_since = None
+        field = dijkstra_field(costmap, start)
+        ctx = PlanContext(state, costmap, field, start, pose, t)
+        for cell, dist in self.choose_goals(ctx):
+            xy = costmap.cell_to_world(cell)
+            if self.is_blacklisted(xy):
+                continue
+            if dist <= self.planner.goal_tolerance or self._near(
+                xy, self._reached, self.same_goal_radius * 0.5
+            ):
+                # Reached already and still proposed: it cannot be explored from there.
+                self.blacklist.append(xy)
+                continue
+            if self.goal is not None and np.hypot(*(xy - self.goal)) <= self.same_goal_radius:
+                if dist < self._best_distance - self.progress_epsilon:
+                    self._best_distance = dist
+                    self._last_progress = t
+                elif t - self._last_progress > self.progress_timeout:
+                    self.blacklist.append(xy)
+                    self.blacklist.append(self.goal.copy())
+                    self.goal = None
+                    continue
+            else:
+                self._best_distance = dist
+                self._last_progress = t
+            cells = field.path_to(cell)
+            if cells is None:
+                continue
+            path = smooth_path(costmap, cells)
+            self.goal = xy
+            self.path = path
+            self.follower.set_path(path)
+            self._next_plan = t + self.planner.replan_period
+            return "ok"
+        self.goal = None
+        self.path = None
+        return "finished"

@@ -1,0 +1,344 @@
+"""Frontier exploration: wavefront frontier detection + explore_lite's goal cost.
+
+Detection (Keidar & Kaminka 2014, WFD; frontier definition of Yamauchi 1997 as explore_lite
+implements it): a breadth-first wavefront spreads from the robot's cell over known-free
+cells (8-connected); every unknown cell with a 4-neighbour reached by the wavefront is a
+frontier cell; frontier cells are grouped into 8-connected clusters (a second, inner BFS
+started at each newly met frontier cell). Only the known free space connected to the robot
+is ever scanned, as in WFD.
+
+Goal choice (explore_lite ``frontier_search.cpp``): each cluster of at least
+``min_frontier_size`` metres (cells × resolution) gets the cost
+``potential_scale · distance · resolution − gain_scale · size · resolution``, with
+``potential_scale`` 1e-3 and ``gain_scale`` 1.0 (explore_lite's defaults). Unlike
+explore_lite's straight-line ``min_distance``, ``distance`` here is the path distance (metres,
+Dijkstra over the inflated costmap) from the robot to the frontier's goal cell: the reachable
+costmap cell within ``goal_search_radius`` of the cluster that is nearest along paths. The
+cheapest cluster is the goal. A goal the robot does not get closer to (path distance) for
+``progress_timeout`` = 30 s is blacklisted, as is a goal reached while its frontier remains;
+frontiers with no reachable goal cell are skipped. Exploration is finished when no reachable,
+non-blacklisted frontier is left. Plans are refreshed at 1 Hz of simulated time and when
+the path becomes blocked (see :class:`pulslam.explore.base.GoalExplorer`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from pulslam.explore.base import GoalExplorer, PlanContext, as_explore_config, register_explorer
+from pulslam.explore.config import FrontierConfig, PlannerConfig
+from pulslam.types import FloatArray
+
+IntArray = NDArray[np.int64]
+
+_DR8 = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
+_DC8 = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
+_DR4 = np.array([-1, 1, 0, 0], dtype=np.int64)
+_DC4 = np.array([0, 0, -1, 1], dtype=np.int64)
+
+
+@numba.njit(cache=True)
+def _wfd_kernel(
+    state: NDArray[np.int8],
+    start: int,
+    dr8: IntArray,
+    dc8: IntArray,
+    dr4: IntArray,
+    dc4: IntArray,
+) -> IntArray:
+    """Wavefront frontier detection; returns ``(H*W,) int64`` cluster labels (0 = none).
+
+    1. Map wavefront: BFS over free cells (state 0), 8-connected, from ``start``.
+    2. In wavefront order, every unknown cell (−1) 4-adjacent to a reached free cell is a
+       frontier cell; each one not yet labelled seeds an inner BFS over 8-connected frontier
+       cells, giving one label per cluster (labels numbered in wavefront order).
+    """
+    h, w = state.shape
+    n = h * w
+    flat = state.ravel()
+    reached = np.zeros(n, dtype=np.bool_)
+    labels = np.zeros(n, dtype=np.int64)
+    if flat[start] != 0:
+        return labels
+    queue = np.empty(n, dtype=np.int64)
+    queue[0] = start
+    reached[start] = True
+    head = 0
+    tail = 1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        ur = u // w
+        uc = u % w
+        for k in range(8):
+            r = ur + dr8[k]
+            c = uc + dc8[k]
+            if r < 0 or r >= h or c < 0 or c >= w:
+                continue
+            v = r * w + c
+            if flat[v] == 0 and not reached[v]:
+                reached[v] = True
+                queue[tail] = v
+                tail += 1
+    fqueue = np.empty(n, dtype=np.int64)
+    next_label = 1
+    for qi in range(tail):
+        u = queue[qi]
+        ur = u // w
+        uc = u % w
+        for k in range(4):
+            r = ur + dr4[k]
+            c = uc + dc4[k]
+            if r < 0 or r >= h or c < 0 or c >= w:
+                continue
+            v = r * w + c
+            if flat[v] != -1 or labels[v] != 0:
+                continue
+            lab = next_label
+            next_label += 1
+            labels[v] = lab
+            fqueue[0] = v
+            fh = 0
+            ft = 1
+            while fh < ft:
+                f = fqueue[fh]
+                fh += 1
+                fr = f // w
+                fc = f % w
+                for j in range(8):
+                    r2 = fr + dr8[j]
+                    c2 = fc + dc8[j]
+                    if r2 < 0 or r2 >= h or c2 < 0 or c2 >= w:
+                        continue
+                    g = r2 * w + c2
+                    if flat[g] != -1 or labels[g] != 0:
+                        continue
+                    is_frontier = False
+                    for m in range(4):
+                        r3 = r2 + dr4[m]
+                        c3 = c2 + dc4[m]
+                        if 0 <= r3 < h and 0 <= c3 < w and reached[r3 * w + c3]:
+                            is_frontier = True
+                            break
+                    if is_frontier:
+                        labels[g] = lab
+                        fqueue[ft] = g
+                        ft += 1
+    return labels
+
+
+@dataclass(frozen=True)
+class Frontier:
+    """One cluster of frontier cells.
+
+    Attributes:
+        cells: ``(K, 2) int64`` ``(row, col)`` of the cluster's cells (in the grid detection
+            ran on).
+        centroid: ``(2,) float64`` world ``(x, y)`` mean of the cell centres.
+        size: number of cells.
+    """
+
+    cells: IntArray
+    centroid: FloatArray
+    size: int
+
+
+def detect_frontiers(
+    state: NDArray[np.int8],
+    start: IntArray,
+    resolution: float,
+    origin: FloatArray,
+    min_size_cells: int = 1,
+) -> list[Frontier]:
+    """Frontier clusters reachable through known free space from cell ``start``.
+
+    Args:
+        state: ``(H, W) int8`` occupancy (−1 unknown, 0 free, 100 occupied).
+        start: ``(row, col)`` where the wavefront starts; when it is not free the nearest
+            free cell within 10 cells is used (none → no frontier).
+        resolution: metres per cell.
+        origin: world ``(x, y)`` of cell (0, 0)'s lower-left corner.
+        min_size_cells: clusters with fewer cells are dropped.
+
+    Returns:
+        Clusters in wavefront order. The grid is padded by one unknown cell first, so free
+        cells on the grid's border border unknown space (the grid only covers what scans
+        reached so far).
+    """
+    padded = np.pad(np.asarray(state, dtype=np.int8), 1, constant_values=-1)
+    h, w = padded.shape
+    r, c = int(start[0]) + 1, int(start[1]) + 1
+    seed = _nearest_free(padded, r, c, 10)
+    if seed is None:
+        return []
+    labels = _wfd_kernel(padded, seed[0] * w + seed[1], _DR8, _DC8, _DR4, _DC4).reshape(h, w)
+    return _clusters(labels, resolution, np.asarray(origin, dtype=np.float64), min_size_cells)
+
+
+def _nearest_free(state: NDArray[np.int8], r: int, c: int, k: int) -> tuple[int, int] | None:
+    h, w = state.shape
+    if 0 <= r < h and 0 <= c < w and state[r, c] == 0:
+        return r, c
+    r0, r1, c0, c1 = max(r - k, 0), min(r + k + 1, h), max(c - k, 0), min(c + k + 1, w)
+    if r0 >= r1 or c0 >= c1:
+        return None
+    rr, cc = np.nonzero(state[r0:r1, c0:c1] == 0)
+    if len(rr) == 0:
+        return None
+    i = int(np.argmin((rr + r0 - r) ** 2 + (cc + c0 - c) ** 2))
+    return int(rr[i] + r0), int(cc[i] + c0)
+
+
+def _clusters(
+    labels_padded: IntArray, resolution: float, origin: FloatArray, min_size: int
+) -> list[Frontier]:
+    labels = labels_padded[1:-1, 1:-1]
+    flat = labels.ravel()
+    n = int(labels_padded.max())
+    if n == 0:
+        return []
+    # Cells of the padding ring are frontier cells outside the grid: dropped (their
+    # in-grid neighbours' unknown cells, if any, remain).
+    order = np.argsort(flat, kind="stable")
+    sorted_labels = flat[order]
+    starts = np.searchsorted(sorted_labels, np.arange(1, n + 2))
+    out: list[Frontier] = []
+    w = labels.shape[1]
+    for lab in range(1, n + 1):
+        idx = order[starts[lab - 1] : starts[lab]]
+        if len(idx) < max(min_size, 1):
+            continue
+        cells = np.stack((idx // w, idx % w), axis=1).astype(np.int64)
+        xy = origin + (cells[:, ::-1] + 0.5) * resolution
+        out.append(Frontier(cells=cells, centroid=xy.mean(axis=0), size=len(idx)))
+    return out
+
+
+def frontier_mask_reference(state: NDArray[np.int8], start: IntArray) -> NDArray[np.bool_]:
+    """Frontier cells by whole-image operations (for checking the WFD kernel).
+
+    Free cells 8-connected to ``start`` (``scipy.ndimage.label``), then unknown cells with a
+    4-neighbour among them.
+    """
+    free = state == 0
+    lab, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=int))
+    r, c = int(start[0]), int(start[1])
+    if not free[r, c]:
+        return np.zeros(state.shape, dtype=bool)
+    reached = lab == lab[r, c]
+    cross = ndimage.generate_binary_structure(2, 1)
+    near = ndimage.binary_dilation(reached, structure=cross)
+    return near & (state == -1)
+
+
+def frontier_goals(
+    frontiers: list[Frontier],
+    distance: FloatArray,
+    traversable: NDArray[np.bool_],
+    resolution: float,
+    search_radius: float,
+) -> list[tuple[Frontier, IntArray, float]]:
+    """For each frontier the reachable cell nearest along paths within ``search_radius``.
+
+    Args:
+        frontiers: clusters from :func:`detect_frontiers` (cells in the same grid).
+        distance: ``(H, W)`` path distance from the robot in metres (``inf`` unreachable).
+        traversable: ``(H, W) bool`` costmap cells the robot may occupy.
+        resolution: metres per cell.
+        search_radius: metres around the cluster's cells.
+
+    Returns:
+        ``(frontier, goal_cell, path_distance_m)`` for the frontiers that have one.
+    """
+    if not frontiers:
+        return []
+    h, w = distance.shape
+    label = np.zeros((h, w), dtype=np.int64)
+    for i, f in enumerate(frontiers, start=1):
+        label[f.cells[:, 0], f.cells[:, 1]] = i
+    edt, (ir, ic) = ndimage.distance_transform_edt(label == 0, return_indices=True)
+    near = (edt * resolution <= search_radius) & traversable & np.isfinite(distance)
+    rr, cc = np.nonzero(near)
+    owner = label[ir[rr, cc], ic[rr, cc]]
+    d = distance[rr, cc]
+    out: list[tuple[Frontier, IntArray, float]] = []
+    if len(rr) == 0:
+        return out
+    order = np.lexsort((d, owner))
+    owner_sorted = owner[order]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = owner_sorted[1:] != owner_sorted[:-1]
+    for j in order[first]:
+        f = frontiers[int(owner[j]) - 1]
+        out.append((f, np.array([rr[j], cc[j]], dtype=np.int64), float(d[j])))
+    return out
+
+
+def frontier_cost(
+    distance: float, size_cells: int, resolution: float, potential_scale: float,
+    gain_scale: float,
+) -> float:
+    """explore_lite's ``frontierCost`` with path distance (metres) instead of straight-line."""
+    return potential_scale * distance * resolution - gain_scale * size_cells * resolution
+
+
+class FrontierExplorer(GoalExplorer):
+    """Frontier exploration (WFD detection, explore_lite goal cost, blacklisting).
+
+    Args:
+        config: frontier settings (defaults: explore_lite's).
+        planner: costmap / A* / follower settings.
+    """
+
+    def __init__(
+        self, config: FrontierConfig | None = None, planner: PlannerConfig | None = None
+    ) -> None:
+        self.frontier_config = config or FrontierConfig()
+        cfg = self.frontier_config
+        super().__init__(
+            planner or PlannerConfig(),
+            progress_timeout=cfg.progress_timeout,
+            progress_epsilon=cfg.progress_epsilon,
+            blacklist_radius=cfg.blacklist_radius,
+            same_goal_radius=cfg.same_goal_radius,
+        )
+        self.frontiers: list[Frontier] = []
+
+    @classmethod
+    def from_config(cls, config: Any = None, seed: int | None = None) -> FrontierExplorer:
+        """Build from a :class:`PulslamConfig`, :class:`ExploreConfig` or ``None``."""
+        ec = as_explore_config(config)
+        return cls(ec.frontier, ec.planner)
+
+    def choose_goals(self, ctx: PlanContext) -> list[tuple[IntArray, float]]:
+        """Frontier goal cells, cheapest first, with their path distances (metres)."""
+        cfg = self.frontier_config
+        res = ctx.costmap.resolution
+        min_cells = int(np.ceil(cfg.min_frontier_size / res - 1e-9))
+        self.frontiers = detect_frontiers(
+            ctx.state, ctx.robot_cell, res, ctx.costmap.origin, min_cells
+        )
+        goals = frontier_goals(
+            self.frontiers, ctx.field.distance, ctx.costmap.traversable, res,
+            cfg.goal_search_radius,
+        )
+        scored = [
+            (frontier_cost(d, f.size, res, cfg.potential_scale, cfg.gain_scale), i, cell, d)
+            for i, (f, cell, d) in enumerate(goals)
+        ]
+        scored.sort(key=lambda t: (t[0], t[1]))
+        return [(cell, d) for _, _, cell, d in scored]
+
+
+@register_explorer("frontier")
+def make_frontier_explorer(
+    config: Any = None, seed: int | None = None, **_: Any
+) -> FrontierExplorer:
+    """Registry factory of ``frontier``."""
+    return FrontierExplorer.from_config(config, seed)
