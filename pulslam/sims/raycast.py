@@ -1,0 +1,165 @@
+"""Pure raycasting and footprint kernels on an occupancy raster (numba).
+
+Grid convention: ``occupancy[row, col]``; cell ``(row, col)`` covers
+``x ∈ [ox + col·res, ox + (col+1)·res)``, ``y ∈ [oy + row·res, oy + (row+1)·res)``.
+Outside the raster there is nothing to hit (rays) and no room to stand (footprint).
+
+Rays are cast exactly: the returned range is where the ray enters the first occupied cell
+(Amanatides–Woo cell walking). To skip open space quickly the walk is accelerated by sphere
+tracing on a *clearance* field (see :func:`clearance_field`): from any point of a free cell the
+ray may jump ahead by that cell's clearance without crossing an occupied cell, and it walks
+cell by cell only near obstacles, so the hit is still the exact cell entry.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+OCCUPIED = np.float32(-1.0)
+"""Clearance value marking an occupied cell."""
+
+_SQRT2 = math.sqrt(2.0)
+
+
+def clearance_field(occupancy: NDArray[np.bool_]) -> NDArray[np.float32]:
+    """``(H, W) float32`` clearance in cells: a safe jump length from any point of each cell.
+
+    For a free cell whose centre lies ``D`` cells from the nearest occupied cell centre, every
+    point of the cell is at least ``D − √2`` cells from every point of every occupied cell
+    (each point is within ``√2/2`` of its cell centre). The field stores that bound (never
+    below 0, minus a small margin against float32 rounding) for free cells and
+    :data:`OCCUPIED` (−1) for occupied cells.
+    """
+    occ = np.asarray(occupancy, dtype=bool)
+    if not occ.any():
+        big = float(occ.shape[0] + occ.shape[1])
+        return np.full(occ.shape, big, dtype=np.float32)
+    dist = ndimage.distance_transform_edt(~occ)
+    safe = np.maximum(dist - _SQRT2 - 1e-3, 0.0).astype(np.float32)
+    safe[occ] = OCCUPIED
+    return safe
+
+
+@numba.njit(cache=True)
+def cast_ray(
+    safe: NDArray[np.float32],
+    gx: float,
+    gy: float,
+    dx: float,
+    dy: float,
+    max_cells: float,
+) -> float:
+    """Distance in cells from grid point ``(gx, gy)`` along unit ``(dx, dy)`` to the first
+    occupied cell; ``inf`` if none within ``max_cells`` or the ray leaves the raster.
+
+    ``gx, gy`` are grid coordinates in cells (``(x − ox)/res``). A ray starting inside an
+    occupied cell returns 0.
+    """
+    h, w = safe.shape
+    t = 0.0
+    col = math.floor(gx)
+    row = math.floor(gy)
+    step_c = 1 if dx > 0.0 else -1
+    step_r = 1 if dy > 0.0 else -1
+    inv_dx = 1.0 / dx if dx != 0.0 else math.inf
+    inv_dy = 1.0 / dy if dy != 0.0 else math.inf
+    off_c = 1.0 if dx > 0.0 else 0.0
+    off_r = 1.0 if dy > 0.0 else 0.0
+    while True:
+        if col < 0 or row < 0 or col >= w or row >= h:
+            return math.inf
+        s = safe[row, col]
+        if s < 0.0:
+            return t
+        if t > max_cells:
+            return math.inf
+        if s >= 1.0:
+            # open space: jump, then find the cell we landed in
+            t += s
+            col = math.floor(gx + t * dx)
+            row = math.floor(gy + t * dy)
+            continue
+        # near an obstacle: walk to the neighbouring cell the ray enters next
+        tx = (col + off_c - gx) * inv_dx if dx != 0.0 else math.inf
+        ty = (row + off_r - gy) * inv_dy if dy != 0.0 else math.inf
+        if tx < ty:
+            t = tx
+            col += step_c
+        else:
+            t = ty
+            row += step_r
+
+
+@numba.njit(cache=True)
+def cast_rays(
+    safe: NDArray[np.float32],
+    origin_x: float,
+    origin_y: float,
+    resolution: float,
+    x: float,
+    y: float,
+    theta: float,
+    cos_beam: NDArray[np.float64],
+    sin_beam: NDArray[np.float64],
+    range_max: float,
+    out: NDArray[np.float64],
+) -> None:
+    """Exact ranges (metres) of beams from pose ``(x, y, theta)`` into ``out`` (N,).
+
+    ``cos_beam``/``sin_beam``: ``(N,)`` cosine and sine of each beam's angle in the robot
+    frame. A beam with no occupied cell within ``range_max`` metres gets ``inf``.
+    """
+    inv_res = 1.0 / resolution
+    gx = (x - origin_x) * inv_res
+    gy = (y - origin_y) * inv_res
+    ct = math.cos(theta)
+    st = math.sin(theta)
+    max_cells = range_max * inv_res
+    for i in range(cos_beam.shape[0]):
+        dx = ct * cos_beam[i] - st * sin_beam[i]
+        dy = st * cos_beam[i] + ct * sin_beam[i]
+        t = cast_ray(safe, gx, gy, dx, dy, max_cells)
+        r = t * resolution
+        out[i] = r if r <= range_max else math.inf
+
+
+@numba.njit(cache=True)
+def footprint_blocked(
+    safe: NDArray[np.float32],
+    origin_x: float,
+    origin_y: float,
+    resolution: float,
+    x: float,
+    y: float,
+    radius: float,
+) -> bool:
+    """Whether a disc of ``radius`` metres centred at ``(x, y)`` overlaps an occupied cell
+    or leaves the raster (exact disc-versus-box test)."""
+    h, w = safe.shape
+    inv_res = 1.0 / resolution
+    gx = (x - origin_x) * inv_res
+    gy = (y - origin_y) * inv_res
+    rc = radius * inv_res
+    c0 = math.floor(gx - rc)
+    c1 = math.floor(gx + rc)
+    r0 = math.floor(gy - rc)
+    r1 = math.floor(gy + rc)
+    if c0 < 0 or r0 < 0 or c1 >= w or r1 >= h:
+        return True
+    s = safe[math.floor(gy), math.floor(gx)]
+    if s >= rc:
+        return False  # fast path: the clearance bound already rules out any contact
+    rc2 = rc * rc
+    for row in range(r0, r1 + 1):
+        ny = min(max(gy, row), row + 1.0) - gy
+        for col in range(c0, c1 + 1):
+            if safe[row, col] < 0.0:
+                nx = min(max(gx, col), col + 1.0) - gx
+                if nx * nx + ny * ny < rc2:
+                    return True
+    return False

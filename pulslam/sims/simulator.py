@@ -1,0 +1,133 @@
+"""The :class:`Simulator`: a robot with a lidar driving in a :class:`~pulslam.sims.World`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pulslam.errors import InvalidArgumentError
+from pulslam.sims.config import LidarConfig, RobotConfig, SimConfig
+from pulslam.sims.lidar import Lidar
+from pulslam.sims.robot import DiffDriveRobot
+from pulslam.sims.world import World
+from pulslam.types import Odometry, Pose, Scan, wrap_angle
+
+
+@dataclass(frozen=True)
+class SimStep:
+    """What one simulator step produced.
+
+    Attributes:
+        scan: the lidar scan taken at the end of the step (robot frame).
+        odometry: the noisy wheel-odometry motion during the step (robot frame at its start),
+            with the motion model's first-order covariance.
+        collided: whether the robot touched an obstacle and stopped during the step.
+        true_pose: ``(3,) float64`` ground-truth pose ``(x, y, θ)`` at the end, world frame.
+        time: simulated time at the end of the step, s.
+    """
+
+    scan: Scan
+    odometry: Odometry
+    collided: bool
+    true_pose: Pose
+    time: float
+
+
+class Simulator:
+    """A TurtleBot3-Burger-like robot with an LDS-01-like lidar in a world.
+
+    Args:
+        world: the world to drive in.
+        config: simulator settings (defaults: :class:`~pulslam.sims.config.SimConfig`).
+        seed: seed of the random generator (noise, faults); ``reset(seed=…)`` reseeds.
+        robot, lidar: optional sections replacing ``config.robot`` / ``config.lidar``.
+
+    Every step advances simulated time by ``config.dt``; the same seed and the same commands
+    give bit-identical scans, odometry and poses.
+    """
+
+    def __init__(self, world: World, config: SimConfig | None = None, seed: int | None = None,
+                 *, robot: RobotConfig | None = None, lidar: LidarConfig | None = None) -> None:
+        cfg = config or SimConfig()
+        if robot is not None or lidar is not None:
+            cfg = cfg.model_copy(update={"robot": robot or cfg.robot,
+                                         "lidar": lidar or cfg.lidar})
+        self.config = cfg
+        self.world = world
+        self.dt = float(cfg.dt)
+        self.robot = DiffDriveRobot.from_config(cfg.robot)
+        self.lidar = Lidar.from_config(cfg.lidar)
+        self._safe = world.clearance
+        self._origin = np.asarray(world.origin, dtype=np.float64)
+        self._res = float(world.resolution)
+        self._rng = np.random.default_rng(seed)
+        self._pose = np.array(world.start_poses[0], dtype=np.float64)
+        self._steps = 0
+        self._zero_cov = np.eye(3) * cfg.robot.odometry.min_variance
+
+    @property
+    def pose(self) -> Pose:
+        """``(3,) float64`` current true pose ``(x, y, θ)``, world frame (a copy)."""
+        return self._pose.copy()
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last reset, s."""
+        return self._steps * self.dt
+
+    def _check_pose(self, pose: Pose | None, what: str) -> np.ndarray:
+        p = np.asarray(pose, dtype=np.float64).reshape(-1)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise InvalidArgumentError(f"{what} {np.asarray(pose).tolist()!r} must be three "
+                                       "finite numbers (x, y, theta)")
+        if not self.world.is_free_pose(p[0], p[1], self.robot.radius):
+            raise InvalidArgumentError(
+                f"{what} ({p[0]:g}, {p[1]:g}, {p[2]:g}) puts the robot (radius "
+                f"{self.robot.radius} m) inside an obstacle or off the map of world "
+                f"{self.world.name!r}; choose a pose in free space"
+            )
+        return np.array([p[0], p[1], wrap_angle(p[2])], dtype=np.float64)
+
+    def reset(self, pose: Pose | None = None, seed: int | None = None) -> SimStep:
+        """Place the robot at ``pose`` (default: the world's first start pose).
+
+        Returns the scan at the start with zero odometry. ``seed`` reseeds the generator.
+        """
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        start = self.world.start_poses[0] if pose is None else pose
+        self._pose = self._check_pose(start, "start pose")
+        self._steps = 0
+        self.robot.reset()
+        self.lidar.reset()
+        odom = Odometry(np.zeros(3), self._zero_cov.copy(), 0.0)
+        return self._observe(odom, False)
+
+    def kidnap(self, pose: Pose) -> None:
+        """Teleport the robot to ``pose`` (a fault: odometry does not see the jump)."""
+        self._pose = self._check_pose(pose, "kidnap pose")
+
+    def step(self, v: float, omega: float) -> SimStep:
+        """Drive ``dt`` s with linear speed ``v`` (m/s) and turn rate ``omega`` (rad/s).
+
+        Commands beyond the robot's limits are clipped. Raises
+        :class:`~pulslam.errors.InvalidArgumentError` for NaN or infinite commands.
+        """
+        v = float(v)
+        omega = float(omega)
+        if not (math.isfinite(v) and math.isfinite(omega)):
+            raise InvalidArgumentError(f"velocity command (v={v!r}, omega={omega!r}) must be "
+                                       "finite numbers (m/s, rad/s)")
+        pose, collided, delta, cov = self.robot.step(self._safe, self._origin, self._res,
+                                                     self._pose, v, omega, self.dt, self._rng)
+        self._pose = pose
+        self._steps += 1
+        return self._observe(Odometry(delta, cov, self._steps * self.dt), collided)
+
+    def _observe(self, odom: Odometry, collided: bool) -> SimStep:
+        t = self._steps * self.dt
+        ranges = self.lidar.scan(self._safe, self._origin, self._res, self._pose, self._rng)
+        scan = Scan(ranges, self.lidar.angles, t, self.lidar.range_min, self.lidar.range_max)
+        return SimStep(scan, odom, collided, self._pose.copy(), t)
