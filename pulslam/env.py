@@ -1,0 +1,404 @@
+"""The PUL-SLAM exploration task as a gymnasium environment (``pulslam/Explore-v0``).
+
+Importing this module registers ``pulslam/Explore-v0`` with a ``TimeLimit`` of 5,000 steps
+(Table 1); ``gymnasium.make("pulslam.env:pulslam/Explore-v0")`` imports it for you.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from pulslam.config import PulslamConfig, load_config
+from pulslam.errors import InvalidArgumentError
+from pulslam.observation import check_n_beams, check_sampling, sample_beams
+from pulslam.reward import check_reward_kind, reward_from_config
+from pulslam.run import ExplorationRun, StepReport
+from pulslam.slam.base import SlamBackend
+from pulslam.stagnation import LSD
+from pulslam.types import FloatArray, Pose
+
+ENV_ID = "pulslam/Explore-v0"
+"""Gymnasium id under which :class:`ExplorationEnv` is registered."""
+
+COLLISION = "collision"
+"""Termination reason of a collision (the −100 branch of eq. 1)."""
+SUCCESS = "success"
+"""Termination reason when ``success_coverage`` is reached (no penalty)."""
+
+ACTION_NAMES = ("forward", "left", "right")
+"""Meaning of the discrete actions 0, 1, 2."""
+
+
+class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
+    """PUL-SLAM active exploration: drive a lidar robot so its SLAM map grows, efficiently.
+
+    ## Description
+
+    A TurtleBot3-Burger-like robot with a 360° lidar explores a 2D world. Every step the
+    simulator moves it, a SLAM backend (``gtsam`` pose graph by default) estimates its pose and
+    extends an occupancy grid, and the agent is rewarded for new map area, weighted by the
+    pose uncertainty and penalised for distance that adds no area (the paper's PUR reward).
+    Lightweight Stagnation Detection (LSD) ends episodes in which the robot stopped making
+    progress.
+
+    ## Action Space
+
+    ``Discrete(3)``:
+
+    | action | meaning | v (m/s) | ω (rad/s) |
+    |---|---|---|---|
+    | 0 | forward | 0.2 | 0 |
+    | 1 | turn left | 0.2 | +0.4 |
+    | 2 | turn right | 0.2 | −0.4 |
+
+    (``env.forward_speed`` / ``env.turn_rate`` in the config.)
+
+    ## Observation Space
+
+    ``Dict({"lidar": Box(0, 1, (N,), float32), "coverage": Box(0, 1, (1,), float32)})``:
+
+    - ``lidar``: ``ŝ_t``, ``N`` (24) of the 360 ranges divided by the lidar's maximum range,
+      ``inf`` (no return) → 1; sampled uniformly (every 15th beam from beam 0, the paper) or,
+      with ``beam_sampling="min"``, the minimum over each 15° sector
+      (:func:`pulslam.observation.sample_beams`).
+    - ``coverage``: ``c_t``, the SLAM map's known area over the world's free area, clipped to 1.
+
+    ## Rewards
+
+    ``reward="pur"`` (eq. 1–2)::
+
+        R_t = 1 + tanh(η / f(Σ)) + P_t   if Δc_t > 0
+              0.001 + P_t                else if not done
+              −100                       otherwise
+        P_t = −0.1 · d_t  if Δc_t / d_t < 0.001 and d_t > 0.001, else 0
+
+    with ``Δc_t`` the new map area (m²), ``d_t`` the distance moved according to the SLAM
+    estimate (m), ``f(Σ)`` the D-optimality of the pose covariance and ``η = 1``. A terminating
+    step (collision or LSD) gets −100. ``reward="dasl"`` is the DA-SLAM baseline: the same
+    without ``P_t``. Every term is in ``info`` (see :mod:`pulslam.reward`).
+
+    ## Starting State
+
+    The robot starts at one of the world's start poses (the simulator's choice, seeded by
+    ``reset(seed=)``) or at ``start``; the SLAM map holds the first scan.
+
+    ## Episode End
+
+    Terminated (the −100 branch of eq. 1) when
+
+    1. the robot collides (``info["termination_reason"] == "collision"``),
+    2. LSD detects stagnation (``lsd=True``): ``"lidar_static"`` (eq. 6–10: ``Ω`` consecutive
+       scans with cosine similarity > ``α``) or ``"map_stagnation"`` (eq. 11–12: the map grew
+       slower than ``ε = β·A_env/T_max`` for ``T`` seconds while commanded to move);
+
+    terminated without penalty when ``success_coverage`` is set and ``c_t`` reaches it
+    (``"success"``; off by default, as in the paper). Truncated only by the ``TimeLimit``
+    wrapper of the registered id (5,000 steps, Table 1).
+
+    ## Info
+
+    ``reward`` terms (``reward_base``, ``reward_uncertainty``, ``path_penalty``,
+    ``efficiency``, ``reward_branch``), ``termination_reason`` (``None`` while running),
+    ``coverage`` (c_t), ``delta_area`` (Δc_t, m²), ``distance`` (d_t, m), ``d_opt`` (f(Σ)),
+    ``collided``, ``true_pose``, ``estimated_pose``, ``covariance``, ``time`` (s), ``step``,
+    ``lsd_similarity``, ``lsd_counter``, ``lsd_stagnant_time``, ``action_name``.
+
+    ## Arguments
+
+    - ``world``: a built-in world name (``env1`` … ``env4``), a world file path or a
+      :class:`~pulslam.sims.World`. Default ``"env1"`` (the paper's training world).
+    - ``backend``: SLAM backend name (``gtsam``, ``odometry``, ``oracle``) or a backend object.
+    - ``reward``: ``"pur"`` (default) or ``"dasl"``; ``None`` = ``config.reward.kind``.
+    - ``lsd``: enable LSD termination; ``None`` = ``config.lsd.enabled`` (True).
+    - ``n_beams`` (24), ``beam_sampling`` (``"uniform"`` | ``"min"``): the observation;
+      ``None`` = the config's value.
+    - ``dt``: simulated seconds per step (default the simulator's 0.2 s).
+    - ``seed``: seed of the first ``reset()`` without a seed.
+    - ``config``: a :class:`~pulslam.config.PulslamConfig` (every parameter, incl. the
+      simulator's noise settings, LSD's ``α``, ``Ω``, ``T``, ``β`` and the reward constants).
+    - ``overrides``: ``"section.key=value"`` strings applied on top of ``config``.
+    - ``start``: fixed start pose ``(x, y, θ)``.
+    - ``success_coverage``: ``c_t`` that ends an episode successfully (default off).
+    - ``render_mode``: ``None`` or ``"rgb_array"`` (SLAM map, true path in green, estimated
+      path in blue, current scan in red).
+
+    ## Version History
+
+    - v0: first version (the paper's setup: 24 uniform beams, 3 actions, PUR + LSD).
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 5}  # noqa: RUF012
+
+    def __init__(
+        self,
+        world: Any = "env1",
+        backend: str | SlamBackend = "gtsam",
+        reward: str | None = None,
+        lsd: bool | None = None,
+        n_beams: int | None = None,
+        beam_sampling: str | None = None,
+        dt: float | None = None,
+        seed: int | None = None,
+        config: PulslamConfig | None = None,
+        overrides: list[str] | tuple[str, ...] = (),
+        start: Pose | None = None,
+        success_coverage: float | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        cfg = PulslamConfig() if config is None else config
+        if overrides:
+            cfg = load_config(overrides=list(overrides), base=cfg.model_dump())
+        if dt is not None:
+            if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
+                raise InvalidArgumentError(f"dt must be a number of seconds > 0, got {dt!r}")
+            cfg = cfg.model_copy(
+                update={"sim": cfg.sim.model_copy(update={"dt": float(dt)})}, deep=True
+            )
+        self.config = cfg
+        self.reward_kind = check_reward_kind(cfg.reward.kind if reward is None else reward)
+        self.lsd_enabled = bool(cfg.lsd.enabled if lsd is None else lsd)
+        self.n_beams = check_n_beams(cfg.env.n_beams if n_beams is None else n_beams,
+                                     cfg.sim.lidar.n_beams)
+        self.beam_sampling = check_sampling(
+            cfg.env.beam_sampling if beam_sampling is None else beam_sampling
+        )
+        cov = cfg.env.success_coverage if success_coverage is None else success_coverage
+        if cov is not None and not (isinstance(cov, int | float) and 0 < cov <= 1):
+            raise InvalidArgumentError(
+                f"success_coverage must be in (0, 1] or None, got {success_coverage!r}"
+            )
+        self.success_coverage = None if cov is None else float(cov)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InvalidArgumentError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        v, w = cfg.env.forward_speed, cfg.env.turn_rate
+        self._commands = ((v, 0.0), (v, w), (v, -w))
+
+        self.run = ExplorationRun(world, backend, cfg, seed=seed, start=start)
+        self.world = self.run.world
+        self.dt = self.run.dt
+        self._seed = seed
+        self._first_reset = True
+        self.lsd = LSD.from_config(cfg.lsd, self.world)
+        self._lsd_full_scan = cfg.lsd.scan == "full"
+
+        self.action_space = spaces.Discrete(3)
+        self.observation_space = spaces.Dict(
+            {
+                "lidar": spaces.Box(0.0, 1.0, shape=(self.n_beams,), dtype=np.float32),
+                "coverage": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
+            }
+        )
+        self._lidar: FloatArray = np.ones(self.n_beams)
+        self._reason: str | None = None
+
+    # ---------------------------------------------------------------------------- helpers
+    def _lidar_vector(self, report: StepReport) -> FloatArray:
+        scan = report.scan
+        return sample_beams(scan.ranges, self.n_beams, self.beam_sampling, scan.range_max)
+
+    def _lsd_vector(self, report: StepReport, lidar: FloatArray) -> FloatArray:
+        if not self._lsd_full_scan:
+            return lidar
+        scan = report.scan
+        return sample_beams(scan.ranges, scan.ranges.shape[0], "uniform", scan.range_max)
+
+    def _observation(self, lidar: FloatArray, coverage: float) -> dict[str, np.ndarray]:
+        return {
+            "lidar": lidar.astype(np.float32),
+            "coverage": np.array([coverage], dtype=np.float32),
+        }
+
+    def _info(self, report: StepReport) -> dict[str, Any]:
+        est = report.estimate
+        return {
+            "termination_reason": self._reason,
+            "coverage": report.coverage,
+            "delta_area": report.delta_area,
+            "distance": report.distance,
+            "d_opt": report.d_opt,
+            "collided": report.collided,
+            "true_pose": report.true_pose.copy(),
+            "estimated_pose": np.asarray(est.pose, dtype=np.float64).copy(),
+            "covariance": np.asarray(est.covariance, dtype=np.float64).copy(),
+            "time": report.time,
+            "step": report.step,
+            "lsd_similarity": self.lsd.lidar.similarity,
+            "lsd_counter": self.lsd.lidar.counter,
+            "lsd_stagnant_time": self.lsd.map.stagnant_time,
+        }
+
+    # ---------------------------------------------------------------------------- gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start an episode; ``options={"start": (x, y, θ)}`` fixes the start pose."""
+        super().reset(seed=seed)
+        if seed is None and self._first_reset:
+            seed = self._seed
+        self._first_reset = False
+        start = None if options is None else options.get("start")
+        report = self.run.reset(seed=seed, start=start)
+        self.lsd.reset()
+        self._reason = None
+        lidar = self._lidar_vector(report)
+        if self.lsd_enabled:  # the first frame primes the lidar detector (I = 0)
+            self.lsd.lidar.update(self._lsd_vector(report, lidar))
+        self._lidar = lidar
+        info = self._info(report)
+        return self._observation(lidar, report.coverage), info
+
+    def step(
+        self, action: Any
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """Apply one action for ``dt`` seconds; see the class docstring."""
+        try:
+            ok = self.action_space.contains(action)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise InvalidArgumentError(
+                f"action must be 0 (forward), 1 (left) or 2 (right), got {action!r}"
+            )
+        a = int(action)
+        v, w = self._commands[a]
+        report = self.run.step(v, w)
+        lidar = self._lidar_vector(report)
+        reason: str | None = None
+        if self.lsd_enabled:
+            reason = self.lsd.update(self._lsd_vector(report, lidar), report.delta_area,
+                                     self.dt, v)
+        if report.collided:
+            reason = COLLISION
+        failed = reason is not None
+        if (not failed and self.success_coverage is not None
+                and report.coverage >= self.success_coverage):
+            reason = SUCCESS
+        self._reason = reason
+        terms = reward_from_config(self.reward_kind, report.delta_area, report.distance,
+                                   report.d_opt, failed, self.config.reward)
+        self._lidar = lidar
+        info = self._info(report)
+        info.update(
+            reward_base=terms.base,
+            reward_uncertainty=terms.uncertainty,
+            path_penalty=terms.path_penalty,
+            efficiency=terms.efficiency,
+            reward_branch=terms.branch,
+            action_name=ACTION_NAMES[a],
+        )
+        obs = self._observation(lidar, report.coverage)
+        return obs, float(terms.total), reason is not None, False, info
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        """``(H, W, 3) uint8`` image of the SLAM map, paths and scan (``rgb_array`` mode)."""
+        if self.render_mode != "rgb_array":
+            return None
+        return render_run(self.run)
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+# ------------------------------------------------------------------------------ rendering
+_UNKNOWN_RGB = np.array([128, 128, 128], dtype=np.uint8)
+_FREE_RGB = np.array([255, 255, 255], dtype=np.uint8)
+_OCC_RGB = np.array([0, 0, 0], dtype=np.uint8)
+_TRUE_RGB = np.array([0, 170, 0], dtype=np.uint8)
+_EST_RGB = np.array([30, 90, 255], dtype=np.uint8)
+_SCAN_RGB = np.array([230, 30, 30], dtype=np.uint8)
+
+
+def _plot_points(img: np.ndarray, px: np.ndarray, colour: np.ndarray, radius: int = 0) -> None:
+    h, w = img.shape[:2]
+    for dr in range(-radius, radius + 1):
+        for dc in range(-radius, radius + 1):
+            r = px[:, 0] + dr
+            c = px[:, 1] + dc
+            ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+            img[r[ok], c[ok]] = colour
+
+
+def _polyline(xy: np.ndarray, step: float) -> np.ndarray:
+    """Points every ``step`` metres along the polyline ``xy (K, 2)``."""
+    if xy.shape[0] < 2:
+        return xy
+    seg = np.diff(xy, axis=0)
+    n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / step).astype(np.int64))
+    t = np.concatenate([np.arange(k) / k for k in n])
+    idx = np.repeat(np.arange(seg.shape[0]), n)
+    pts = xy[idx] + seg[idx] * t[:, None]
+    return np.vstack([pts, xy[-1:]])
+
+
+def render_run(run: ExplorationRun, min_size: int = 400) -> np.ndarray:
+    """``(H, W, 3) uint8``: the SLAM map (unknown grey, free white, occupied black), the true
+    path (green), the estimated path (blue) and the current scan at the estimate (red).
+
+    The image spans the world's raster, upscaled by an integer so its long side is at least
+    ``min_size`` pixels; the top row is the highest ``y``.
+    """
+    world = run.world
+    grid = run.grid
+    res = grid.resolution
+    x0, x1, y0, y1 = world.extent
+    cols = max(1, math.ceil((x1 - x0) / res))
+    rows = max(1, math.ceil((y1 - y0) / res))
+    scale = max(1, math.ceil(min_size / max(rows, cols)))
+    # sample the SLAM grid at the centres of an image raster aligned with the world
+    xs = x0 + (np.arange(cols * scale) + 0.5) * res / scale
+    ys = y0 + (np.arange(rows * scale) + 0.5) * res / scale
+    gc = np.floor((xs - grid.origin[0]) / res).astype(np.int64)
+    gr = np.floor((ys - grid.origin[1]) / res).astype(np.int64)
+    state = grid.state()
+    h, w = state.shape
+    img = np.empty((rows * scale, cols * scale, 3), dtype=np.uint8)
+    img[:] = _UNKNOWN_RGB
+    rin = (gr >= 0) & (gr < h)
+    cin = (gc >= 0) & (gc < w)
+    sub = state[np.ix_(gr[rin], gc[cin])]
+    block = img[np.ix_(np.nonzero(rin)[0], np.nonzero(cin)[0])]
+    block[sub == 0] = _FREE_RGB
+    block[sub == 100] = _OCC_RGB
+    img[np.ix_(np.nonzero(rin)[0], np.nonzero(cin)[0])] = block
+
+    pix = res / scale
+
+    def to_px(xy: np.ndarray) -> np.ndarray:
+        c = np.floor((xy[:, 0] - x0) / pix).astype(np.int64)
+        r = np.floor((xy[:, 1] - y0) / pix).astype(np.int64)
+        return np.stack((r, c), axis=-1)
+
+    _plot_points(img, to_px(_polyline(run.true_path[:, :2], pix)), _TRUE_RGB, 1)
+    _plot_points(img, to_px(_polyline(run.estimated_path[:, :2], pix)), _EST_RGB, 0)
+    report = run.last
+    pose = np.asarray(report.estimate.pose, dtype=np.float64)
+    pts = report.scan.points()
+    if pts.size:
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        world_pts = np.column_stack(
+            (pose[0] + c * pts[:, 0] - s * pts[:, 1], pose[1] + s * pts[:, 0] + c * pts[:, 1])
+        )
+        _plot_points(img, to_px(world_pts), _SCAN_RGB, max(1, scale // 3))
+    return np.ascontiguousarray(img[::-1])
+
+
+def register() -> None:
+    """Register :data:`ENV_ID` (idempotent) with a 5,000-step ``TimeLimit`` (Table 1)."""
+    if ENV_ID not in gym.registry:
+        gym.register(
+            id=ENV_ID,
+            entry_point="pulslam.env:ExplorationEnv",
+            max_episode_steps=PulslamConfig().env.max_episode_steps,
+        )
+
+
+register()
