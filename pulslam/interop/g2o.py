@@ -531,6 +531,8 @@ def optimize_graph(
     robust_k: float | None = None,
     max_iterations: int = 100,
     relative_tolerance: float = 1e-10,
+    relinearize_threshold: float = 0.01,
+    relinearize_skip: int = 10,
 ) -> OptimizationResult:
     """Optimise ``graph`` with GTSAM from its vertex poses.
 
@@ -544,6 +546,11 @@ def optimize_graph(
         robust_k: kernel width on whitened residuals (default :data:`DEFAULT_ROBUST_K`).
         max_iterations: LM iterations, or extra iSAM2 relinearisation updates.
         relative_tolerance: stop when the cost falls by less than this fraction.
+        relinearize_threshold: iSAM2 relinearises a variable whose update exceeds this
+            (GTSAM's default is 0.1; 0.01 reaches LM's χ² to ~1e-7 relative on the
+            Manhattan benchmark).
+        relinearize_skip: iSAM2 checks for relinearisation every this many updates during
+            the incremental pass (GTSAM's default 10); the final passes force it.
 
     Raises:
         InvalidArgumentError: unknown ``method`` or ``robust``.
@@ -582,7 +589,8 @@ def optimize_graph(
             iterations = int(optimizer.iterations())
         else:
             result, iterations = _run_isam2(graph, factors, priors, max_iterations,
-                                            relative_tolerance)
+                                            relative_tolerance, relinearize_threshold,
+                                            relinearize_skip)
     except RuntimeError as err:
         raise SlamError(f"GTSAM {method} failed: {err}") from None
     elapsed = time.perf_counter() - start
@@ -609,6 +617,8 @@ def _run_isam2(
     priors: list[Any],
     max_updates: int,
     relative_tolerance: float,
+    relinearize_threshold: float,
+    relinearize_skip: int,
 ) -> tuple[Any, int]:
     """Incremental iSAM2 over the vertices in id order; returns (values, updates)."""
     import gtsam
@@ -616,8 +626,8 @@ def _run_isam2(
     from pulslam.types import between, compose
 
     params = gtsam.ISAM2Params()
-    params.setRelinearizeThreshold(1e-3)
-    params.relinearizeSkip = 1
+    params.setRelinearizeThreshold(relinearize_threshold)
+    params.relinearizeSkip = relinearize_skip
     isam = gtsam.ISAM2(params)
     index = {int(v): k for k, v in enumerate(graph.ids)}
     # Each edge is added with the later (in id order) of its two vertices.
@@ -667,7 +677,7 @@ def _run_isam2(
     result = isam.calculateEstimate()
     cost = float(isam.getFactorsUnsafe().error(result))
     for _ in range(max_updates):
-        isam.update()
+        isam.update(force_relinearize=True)
         updates += 1
         result = isam.calculateEstimate()
         new_cost = float(isam.getFactorsUnsafe().error(result))
