@@ -24,8 +24,9 @@ def small_grid(**kwargs: object) -> OccupancyGrid:
 
 
 def beams(ranges: list[float], angles: list[float], range_max: float = 3.5) -> Scan:
-    return Scan(np.array(ranges, float), np.array(angles, float), range_min=0.01,
-                range_max=range_max)
+    return Scan(
+        np.array(ranges, float), np.array(angles, float), range_min=0.01, range_max=range_max
+    )
 
 
 def cells(mask: np.ndarray) -> set[tuple[int, int]]:
@@ -71,8 +72,9 @@ def test_no_return_clears_free_space_up_to_range_max_only() -> None:
     g = small_grid()
     # inf along +y with range_max 0.3 m: free up to y = 0.35 → rows 0..3, nothing occupied.
     # A finite reading beyond range_max (0.9 m, like Intel's 81.83 m "no return") does the same.
-    g.integrate(beams([math.inf, 0.9], [math.pi / 2, 0.0], range_max=0.3),
-                np.array([0.05, 0.05, 0.0]))
+    g.integrate(
+        beams([math.inf, 0.9], [math.pi / 2, 0.0], range_max=0.3), np.array([0.05, 0.05, 0.0])
+    )
     assert cells(g.free_mask()) == {(r, 0) for r in range(4)} | {(0, c) for c in range(4)}
     assert not g.occupied_mask().any()
     assert g.known_cells == 7
@@ -88,8 +90,12 @@ def test_grid_max_range_caps_returns_and_free_space() -> None:
 
 def test_nan_and_too_short_readings_are_ignored() -> None:
     g = small_grid()
-    scan = Scan(np.array([np.nan, 0.05, 0.5]), np.array([0.0, 0.0, math.pi / 2]),
-                range_min=0.12, range_max=3.5)
+    scan = Scan(
+        np.array([np.nan, 0.05, 0.5]),
+        np.array([0.0, 0.0, math.pi / 2]),
+        range_min=0.12,
+        range_max=3.5,
+    )
     g.integrate(scan, np.array([0.05, 0.05, 0.0]))
     assert cells(g.free_mask()) == {(r, 0) for r in range(5)}
     assert cells(g.occupied_mask()) == {(5, 0)}
@@ -100,8 +106,9 @@ def test_hits_win_and_each_cell_is_updated_once_per_scan() -> None:
     # Beam 2's ray passes through beam 1's hit cell (0, 5): it must stay at exactly l_occ,
     # and the cells both rays cross get one l_free, not two.
     g.integrate(beams([0.5, 0.8], [0.0, 0.0]), np.array([0.05, 0.05, 0.0]))
-    np.testing.assert_allclose(g.log_odds[0, :9], [L_FREE] * 5 + [L_OCC] + [L_FREE] * 2 + [L_OCC],
-                               rtol=1e-6)
+    np.testing.assert_allclose(
+        g.log_odds[0, :9], [L_FREE] * 5 + [L_OCC] + [L_FREE] * 2 + [L_OCC], rtol=1e-6
+    )
     assert g.known_cells == 9
 
 
@@ -203,8 +210,9 @@ def test_clear_then_reintegrate_reproduces_the_map() -> None:
 
 def test_world_cell_conversion() -> None:
     g = OccupancyGrid(0.5, (-1.0, 2.0), (4, 6))
-    np.testing.assert_array_equal(g.world_to_cell([[-1.0, 2.0], [0.74, 3.9], [-1.01, 1.99]]),
-                                  [[0, 0], [3, 3], [-1, -1]])
+    np.testing.assert_array_equal(
+        g.world_to_cell([[-1.0, 2.0], [0.74, 3.9], [-1.01, 1.99]]), [[0, 0], [3, 3], [-1, -1]]
+    )
     np.testing.assert_allclose(g.cell_to_world([[0, 0], [3, 5]]), [[-0.75, 2.25], [1.75, 3.75]])
     assert g.extent == (-1.0, 2.0, 2.0, 4.0)
     np.testing.assert_array_equal(g.contains([[0.0, 3.0], [2.0, 3.0]]), [True, False])
