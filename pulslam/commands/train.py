@@ -1,0 +1,129 @@
+"""``pulslam train`` (PPO of one ablation variant) and ``pulslam plot-training`` (its curves)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from pulslam.errors import InvalidArgumentError
+
+
+def train_command(
+    out: Annotated[Path, typer.Option("--out", help="run folder")],
+    variant: Annotated[
+        str | None,
+        typer.Option(help="baseline | lsd | full (required unless --resume)"),
+    ] = None,
+    world: Annotated[str | None, typer.Option(help="training world [default: env1]")] = None,
+    timesteps: Annotated[
+        int | None,
+        typer.Option(help="total env steps [default: train.total_timesteps = 350000]"),
+    ] = None,
+    seed: Annotated[int | None, typer.Option(help="seed [default: 0]")] = None,
+    n_envs: Annotated[
+        int | None, typer.Option("--n-envs", help="parallel envs [default: CPU cores]")
+    ] = None,
+    backend: Annotated[str | None, typer.Option(help="SLAM backend [default: gtsam]")] = None,
+    config: Annotated[Path | None, typer.Option(help="YAML config file")] = None,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="config override key=value")
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="continue the newest checkpoint in --out")
+    ] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="replace a run already in --out")
+    ] = False,
+    progress: Annotated[
+        bool, typer.Option("--progress/--no-progress", help="show a progress bar")
+    ] = True,
+) -> None:
+    """Train the PUL-SLAM agent (or an ablation) with PPO; Ctrl-C saves a checkpoint."""
+    from pulslam.train import train
+
+    if resume and force:
+        raise InvalidArgumentError("--resume and --force exclude each other")
+    result = train(
+        out,
+        variant,
+        world=world,
+        backend=backend,
+        timesteps=timesteps,
+        seed=seed,
+        n_envs=n_envs,
+        config_path=config,
+        overrides=tuple(set_ or ()),
+        resume=resume,
+        force=force,
+        progress_bar=progress,
+    )
+    table = Table(title=f"pulslam train → {result.run_dir}")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    table.add_row("timesteps", f"{result.timesteps}")
+    if result.start_timestep:
+        table.add_row("resumed from", f"{result.start_timestep}")
+    table.add_row("episodes", f"{result.episodes}")
+    table.add_row("wall time (s)", f"{result.elapsed:.1f}")
+    table.add_row("env steps / s", f"{result.steps_per_second:.1f}")
+    table.add_row("model", str(result.model_path))
+    console = Console(stderr=result.interrupted)
+    console.print(table)
+    _plot_run(result.run_dir)
+    if result.interrupted:
+        console.print(
+            f"interrupted: checkpoint at timestep {result.timesteps} saved; continue with "
+            f"pulslam train --out {result.run_dir} --resume"
+        )
+        raise typer.Exit(130)
+
+
+def _plot_run(run_dir: Path) -> None:
+    """Write ``run_dir/training.png`` (this run's curves) if it has finished episodes."""
+    from pulslam.plots.training import Curve, plot_training
+    from pulslam.training.checkpoints import EPISODES_FILE
+    from pulslam.training.episodes import read_episodes
+
+    rows = read_episodes(run_dir / EPISODES_FILE, strict=False)
+    if rows:
+        curve = Curve(label=rows[0].variant, variant=rows[0].variant, rows=rows)
+        plot_training([curve], run_dir / "training.png", window=min(50, max(1, len(rows) // 10)))
+
+
+def plot_training_command(
+    runs: Annotated[
+        list[Path], typer.Argument(help="run folders (or episodes.csv files)", show_default=False)
+    ],
+    out: Annotated[Path, typer.Option("--out", help="PNG to write")],
+    window: Annotated[int, typer.Option(help="moving-average window, episodes")] = 50,
+    force: Annotated[bool, typer.Option("--force", help="overwrite --out")] = False,
+) -> None:
+    """Plot reward, time, coverage and distance against episodes, one curve per run."""
+    from pulslam.errors import ResultsError
+    from pulslam.plots.training import Curve, plot_training
+    from pulslam.training.checkpoints import EPISODES_FILE
+    from pulslam.training.episodes import read_episodes
+
+    if out.exists() and not force:
+        raise ResultsError(f"--out {out}: exists; pass --force to overwrite")
+    curves: list[Curve] = []
+    for run in runs:
+        csv_path = run / EPISODES_FILE if run.is_dir() else run
+        rows = read_episodes(csv_path, strict=False)
+        if not rows:
+            raise InvalidArgumentError(f"{csv_path}: no finished episodes to plot")
+        variant = rows[0].variant
+        curves.append(Curve(label=f"{variant} (seed {rows[0].seed})", variant=variant,
+                            rows=rows))
+    plot_training(curves, out, window=window)
+    Console().print(f"wrote {out}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``pulslam train`` and ``pulslam plot-training`` to ``app``."""
+    app.command("train")(train_command)
+    app.command("plot-training")(plot_training_command)

@@ -1,0 +1,419 @@
+"""PPO training of the PUL-SLAM agent and its ablations (stable-baselines3).
+
+:func:`train` runs one variant (``baseline``, ``lsd`` or ``full``, see
+:mod:`pulslam.training.variants`) on one world with the paper's network
+(:mod:`pulslam.policy_net`) and Table 1 hyperparameters, in ``n_envs`` parallel environments,
+and writes a run folder (layout in :mod:`pulslam.training.checkpoints`): TensorBoard logs, one
+CSV row per episode, atomic checkpoints every ``train.checkpoint_every`` steps and on Ctrl-C,
+and the final model. ``resume=True`` continues the newest checkpoint of the folder with the same
+settings, timestep count and schedule.
+
+Loading a model file unpickles Python objects (SB3's format): only load files you trust.
+:func:`pulslam.explore.policy.load_policy` reads only the weights of the shipped policies.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from pulslam.atomic import write_json, write_text
+from pulslam.commands._common import prepare_out_dir
+from pulslam.config import PulslamConfig
+from pulslam.errors import CheckpointError, InvalidArgumentError
+from pulslam.training.callbacks import CheckpointCallback, EpisodeCsvCallback, StopFlag
+from pulslam.training.checkpoints import (
+    CHECKPOINT_DIR,
+    CONFIG_FILE,
+    EPISODES_FILE,
+    FINAL_META,
+    FINAL_MODEL,
+    RESUME_FIXED,
+    RUN_FILE,
+    TB_DIR,
+    config_differences,
+    git_revision,
+    latest_checkpoint,
+    now_utc,
+    package_versions,
+    read_json,
+    save_final,
+)
+from pulslam.training.envs import EnvFactory, EnvSpec, make_vec_env
+from pulslam.training.episodes import EpisodeWriter
+from pulslam.training.variants import check_variant, variant_config
+
+TB_RUN_NAME = "PPO"
+"""TensorBoard sub-folder prefix (``tb/PPO_1``); a resumed run keeps writing to the same one."""
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """The resolved settings of one run (what ``run.json`` records, besides provenance)."""
+
+    variant: str
+    world: str
+    backend: str
+    seed: int
+    n_envs: int
+    config: PulslamConfig
+
+    def as_json(self) -> dict[str, Any]:
+        """JSON form: the fields, config as a nested dict."""
+        return {
+            "variant": self.variant,
+            "world": self.world,
+            "backend": self.backend,
+            "seed": self.seed,
+            "n_envs": self.n_envs,
+            "config": self.config.model_dump(mode="json"),
+        }
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What :func:`train` did.
+
+    Attributes:
+        run_dir: the run folder.
+        timesteps: ``num_timesteps`` of the model at the end (the last checkpoint's on Ctrl-C).
+        start_timestep: ``num_timesteps`` when this call started (the checkpoint's on resume).
+        episodes: episodes finished so far (rows of ``episodes.csv``).
+        interrupted: training was stopped by Ctrl-C (a checkpoint was written).
+        model_path: the final model, or the interrupt checkpoint.
+        elapsed: wall seconds of this call's training.
+        steps_per_second: env steps trained per wall second in this call.
+    """
+
+    run_dir: Path
+    timesteps: int
+    start_timestep: int
+    episodes: int
+    interrupted: bool
+    model_path: Path
+    elapsed: float
+    steps_per_second: float
+
+
+def default_n_envs() -> int:
+    """Parallel environments by default: the number of CPU cores usable by this process."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def resume_seed(seed: int, timestep: int) -> int:
+    """Seed of a run resumed at ``timestep``: new episodes, still a function of ``seed``."""
+    if timestep == 0:
+        return seed
+    state = np.random.SeedSequence([seed, timestep]).generate_state(1)
+    return int(state[0] % (2**31 - 1))
+
+
+def _check_positive_int(name: str, value: int | None) -> None:
+    if value is None:
+        return
+    if isinstance(value, bool) or int(value) != value or value < 1:
+        raise InvalidArgumentError(f"{name} must be a positive integer, got {value!r}")
+
+
+def _check_seed(seed: int | None) -> None:
+    if seed is not None and (isinstance(seed, bool) or int(seed) != seed or seed < 0):
+        raise InvalidArgumentError(f"--seed must be an integer >= 0, got {seed!r}")
+
+
+def _with_timesteps(cfg: PulslamConfig, timesteps: int | None) -> PulslamConfig:
+    if timesteps is None:
+        return cfg
+    train = cfg.train.model_copy(update={"total_timesteps": int(timesteps)})
+    return cfg.model_copy(update={"train": train})
+
+
+def _fresh_settings(
+    variant: str | None,
+    world: str | None,
+    backend: str | None,
+    seed: int | None,
+    n_envs: int | None,
+    timesteps: int | None,
+    config_path: str | os.PathLike[str] | None,
+    overrides: tuple[str, ...],
+) -> TrainSettings:
+    if variant is None:
+        raise InvalidArgumentError("--variant is required (baseline, lsd or full)")
+    check_variant(variant)
+    cfg = _with_timesteps(variant_config(variant, config_path, overrides), timesteps)
+    return TrainSettings(
+        variant=variant,
+        world=world or "env1",
+        backend=backend or "gtsam",
+        seed=0 if seed is None else int(seed),
+        n_envs=default_n_envs() if n_envs is None else int(n_envs),
+        config=cfg,
+    )
+
+
+def _resume_settings(
+    run_dir: Path,
+    given: dict[str, Any],
+    timesteps: int | None,
+    config_path: str | os.PathLike[str] | None,
+    overrides: tuple[str, ...],
+) -> TrainSettings:
+    saved = read_json(run_dir / RUN_FILE) if (run_dir / RUN_FILE).is_file() else None
+    if saved is None:
+        raise CheckpointError(
+            f"--resume: {run_dir} is not a training run folder ({RUN_FILE} missing)"
+        )
+    for key in RESUME_FIXED:
+        if key not in saved:
+            raise CheckpointError(f"{run_dir / RUN_FILE}: lacks {key!r}")
+        value = given.get(key)
+        if value is not None and value != saved[key]:
+            raise CheckpointError(
+                f"--resume: --{key.replace('_', '-')} {value!r} differs from the run's "
+                f"{saved[key]!r}; a run resumes with its own settings"
+            )
+    variant = str(saved["variant"])
+    try:
+        saved_cfg = PulslamConfig.model_validate(saved.get("config", {}))
+    except ValueError as err:
+        raise CheckpointError(
+            f"{run_dir / RUN_FILE}: config does not fit this pulslam version: "
+            f"{str(err).splitlines()[0]}"
+        ) from None
+    if config_path is not None or overrides:
+        new_cfg = variant_config(variant, config_path, overrides)
+    else:
+        new_cfg = saved_cfg
+    new_cfg = _with_timesteps(new_cfg, timesteps)
+    old = saved_cfg.model_dump(mode="json")
+    new = new_cfg.model_dump(mode="json")
+    for d in (old, new):
+        d["train"].pop("total_timesteps", None)
+    diff = config_differences(old, new)
+    if diff:
+        raise CheckpointError(
+            f"--resume: the config differs from the run's in {', '.join(diff)}; "
+            "a run resumes with its own config (only --timesteps may change)"
+        )
+    return TrainSettings(
+        variant=variant,
+        world=str(saved["world"]),
+        backend=str(saved["backend"]),
+        seed=int(saved["seed"]),
+        n_envs=int(saved["n_envs"]),
+        config=new_cfg,
+    )
+
+
+def _clear_run_artifacts(run_dir: Path) -> None:
+    """``--force``: remove the files a previous run left (only the ones training writes)."""
+    for name in (CHECKPOINT_DIR, TB_DIR):
+        shutil.rmtree(run_dir / name, ignore_errors=True)
+    for name in (RUN_FILE, CONFIG_FILE, EPISODES_FILE, FINAL_MODEL, FINAL_META, "training.png"):
+        (run_dir / name).unlink(missing_ok=True)
+
+
+@contextmanager
+def _sigint_requests_stop(flag: StopFlag) -> Iterator[None]:
+    """While active, the first Ctrl-C sets ``flag``; a second one raises KeyboardInterrupt."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        if flag.requested:
+            raise KeyboardInterrupt
+        flag.requested = True
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def build_model(settings: TrainSettings, venv: Any, run_dir: Path) -> Any:
+    """A fresh SB3 PPO with the paper's network and the config's hyperparameters."""
+    from stable_baselines3 import PPO
+
+    from pulslam.policy_net import paper_policy_kwargs
+
+    t = settings.config.train
+    return PPO(
+        "MultiInputPolicy",
+        venv,
+        learning_rate=t.learning_rate,
+        n_steps=t.n_steps,
+        batch_size=t.batch_size,
+        n_epochs=t.n_epochs,
+        gamma=t.gamma,
+        gae_lambda=t.gae_lambda,
+        clip_range=t.clip_range,
+        ent_coef=t.ent_coef,
+        vf_coef=t.vf_coef,
+        max_grad_norm=t.max_grad_norm,
+        policy_kwargs=paper_policy_kwargs(t.hidden),
+        tensorboard_log=str(run_dir / TB_DIR),
+        seed=settings.seed,
+        device="cpu",
+        verbose=0,
+    )
+
+
+def train(
+    out: str | os.PathLike[str],
+    variant: str | None = None,
+    *,
+    world: str | None = None,
+    backend: str | None = None,
+    timesteps: int | None = None,
+    seed: int | None = None,
+    n_envs: int | None = None,
+    config_path: str | os.PathLike[str] | None = None,
+    overrides: list[str] | tuple[str, ...] = (),
+    resume: bool = False,
+    force: bool = False,
+    progress_bar: bool = False,
+    env_factory: EnvFactory | None = None,
+    start_method: str | None = None,
+) -> TrainResult:
+    """Train (or resume) one variant with PPO and write the run folder ``out``.
+
+    Args:
+        out: run folder; a folder holding a run is refused unless ``force`` (which first
+            removes that run's files) or ``resume``.
+        variant: ``baseline`` | ``lsd`` | ``full`` (required for a new run).
+        world: training world (default ``env1``).
+        backend: SLAM backend of the env (default ``gtsam``).
+        timesteps: total env steps (default: ``train.total_timesteps``, Table 1: 350,000).
+            On resume the total may be raised; training continues up to it.
+        seed: seeds PyTorch, NumPy and env ``i`` (``seed + i`` at the first reset).
+        n_envs: parallel environments (default: CPU cores). ``SubprocVecEnv`` when > 1.
+        config_path, overrides: YAML file and ``key=value`` overrides over the variant preset.
+        resume: continue from ``out``'s newest checkpoint. Omitted settings come from the run;
+            given ones must equal it.
+        progress_bar: show SB3's tqdm/rich progress bar.
+        env_factory: environment class with ``ExplorationEnv``'s signature (default
+            :class:`pulslam.env.ExplorationEnv`).
+        start_method: multiprocessing start method of ``SubprocVecEnv`` (SB3 default).
+
+    Returns:
+        :class:`TrainResult`. On Ctrl-C a checkpoint is written and ``interrupted`` is set.
+
+    Raises:
+        UnknownNameError: unknown variant. ConfigError: bad config key or value.
+        InvalidArgumentError: non-positive ``timesteps`` / ``n_envs``, negative ``seed``.
+        CheckpointError: ``resume`` without a checkpoint or with different settings.
+        ResultsError: ``out`` holds a run and neither ``force`` nor ``resume`` is given.
+    """
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CallbackList
+
+    _check_positive_int("--timesteps", timesteps)
+    _check_positive_int("--n-envs", n_envs)
+    _check_seed(seed)
+    if variant is not None:
+        check_variant(variant)
+    run_dir = Path(out)
+    overrides = tuple(overrides)
+
+    ckpt_path: Path | None = None
+    start_timestep = 0
+    if resume:
+        if not run_dir.is_dir():
+            raise CheckpointError(f"--resume: {run_dir} does not exist")
+        given = {"variant": variant, "world": world, "backend": backend, "seed": seed,
+                 "n_envs": n_envs}
+        settings = _resume_settings(run_dir, given, timesteps, config_path, overrides)
+        ckpt_path, ckpt_meta = latest_checkpoint(run_dir)
+        start_timestep = int(ckpt_meta["timestep"])
+        total = settings.config.train.total_timesteps
+        if total <= start_timestep:
+            raise InvalidArgumentError(
+                f"--resume: the run is already at {start_timestep} of {total} timesteps; "
+                "pass a larger --timesteps to train further"
+            )
+    else:
+        settings = _fresh_settings(variant, world, backend, seed, n_envs, timesteps,
+                                   config_path, overrides)
+        prepare_out_dir(run_dir, RUN_FILE, force)
+        if force:
+            _clear_run_artifacts(run_dir)
+
+    provenance = {"git_revision": git_revision(), "versions": package_versions()}
+    run_info = dict(settings.as_json(), **provenance)
+    if not resume:
+        write_json(run_dir / RUN_FILE, dict(run_info, created=now_utc()))
+        write_text(run_dir / CONFIG_FILE,
+                   yaml.safe_dump(settings.config.model_dump(mode="json"), sort_keys=False))
+
+    writer = EpisodeWriter(run_dir / EPISODES_FILE)
+    writer.start(resume_timestep=start_timestep if resume else None)
+    spec = EnvSpec(world=settings.world, backend=settings.backend, config=settings.config,
+                   factory=env_factory)
+    venv = make_vec_env(spec, settings.n_envs, start_method=start_method)
+    flag = StopFlag()
+    try:
+        if ckpt_path is not None:
+            model = PPO.load(ckpt_path, env=venv, device="cpu",
+                             tensorboard_log=str(run_dir / TB_DIR))
+            model.set_random_seed(resume_seed(settings.seed, start_timestep))
+        else:
+            model = build_model(settings, venv, run_dir)
+
+        def checkpoint_info() -> dict[str, Any]:
+            return dict(run_info, episodes=writer.episodes)
+
+        ckpt_cb = CheckpointCallback(run_dir, settings.config.train.checkpoint_every,
+                                     settings.config.train.keep_checkpoints, checkpoint_info, flag)
+        callbacks = CallbackList(
+            [EpisodeCsvCallback(writer, settings.variant, settings.seed), ckpt_cb]
+        )
+        total = settings.config.train.total_timesteps
+        began = time.perf_counter()
+        with _sigint_requests_stop(flag):
+            model.learn(
+                total_timesteps=total - start_timestep,
+                callback=callbacks,
+                reset_num_timesteps=not resume,
+                tb_log_name=TB_RUN_NAME,
+                progress_bar=progress_bar,
+            )
+        elapsed = time.perf_counter() - began
+        trained = int(model.num_timesteps) - start_timestep
+        if flag.requested:
+            model_path = ckpt_cb.save_interrupted()
+            timesteps_done = ckpt_cb.rollout_start_timestep
+        else:
+            ckpt_cb.save()
+            final_info = dict(checkpoint_info(), train_seconds=elapsed,
+                              steps_per_second=trained / elapsed if elapsed > 0 else 0.0)
+            model_path = save_final(model, run_dir, final_info)
+            timesteps_done = int(model.num_timesteps)
+    finally:
+        writer.close()
+        venv.close()
+    return TrainResult(
+        run_dir=run_dir,
+        timesteps=timesteps_done,
+        start_timestep=start_timestep,
+        episodes=writer.episodes,
+        interrupted=flag.requested,
+        model_path=model_path,
+        elapsed=elapsed,
+        steps_per_second=trained / elapsed if elapsed > 0 else 0.0,
+    )

@@ -1,0 +1,186 @@
+"""Run folders and atomic checkpoints.
+
+A training run folder holds::
+
+    run.json                 what was trained: variant, world, backend, seed, n_envs, config,
+                             git revision, package versions (written when the run starts)
+    config.yaml              the resolved config (for ``--config`` reuse and the explorer)
+    episodes.csv             one row per finished episode (:mod:`pulslam.training.episodes`)
+    tb/PPO_1/                TensorBoard event files
+    checkpoints/
+      step_000012288.zip     SB3 model (policy, optimiser state, num_timesteps)
+      step_000012288.json    its metadata: timestep, episodes, run metadata
+      latest.json            the newest complete checkpoint (written last)
+    model.zip, model.json    the final model once training finished
+
+Every file is written to a temporary name in the same folder and renamed into place, and
+``latest.json`` is replaced only after its model file is complete, so a kill at any moment
+leaves the previous checkpoint usable.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from pulslam.atomic import write_json, write_with
+from pulslam.errors import CheckpointError
+
+RUN_FILE = "run.json"
+CONFIG_FILE = "config.yaml"
+EPISODES_FILE = "episodes.csv"
+CHECKPOINT_DIR = "checkpoints"
+LATEST_FILE = "latest.json"
+FINAL_MODEL = "model.zip"
+FINAL_META = "model.json"
+TB_DIR = "tb"
+
+PACKAGES: tuple[str, ...] = (
+    "pulslam",
+    "numpy",
+    "torch",
+    "stable_baselines3",
+    "gymnasium",
+    "gtsam",
+    "kiss-icp",
+    "pydantic",
+)
+"""Distributions whose versions every checkpoint records."""
+
+# Run settings that must not change on --resume (the config is compared separately).
+RESUME_FIXED: tuple[str, ...] = ("variant", "world", "backend", "seed", "n_envs")
+
+
+def package_versions() -> dict[str, str]:
+    """``{distribution: version}`` of :data:`PACKAGES` (``"missing"`` if not installed)."""
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "missing"
+    return out
+
+
+def git_revision() -> str:
+    """``HEAD`` of the repository holding this package, ``+dirty`` if modified, else ``unknown``."""
+    here = Path(__file__).resolve().parent
+    try:
+        rev = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+            capture_output=True, text=True, timeout=10, check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return f"{rev}+dirty" if dirty else rev or "unknown"
+
+
+def now_utc() -> str:
+    """ISO-8601 UTC timestamp, seconds precision."""
+    return datetime.now(timezone.utc).replace(microsecond=0).isoformat()
+
+
+def read_json(path: Path) -> dict[str, Any]:
+    """Read a JSON object; :class:`CheckpointError` naming the file if it is missing/broken."""
+    if not path.is_file():
+        raise CheckpointError(f"{path}: not found")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise CheckpointError(f"{path}: not valid JSON ({err})") from None
+    if not isinstance(data, dict):
+        raise CheckpointError(f"{path}: expected a JSON object")
+    return data
+
+
+def checkpoint_name(timestep: int) -> str:
+    """File stem of the checkpoint at ``timestep``: ``step_000012288``."""
+    return f"step_{int(timestep):09d}"
+
+
+def save_checkpoint(model: Any, run_dir: Path, info: dict[str, Any], keep: int) -> Path:
+    """Atomically save ``model`` and its metadata; point ``latest.json`` at it; prune old ones.
+
+    Args:
+        model: an SB3 algorithm (``model.save(path)`` and ``model.num_timesteps``).
+        info: JSON-serialisable metadata (run settings, config, episodes so far, …); the
+            timestep, time and model file name are added.
+        keep: how many checkpoints to keep (the newest).
+
+    Returns:
+        the model file written.
+    """
+    ckpt_dir = run_dir / CHECKPOINT_DIR
+    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    timestep = int(model.num_timesteps)
+    stem = checkpoint_name(timestep)
+    model_path = ckpt_dir / f"{stem}.zip"
+    write_with(model_path, lambda tmp: model.save(tmp))
+    meta = dict(info, timestep=timestep, saved=now_utc(), model=model_path.name)
+    write_json(ckpt_dir / f"{stem}.json", meta)
+    write_json(ckpt_dir / LATEST_FILE, meta)
+    _prune(ckpt_dir, keep, protect=stem)
+    return model_path
+
+
+def _prune(ckpt_dir: Path, keep: int, protect: str) -> None:
+    stems = sorted(p.stem for p in ckpt_dir.glob("step_*.zip"))
+    for stem in stems[:-keep] if keep < len(stems) else []:
+        if stem == protect:
+            continue
+        for suffix in (".zip", ".json"):
+            (ckpt_dir / f"{stem}{suffix}").unlink(missing_ok=True)
+
+
+def latest_checkpoint(run_dir: Path) -> tuple[Path, dict[str, Any]]:
+    """``(model file, metadata)`` of the newest complete checkpoint in ``run_dir``.
+
+    Raises:
+        CheckpointError: the folder holds no checkpoint, or its files are missing/broken.
+    """
+    latest = run_dir / CHECKPOINT_DIR / LATEST_FILE
+    if not latest.is_file():
+        raise CheckpointError(
+            f"--resume: {run_dir} holds no checkpoint ({CHECKPOINT_DIR}/{LATEST_FILE} missing); "
+            "start a new run without --resume"
+        )
+    meta = read_json(latest)
+    name = meta.get("model")
+    if not isinstance(name, str) or not isinstance(meta.get("timestep"), int):
+        raise CheckpointError(f"{latest}: lacks 'model' or 'timestep'")
+    model_path = run_dir / CHECKPOINT_DIR / Path(name).name
+    if not model_path.is_file():
+        raise CheckpointError(f"{latest}: points at {model_path.name}, which is missing")
+    return model_path, meta
+
+
+def save_final(model: Any, run_dir: Path, info: dict[str, Any]) -> Path:
+    """Atomically write ``model.zip`` and ``model.json`` (the finished run)."""
+    path = run_dir / FINAL_MODEL
+    write_with(path, lambda tmp: model.save(tmp))
+    write_json(run_dir / FINAL_META, dict(info, timestep=int(model.num_timesteps),
+                                          saved=now_utc(), model=FINAL_MODEL))
+    return path
+
+
+def config_differences(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two nested config dicts."""
+    keys = sorted(set(old) | set(new))
+    out: list[str] = []
+    for key in keys:
+        a, b = old.get(key), new.get(key)
+        where = f"{prefix}{key}"
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += config_differences(a, b, where + ".")
+        elif a != b:
+            out.append(where)
+    return out
