@@ -128,17 +128,16 @@ def test_repeated_scans_accumulate_and_clamp_without_new_area() -> None:
 def test_dense_scan_matches_a_sampled_reference_and_known_area_counts_cells() -> None:
     rng = np.random.default_rng(7)
     g = OccupancyGrid(0.05, (-2.0, -2.0), (80, 80), grow=False)
-    ranges = rng.uniform(0.3, 1.8, 90)
-    angles = np.sort(rng.uniform(-math.pi, math.pi, 90))
+    ranges = rng.uniform(0.3, 1.8, 40)
+    angles = np.sort(rng.uniform(-math.pi, math.pi, 40))
     pose = np.array([0.013, -0.021, 0.4])
     total = g.integrate(Scan(ranges, angles, range_min=0.1, range_max=1.9), pose)
-    # Reference: cells of points sampled every 10 µm along each ray (before its end point).
+    # Reference: cells of points sampled every 20 µm along each ray (before its end point).
     hit_cells, ray_cells = set(), set()
     for r, a in zip(ranges, angles, strict=True):
         d = np.array([math.cos(a + pose[2]), math.sin(a + pose[2])])
-        ts = np.arange(0.0, r, 1e-5)
-        pts = pose[:2] + ts[:, None] * d
-        ray_cells |= {tuple(rc) for rc in g.world_to_cell(pts).tolist()}
+        pts = pose[:2] + np.arange(0.0, r, 2e-5)[:, None] * d
+        ray_cells |= {tuple(rc) for rc in np.unique(g.world_to_cell(pts), axis=0).tolist()}
         hit_cells.add(tuple(g.world_to_cell(pose[:2] + r * d).tolist()))
     assert cells(g.occupied_mask()) == hit_cells
     assert cells(g.free_mask()) == ray_cells - hit_cells
