@@ -202,3 +202,18 @@ def test_lsd_reports_reasons() -> None:
     # both fire on the same step: the lidar reason wins
     reasons = [lsd.update(A, 0.0, 0.2, 0.2) for _ in range(3)]
     assert reasons == [None, None, "lidar_static"]
+
+
+def test_lsd_from_config_uses_world_area_and_t_max() -> None:
+    from pulslam.config import LSDConfig
+    from pulslam.sims import load_world
+
+    world = load_world("env2")
+    lsd = LSD.from_config(LSDConfig(), world)
+    assert lsd.map.epsilon == pytest.approx(0.05 * world.area_env / world.t_max)
+    assert (lsd.lidar.alpha, lsd.lidar.omega, lsd.map.window) == (0.98, 10, 20.0)
+    lsd = LSD.from_config(LSDConfig(alpha=0.9, omega=3, window=5.0, beta=0.1, motion="window"),
+                          world)
+    assert lsd.map.epsilon == pytest.approx(0.1 * world.area_env / world.t_max)
+    assert (lsd.lidar.alpha, lsd.lidar.omega, lsd.map.window, lsd.map.motion) == (
+        0.9, 3, 5.0, "window")

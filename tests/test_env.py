@@ -1,0 +1,237 @@
+"""ExplorationEnv: gymnasium / SB3 env checkers, episode end, rewards in info, seeding, errors."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from pulslam.config import LSDConfig, PulslamConfig
+from pulslam.env import ENV_ID, ExplorationEnv
+from pulslam.errors import ConfigError, InvalidArgumentError, UnknownNameError
+from pulslam.reward import dasl_reward, pur_reward
+from pulslam.sims import World, make_world
+from pulslam.slam.base import backend_names
+
+
+def box_world(start: tuple[float, float, float] = (0.75, 0.75, 0.0)) -> World:
+    """1.5 m square room (5 cm cells, one-cell walls; inner faces at 0.05 and 1.45 m)."""
+    occ = np.zeros((30, 30), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    return make_world("box", occ, 0.05, (0.0, 0.0), start_poses=[list(start)])
+
+
+def two_rooms() -> World:
+    """4 m × 2 m, split by a wall at x = 2 m with a door at y ∈ [0.8, 1.2] m."""
+    occ = np.zeros((40, 80), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 40] = True
+    occ[16:24, 40] = False
+    return make_world("two_rooms", occ, 0.05, (0.0, 0.0), start_poses=[[0.5, 1.0, 0.0]])
+
+
+@pytest.mark.parametrize("backend", backend_names())
+def test_gymnasium_and_sb3_checkers(backend: str) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no spec" / Dict-obs advice warnings
+        gym_check_env(ExplorationEnv(two_rooms(), backend=backend, seed=0,
+                                     render_mode="rgb_array"), skip_render_check=False)
+        sb3_check_env(ExplorationEnv(two_rooms(), backend=backend, seed=0), warn=True)
+
+
+def test_spaces_and_first_observation() -> None:
+    env = ExplorationEnv(two_rooms(), backend="oracle", seed=0)
+    assert env.action_space == gym.spaces.Discrete(3)
+    assert env.observation_space["lidar"].shape == (24,)
+    assert env.observation_space["coverage"].shape == (1,)
+    obs, info = env.reset()
+    assert obs in env.observation_space
+    # from (0.5, 1.0) beam 0 (+x) passes the door to the far wall's face at x = 3.95 m;
+    # beam 6 (90°, +y) meets the top wall's face at y = 1.95 m, beam 12 (−x) the left one
+    assert obs["lidar"][0] == pytest.approx(3.45 / 3.5, abs=0.01)
+    assert obs["lidar"][6] == pytest.approx(0.95 / 3.5, abs=0.01)
+    assert obs["lidar"][12] == pytest.approx(0.45 / 3.5, abs=0.01)
+    assert obs["coverage"][0] == pytest.approx(info["coverage"], abs=1e-6)
+    assert info["termination_reason"] is None and info["step"] == 0
+
+
+def test_registered_with_time_limit() -> None:
+    spec = gym.spec(ENV_ID)
+    assert spec.max_episode_steps == 5000
+    env = gym.make(ENV_ID, world=two_rooms(), backend="oracle", max_episode_steps=3, lsd=False)
+    env.reset(seed=0)
+    out = [env.step(0) for _ in range(3)]
+    assert [o[2] for o in out] == [False, False, False]  # not terminated
+    assert [o[3] for o in out] == [False, False, True]  # truncated by TimeLimit only
+
+
+@pytest.mark.parametrize("reward", ["pur", "dasl"])
+def test_wall_collision_ends_with_minus_100(reward: str) -> None:
+    # 0.245 m from the wall at 4 cm per step: contact on step 7, before LSD could fire
+    env = ExplorationEnv(box_world(start=(1.1, 0.75, 0.0)), backend="oracle", reward=reward,
+                         seed=0)
+    env.reset()
+    for _ in range(20):
+        _obs, r, term, trunc, info = env.step(0)
+        if term:
+            break
+    assert term and not trunc
+    assert info["termination_reason"] == "collision"
+    assert r == -100.0 and info["reward_branch"] == "terminal"
+    assert info["step"] == 7
+
+
+def test_reward_in_info_matches_equations() -> None:
+    for kind in ("pur", "dasl"):
+        env = ExplorationEnv(two_rooms(), backend="odometry", reward=kind, lsd=False, seed=2)
+        env.reset()
+        branches = set()
+        for k in range(40):
+            _, r, term, _, info = env.step([0, 1, 0, 2][k % 4])
+            if kind == "pur":
+                expected = pur_reward(info["delta_area"], info["distance"], info["d_opt"], term)
+            else:
+                expected = dasl_reward(info["delta_area"], info["d_opt"], term)
+            assert r == expected.total
+            assert (info["reward_base"], info["reward_uncertainty"], info["path_penalty"]) == (
+                expected.base, expected.uncertainty, expected.path_penalty)
+            branches.add(info["reward_branch"])
+            if term:
+                break
+        assert "progress" in branches
+
+
+def test_lidar_static_with_paper_defaults_fires_after_omega_steps() -> None:
+    # driving straight, consecutive 24-beam scans have cos > 0.98: F(t) rises after Ω = 10
+    env = ExplorationEnv(box_world(), backend="oracle", seed=0)
+    env.reset()
+    for _ in range(10):
+        _, r, term, _, info = env.step(0)
+    assert term and info["termination_reason"] == "lidar_static" and r == -100.0
+    assert info["lsd_counter"] == 10 and info["lsd_similarity"] > 0.98
+
+
+def test_map_stagnation_on_circling() -> None:
+    # circling left (radius 0.5 m) in the left room: after one lap nothing new is seen
+    env = ExplorationEnv(two_rooms(), backend="oracle", seed=0,
+                         overrides=["lsd.window=1.0", "lsd.alpha=0.999999"])
+    env.reset(options={"start": (1.0, 0.6, 0.0)})
+    for _ in range(300):
+        _, r, term, _, info = env.step(1)
+        if term:
+            break
+    assert info["termination_reason"] == "map_stagnation" and r == -100.0
+    assert info["lsd_stagnant_time"] == pytest.approx(1.0)
+
+
+def test_lsd_off_and_success_coverage() -> None:
+    env = ExplorationEnv(box_world(), backend="oracle", lsd=False, seed=0)
+    env.reset()
+    assert not any(env.step(0)[2] for _ in range(12))  # LSD off: no lidar_static
+    env = ExplorationEnv(two_rooms(), backend="oracle", lsd=False, success_coverage=0.05,
+                         seed=0)
+    env.reset()
+    _, r, term, trunc, info = env.step(0)
+    assert term and not trunc and info["termination_reason"] == "success"
+    assert r != -100.0 and info["reward_branch"] in ("progress", "idle")
+
+
+def test_same_seed_same_episode_different_seed_differs() -> None:
+    actions = [0, 0, 1, 1, 0, 2, 2, 0, 1, 0, 0, 2]
+
+    def episode(seed: int) -> list[tuple[np.ndarray, float, np.ndarray]]:
+        env = ExplorationEnv(two_rooms(), backend="odometry", lsd=False)
+        obs, _ = env.reset(seed=seed)
+        out = [(obs["lidar"].copy(), 0.0, np.zeros(3))]
+        for a in actions:
+            obs, r, _, _, info = env.step(a)
+            out.append((obs["lidar"].copy(), r, info["estimated_pose"]))
+        return out
+
+    a, b, c = episode(11), episode(11), episode(12)
+    for (la, ra, pa), (lb, rb, pb) in zip(a, b, strict=True):
+        np.testing.assert_array_equal(la, lb)
+        assert ra == rb
+        np.testing.assert_array_equal(pa, pb)
+    assert any(not np.array_equal(pa, pc) for (_, _, pa), (_, _, pc) in zip(a, c, strict=True))
+
+
+def test_constructor_seed_used_by_first_reset() -> None:
+    e1 = ExplorationEnv(two_rooms(), backend="odometry", seed=4, lsd=False)
+    e2 = ExplorationEnv(two_rooms(), backend="odometry", lsd=False)
+    e1.reset()
+    e2.reset(seed=4)
+    np.testing.assert_array_equal(e1.step(0)[4]["estimated_pose"],
+                                  e2.step(0)[4]["estimated_pose"])
+
+
+def test_min_beam_sampling_and_n_beams() -> None:
+    env = ExplorationEnv(two_rooms(), backend="oracle", n_beams=12, beam_sampling="min")
+    obs, _ = env.reset(seed=0)
+    assert obs["lidar"].shape == (12,)
+    uni = ExplorationEnv(two_rooms(), backend="oracle", n_beams=12).reset(seed=0)[0]
+    assert np.all(obs["lidar"] <= uni["lidar"] + 1e-7)
+
+
+def test_render_rgb_array() -> None:
+    env = ExplorationEnv(two_rooms(), backend="odometry", render_mode="rgb_array", lsd=False,
+                         seed=0)
+    env.reset()
+    for a in [0, 0, 1, 1, 0]:
+        env.step(a)
+    img = env.render()
+    assert img is not None and img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    assert max(img.shape[:2]) >= 400
+    colours = {tuple(c) for c in img.reshape(-1, 3)[::7]}
+    for rgb in [(255, 255, 255), (128, 128, 128), (0, 0, 0), (0, 170, 0), (30, 90, 255),
+                (230, 30, 30)]:
+        assert rgb in colours or np.any(np.all(img == rgb, axis=-1)), rgb
+    assert ExplorationEnv(two_rooms(), backend="oracle").render() is None
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "exc", "match"),
+    [
+        (dict(world="no_such_world"), UnknownNameError, "env1"),
+        (dict(backend="no_such_backend"), UnknownNameError, "oracle"),
+        (dict(reward="entropy"), UnknownNameError, "pur, dasl"),
+        (dict(overrides=["lsd.alpha=1.5"]), ConfigError, "lsd.alpha"),
+        (dict(overrides=["lsd.omega=0"]), ConfigError, "lsd.omega"),
+        (dict(overrides=["lsd.window=0"]), ConfigError, "lsd.window"),
+        (dict(dt=0.0), InvalidArgumentError, "dt"),
+        (dict(dt=-0.2), InvalidArgumentError, "dt"),
+        (dict(n_beams=0), InvalidArgumentError, "n_beams"),
+        (dict(beam_sampling="max"), InvalidArgumentError, "beam_sampling"),
+        (dict(success_coverage=1.5), InvalidArgumentError, "success_coverage"),
+        (dict(render_mode="human"), InvalidArgumentError, "render_mode"),
+    ],
+)
+def test_bad_arguments(kwargs: dict[str, object], exc: type[Exception], match: str) -> None:
+    kw: dict[str, object] = {"world": two_rooms(), "backend": "oracle", **kwargs}
+    with pytest.raises(exc, match=match):
+        ExplorationEnv(**kw)  # type: ignore[arg-type]
+
+
+def test_config_validation_and_bad_actions() -> None:
+    with pytest.raises(ValueError, match="alpha"):
+        PulslamConfig(lsd=LSDConfig(alpha=1.0))
+    env = ExplorationEnv(two_rooms(), backend="oracle")
+    env.reset(seed=0)
+    for bad in [3, -1, 1.5, "0", None]:
+        with pytest.raises(InvalidArgumentError, match="action"):
+            env.step(bad)
+    env.step(np.int64(2))  # numpy integers are valid actions
+
+
+def test_dt_argument() -> None:
+    env = ExplorationEnv(two_rooms(), backend="oracle", dt=0.1, lsd=False)
+    env.reset(seed=0)
+    info = env.step(0)[4]
+    assert info["time"] == pytest.approx(0.1)
+    assert info["distance"] == pytest.approx(0.02, rel=1e-6)
+    assert not math.isnan(info["d_opt"])
