@@ -138,11 +138,8 @@ def as_explore_config(config: Any) -> ExploreConfig:
 
 def latest_scan(run: Any) -> Any:
     """The newest lidar :class:`pulslam.types.Scan` the run holds, or ``None``."""
-    scan = getattr(run, "scan", None)
-    if scan is None:
-        report = getattr(run, "last_report", None)
-        scan = getattr(report, "scan", None)
-    return scan
+    report = getattr(run, "last", None)
+    return getattr(report, "scan", None)
 
 
 @dataclass(frozen=True)
@@ -235,6 +232,13 @@ class GoalExplorer:
         """Candidate goal cells ``(cell, path_distance_m)``, best first (to override)."""
         raise NotImplementedError
 
+    def finished_when_empty(self, ctx: PlanContext) -> bool:
+        """Whether no usable goal means the end (``True``) or waiting for more (``False``)."""
+        return True
+
+    def on_goal_found(self, ctx: PlanContext) -> None:
+        """Hook called when a decision found a goal to follow."""
+
     @property
     def inflation_radius(self) -> float:
         """Metres: robot radius + margin; cells this close to obstacles are lethal."""
@@ -266,13 +270,15 @@ class GoalExplorer:
         self.on_step(run)
         pose = np.asarray(run.estimate.pose, dtype=np.float64)
         t = float(run.time)
-        replan = self.path is None or t >= self._next_plan
-        if not replan and self._path_blocked(run, pose):
+        replan = t >= self._next_plan
+        if not replan and self.path is not None and self._path_blocked(run, pose):
             replan = True
         if replan:
             outcome = self._decide(run, pose, t)
             if outcome != "ok":
                 return self._handle(outcome, t)
+        if self.path is None:
+            return (0.0, 0.0)  # waiting for goals (RRT) until the next decision
         cmd = self.follower.command(pose)
         if cmd is None:
             # Goal reached: remember it, choose the next one right away.
@@ -299,6 +305,9 @@ class GoalExplorer:
         if outcome == "finished":
             self.termination_reason = "finished"
             return None
+        if outcome == "wait":
+            self._next_plan = t + self.planner.replan_period
+            return (0.0, 0.0)
         # "stuck": no traversable cell near the estimate; turn in place to gather scans.
         if self._stuck_since is None:
             self._stuck_since = t
@@ -375,7 +384,9 @@ class GoalExplorer:
             self.path = path
             self.follower.set_path(path)
             self._next_plan = t + self.planner.replan_period
+            self.on_goal_found(ctx)
             return "ok"
         self.goal = None
         self.path = None
-        return "finished"
+        self.follower.clear()
+        return "finished" if self.finished_when_empty(ctx) else "wait"

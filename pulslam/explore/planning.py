@@ -521,6 +521,11 @@ class PurePursuit:
         self._path = _densify(path, 0.05)
         self._progress = 0
 
+    def clear(self) -> None:
+        """Forget the path (``command`` then returns ``None``)."""
+        self._path = np.zeros((0, 2))
+        self._progress = 0
+
     @property
     def path(self) -> FloatArray:
         """``(M, 2)`` the (densified) path being followed."""
