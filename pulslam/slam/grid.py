@@ -121,37 +121,58 @@ def _integrate_scan(
     l_occ: float,
     l_min: float,
     l_max: float,
+    refuse_outside: bool,
 ) -> int:
     """Integrate one scan taken at world pose (px, py, ptheta); return newly observed cells.
 
     ``stamp[row, col]`` holds the id of the last scan that updated the cell (0 = never);
-    ``scan_id`` must be ≥ 1 and differ from every earlier scan's id.
+    ``scan_id`` must be ≥ 1 and differ from every earlier scan's id. With ``refuse_outside``
+    a scan reaching beyond the grid changes nothing and returns −1 (the caller grows the grid
+    and calls again); otherwise the parts of beams outside the grid are dropped.
     """
     inv = 1.0 / resolution
     sx = (px - origin_x) * inv  # sensor in grid units (cell edges at integers)
     sy = (py - origin_y) * inv
-    new_cells = 0
+    rows, cols = log_odds.shape
     n = ranges.size
-    # Pass 1: hits first, so a miss of a neighbouring beam cannot erase a wall cell.
+    # Pass 0: beam vectors in grid units (one cos/sin per beam), usable beams, bounds.
+    dxs = np.empty(n)
+    dys = np.empty(n)
+    kind = np.zeros(n, dtype=np.int8)  # 0 unusable, 1 return, 2 free space only
+    inside = 0.0 <= sx < cols and 0.0 <= sy < rows
     for i in range(n):
         r = ranges[i]
-        if not (r >= range_min and r <= max_range):
+        if not (r >= range_min):  # NaN and too-short readings are skipped
             continue
+        if r <= max_range:
+            kind[i] = 1
+        else:
+            kind[i] = 2
+            r = max_range
         a = ptheta + angles[i]
-        col = math.floor(sx + r * math.cos(a) * inv)
-        row = math.floor(sy + r * math.sin(a) * inv)
+        dxs[i] = r * math.cos(a) * inv
+        dys[i] = r * math.sin(a) * inv
+        ex = sx + dxs[i]
+        ey = sy + dys[i]
+        if not (0.0 <= ex < cols and 0.0 <= ey < rows):
+            inside = False
+    if refuse_outside and not inside:
+        return -1
+    new_cells = 0
+    # Pass 1: hits first, so a miss of a neighbouring beam cannot erase a wall cell.
+    for i in range(n):
+        if kind[i] != 1:
+            continue
+        col = math.floor(sx + dxs[i])
+        row = math.floor(sy + dys[i])
         new_cells += _touch(log_odds, stamp, row, col, scan_id, l_occ, l_min, l_max)
     # Pass 2: free space along every usable beam.
     for i in range(n):
-        r = ranges[i]
-        if not (r >= range_min):
+        if kind[i] == 0:
             continue
-        hit = r <= max_range
-        if not hit:
-            r = max_range
-        a = ptheta + angles[i]
-        dx = r * math.cos(a) * inv
-        dy = r * math.sin(a) * inv
+        hit = kind[i] == 1
+        dx = dxs[i]
+        dy = dys[i]
         col = math.floor(sx)
         row = math.floor(sy)
         end_col = math.floor(sx + dx)
@@ -343,14 +364,17 @@ class OccupancyGrid:
         max_range = float(scan.range_max) if self.max_range is None else self.max_range
         max_range = min(max_range, float(scan.range_max))
         range_min = float(scan.range_min)
-        if self.grow:
-            xmin, xmax, ymin, ymax = _scan_extent(
-                px, py, ptheta, ranges, angles, range_min, max_range
-            )
-            gx0, gx1, gy0, gy1 = self.extent
-            if xmin < gx0 or xmax >= gx1 or ymin < gy0 or ymax >= gy1:
-                self._grow_to(xmin, xmax, ymin, ymax)
         self._scan_id += 1
+        args = (
+            ranges,
+            angles,
+            range_min,
+            max_range,
+            self.l_free,
+            self.l_occ,
+            self.l_min,
+            self.l_max,
+        )
         new_cells = _integrate_scan(
             self.log_odds,
             self._stamp,
@@ -361,15 +385,25 @@ class OccupancyGrid:
             px,
             py,
             ptheta,
-            ranges,
-            angles,
-            range_min,
-            max_range,
-            self.l_free,
-            self.l_occ,
-            self.l_min,
-            self.l_max,
+            *args,
+            self.grow,
         )
+        if new_cells < 0:  # the scan reaches beyond the grid: grow it, then integrate
+            box = _scan_extent(px, py, ptheta, ranges, angles, range_min, max_range)
+            self._grow_to(*box)
+            new_cells = _integrate_scan(
+                self.log_odds,
+                self._stamp,
+                self._scan_id,
+                float(self.origin[0]),
+                float(self.origin[1]),
+                self.resolution,
+                px,
+                py,
+                ptheta,
+                *args,
+                False,
+            )
         self._known_cells += new_cells
         return new_cells * self.resolution**2
 
