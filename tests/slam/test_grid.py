@@ -256,3 +256,24 @@ def test_bad_arguments_raise() -> None:
         g.integrate(Scan(np.ones(3), np.zeros(2)), np.zeros(3))
     with pytest.raises(InvalidArgumentError, match="non-finite pose"):
         g.integrate(beams([0.5], [0.0]), np.array([np.nan, 0.0, 0.0]))
+
+
+def test_saved_map_loads_as_a_world_with_the_same_cells(tmp_path) -> None:
+    from pulslam.sims import Simulator, load_world
+    from pulslam.slam.backends import OracleBackend
+
+    sim = Simulator(load_world("env1"), seed=0)
+    first = sim.reset()
+    backend = OracleBackend()
+    backend.reset(first.true_pose, scan=first.scan)
+    for k in range(40):
+        step = sim.step(0.2, 0.1 if k % 10 < 5 else -0.1)
+        backend.update(step.scan, step.odometry, step.true_pose)
+    grid = backend.grid
+    _, yml = grid.save_ros_map(tmp_path / "map")
+    world = load_world(yml)
+    assert world.resolution == grid.resolution
+    np.testing.assert_array_equal(world.origin, grid.origin)
+    # The loader blocks occupied and unknown cells; the free ones are exactly the map's free.
+    np.testing.assert_array_equal(world.occupancy, grid.state() != FREE)
+    assert grid.occupied_mask().sum() > 100 and grid.free_mask().sum() > 1000
