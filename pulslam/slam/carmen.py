@@ -1,0 +1,216 @@
+"""Reader of CARMEN log files (``ODOM`` and ``FLASER`` lines; plain text or gzip).
+
+Line formats (whitespace separated; ``#`` starts a comment line)::
+
+    ODOM x y theta tv rv accel timestamp [hostname logger_timestamp]
+    FLASER n r_1 … r_n x y theta odom_x odom_y odom_theta timestamp [hostname logger_timestamp]
+
+Poses are world-frame ``(x, y, theta)`` in metres and radians; ``FLASER``'s first pose is
+the laser's (corrected) pose, the second the odometry pose. Other message types (``PARAM``,
+``SYNC``, ``NEFF``, ``RLASER``, ``TRUEPOS``, …) are skipped and counted.
+
+Beam geometry: old-style ``FLASER`` lines do not carry their field of view. The reader
+assumes ``n`` beams spread evenly over ``fov`` (default π, the front 180°), beam ``k`` at
+``start_angle + k · fov / n`` (default ``start_angle = −fov/2``): for the Intel Research Lab
+log, 180 beams 1° apart from −90° to +89°. Any beam count works.
+
+No return: SICK scanners report their maximum reading (81.83 m in the Intel log, 50 m in
+ACES) when nothing is hit. By default the largest reading that occurs in the log is taken as
+that code: readings ≥ it become ``inf`` and the scans' ``range_max`` is set just below it.
+Pass ``no_return`` to fix the value instead.
+"""
+
+from __future__ import annotations
+
+import gzip
+import math
+import os
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pulslam.errors import DataFormatError, InvalidArgumentError
+from pulslam.types import FloatArray, Pose, Scan
+
+
+@dataclass(frozen=True)
+class CarmenLaser:
+    """One ``FLASER`` line.
+
+    Attributes:
+        scan: the scan (robot-frame beam angles, ``inf`` = no return).
+        pose: ``(3,)`` laser pose of the line (the log's corrected pose in the Intel log).
+        odom_pose: ``(3,)`` odometry pose of the line.
+        time: time stamp, s.
+        line: 1-based line number in the file.
+    """
+
+    scan: Scan
+    pose: Pose
+    odom_pose: Pose
+    time: float
+    line: int
+
+
+@dataclass(frozen=True)
+class CarmenOdometry:
+    """One ``ODOM`` line: ``pose`` ``(3,)``, velocities ``tv`` [m/s], ``rv`` [rad/s], time."""
+
+    pose: Pose
+    tv: float
+    rv: float
+    time: float
+    line: int
+
+
+@dataclass(frozen=True)
+class CarmenLog:
+    """A parsed log: laser scans and odometry in file order, and what was skipped.
+
+    Attributes:
+        path: the file read.
+        lasers: ``FLASER`` records.
+        odometry: ``ODOM`` records.
+        skipped: ``{message type: count}`` of lines that were not ``ODOM`` / ``FLASER``.
+        no_return: the reading treated as "no return", m.
+    """
+
+    path: Path
+    lasers: list[CarmenLaser]
+    odometry: list[CarmenOdometry]
+    skipped: dict[str, int]
+    no_return: float
+
+    def reference_poses(self) -> FloatArray:
+        """``(K, 3)`` the laser pose of every scan (the reference trajectory)."""
+        return np.array([las.pose for las in self.lasers], dtype=np.float64).reshape(-1, 3)
+
+    def times(self) -> FloatArray:
+        """``(K,)`` scan time stamps, s."""
+        return np.array([las.time for las in self.lasers], dtype=np.float64)
+
+
+def _read_lines(path: Path) -> list[str]:
+    try:
+        with open(path, "rb") as handle:
+            magic = handle.read(2)
+    except OSError as err:
+        raise DataFormatError(f"{path}: cannot read CARMEN log: {err.strerror}") from None
+    if magic == b"\x1f\x8b":
+        try:
+            with gzip.open(path, "rb") as handle:
+                data = handle.read()
+        except (EOFError, gzip.BadGzipFile, zlib.error) as err:
+            raise DataFormatError(
+                f"{path}: gzip data is truncated or corrupt ({err}); re-download the log"
+            ) from None
+    else:
+        data = path.read_bytes()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        text = data.decode("latin-1")
+    return text.splitlines()
+
+
+def _floats(tokens: list[str], path: Path, lineno: int, what: str) -> list[float]:
+    out = []
+    for tok in tokens:
+        try:
+            v = float(tok)
+        except ValueError:
+            raise DataFormatError(
+                f"{path}:{lineno}: {what}: {tok!r} is not a number"
+            ) from None
+        if not math.isfinite(v):
+            raise DataFormatError(f"{path}:{lineno}: {what}: value {tok!r} is not finite")
+        out.append(v)
+    return out
+
+
+def read_carmen(
+    path: str | os.PathLike[str],
+    *,
+    fov: float = math.pi,
+    start_angle: float | None = None,
+    no_return: float | None = None,
+    range_min: float = 0.0,
+) -> CarmenLog:
+    """Parse a CARMEN log (``.log`` or gzip-compressed, detected from the content).
+
+    Args:
+        path: the file.
+        fov: field of view of the ``FLASER`` beams, rad (see the module doc).
+        start_angle: angle of the first beam, rad; default ``−fov/2``.
+        no_return: reading meaning "no return", m; default = the log's largest reading.
+        range_min: smallest valid range, m (readings below are invalid → ``inf``... kept as
+            given; :meth:`Scan.points` drops them).
+
+    Raises:
+        DataFormatError: unreadable file, truncated gzip, or a malformed ``ODOM`` /
+            ``FLASER`` line (the message names the line number).
+    """
+    p = Path(path)
+    if not fov > 0 or not math.isfinite(fov):
+        raise InvalidArgumentError(f"fov must be a positive angle in rad, got {fov!r}")
+    start = -0.5 * fov if start_angle is None else float(start_angle)
+    raw_lasers: list[tuple[FloatArray, Pose, Pose, float, int]] = []
+    odometry: list[CarmenOdometry] = []
+    skipped: dict[str, int] = {}
+    for lineno, line in enumerate(_read_lines(p), start=1):
+        tokens = line.split()
+        if not tokens or tokens[0].startswith("#"):
+            continue
+        kind = tokens[0]
+        if kind == "ODOM":
+            if len(tokens) < 8:
+                raise DataFormatError(
+                    f"{p}:{lineno}: ODOM needs x y theta tv rv accel timestamp, got "
+                    f"{len(tokens) - 1} fields"
+                )
+            v = _floats(tokens[1:8], p, lineno, "ODOM")
+            odometry.append(CarmenOdometry(pose=np.array(v[0:3]), tv=v[3], rv=v[4], time=v[6],
+                                           line=lineno))
+        elif kind == "FLASER":
+            if len(tokens) < 2:
+                raise DataFormatError(f"{p}:{lineno}: FLASER has no beam count")
+            try:
+                n = int(tokens[1])
+            except ValueError:
+                raise DataFormatError(
+                    f"{p}:{lineno}: FLASER beam count {tokens[1]!r} is not an integer"
+                ) from None
+            if n < 1:
+                raise DataFormatError(f"{p}:{lineno}: FLASER beam count {n} must be ≥ 1")
+            need = 2 + n + 7
+            if len(tokens) < need:
+                raise DataFormatError(
+                    f"{p}:{lineno}: FLASER with {n} beams needs {n} ranges, 6 pose values and "
+                    f"a timestamp ({need - 1} fields), got {len(tokens) - 1}"
+                )
+            v = _floats(tokens[2:need], p, lineno, "FLASER")
+            ranges = np.array(v[:n], dtype=np.float64)
+            if np.any(ranges < 0):
+                raise DataFormatError(f"{p}:{lineno}: FLASER has a negative range")
+            raw_lasers.append((ranges, np.array(v[n:n + 3]), np.array(v[n + 3:n + 6]),
+                               v[n + 6], lineno))
+        else:
+            skipped[kind] = skipped.get(kind, 0) + 1
+    if no_return is None:
+        no_return = max((float(r[0].max()) for r in raw_lasers), default=float("inf"))
+    range_max = float(np.nextafter(no_return, 0.0)) if math.isfinite(no_return) else 1e9
+    lasers: list[CarmenLaser] = []
+    angle_cache: dict[int, FloatArray] = {}
+    for ranges, pose, odom_pose, t, lineno in raw_lasers:
+        n = len(ranges)
+        if n not in angle_cache:
+            angle_cache[n] = start + np.arange(n) * (fov / n)
+        r = np.where(ranges >= no_return, np.inf, ranges)
+        scan = Scan(ranges=r, angles=angle_cache[n], time=t, range_min=range_min,
+                    range_max=range_max)
+        lasers.append(CarmenLaser(scan=scan, pose=pose, odom_pose=odom_pose, time=t,
+                                  line=lineno))
+    return CarmenLog(path=p, lasers=lasers, odometry=odometry, skipped=skipped,
+                     no_return=float(no_return))

@@ -1,0 +1,464 @@
+"""The default SLAM backend: scan-matching odometry + GTSAM iSAM2 pose graph + loop closure.
+
+One update, as data (all poses world frame, covariances local frame as GTSAM's Pose2):
+
+1. The odometry increment is composed onto ``rel``, the motion since the newest keyframe,
+   and its covariance propagated to first order. Between keyframes the estimate is
+   ``keyframe ⊕ rel`` with ``Σ = Ad(rel⁻¹) Σ_kf Ad(rel⁻¹)ᵀ + Σ_rel`` — no optimisation.
+2. When ``rel`` exceeds ``keyframe_distance`` or ``keyframe_rotation`` (or the newest
+   keyframe has no usable scan yet) a keyframe is made: its scan is matched against the
+   local map of the last ``submap_keyframes`` keyframes with scans (in the frame of the
+   newest of them, the *reference*), starting from the odometry prediction. A match that
+   converged and agrees with odometry (squared Mahalanobis distance ≤
+   ``max_odometry_mahalanobis``) adds a scan-match between factor; the odometry between
+   factor is added as well (``use_odometry_factor``). Without a match only the odometry
+   factor enters, its covariance inflated by ``degraded_inflation``.
+3. iSAM2 gets only the new factors; the keyframe's marginal covariance is read once.
+4. Loop closure (every ``every``-th keyframe): candidates near the estimate
+   (:mod:`pulslam.slam.loop_closure`), verified by matching; accepted closures are robust
+   factors. If a closure moves any keyframe by more than ``reintegrate_threshold`` the grid
+   is rebuilt from the stored keyframe scans and the trajectory rows are moved with their
+   keyframes.
+
+Bad input never stops the backend: a scan with too few valid returns (NaN, all ``inf``,
+fewer than ``min_points``), a diverging or inconsistent match, an invalid odometry increment
+or a GTSAM indeterminant-system error all fall back to odometry with inflated covariance,
+with ``Estimate.degraded = True`` and ``status`` naming the reason (``scan_invalid``,
+``matcher_diverged``, ``odometry_invalid``, ``optimizer_failed``).
+
+Odometry covariances may carry ``inf`` variances on the diagonal, meaning "no information on
+this axis": the odometry factor's information is then zero there (GTSAM raises an
+indeterminant-system error if nothing else constrains that axis, which triggers the
+fallback with ``unknown_axis_sigma`` in place of the missing variance).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import gtsam
+import numpy as np
+
+from pulslam.errors import SlamError
+from pulslam.slam.backends import GridBackend, inverse_pose, propagate_covariance
+from pulslam.slam.base import Estimate, register_backend
+from pulslam.slam.config import SlamConfig
+from pulslam.slam.loop_closure import LoopClosureDetector
+from pulslam.slam.matching import ScanMatcher, clean_points, make_matcher, transform_points
+from pulslam.slam.pose_graph import PoseGraph
+from pulslam.slam.uncertainty import graph_d_optimality, se2_adjoint
+from pulslam.types import FloatArray, Odometry, Pose, Scan, between, compose
+
+UNKNOWN_AXIS_SIGMA = 1.0
+"""Std (m or rad) substituted for an ``inf`` odometry variance when GTSAM needs a value."""
+
+
+@dataclass
+class _Keyframe:
+    points: FloatArray | None  # (M, 2) float64 robot-frame points, None = no usable scan
+    scan: Scan | None  # kept for re-integrating the grid
+    row: int  # trajectory row of this keyframe
+
+
+def _split_odometry_cov(cov: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+    """``(finite covariance, unknown-axis mask)`` of an odometry covariance, or ``None``.
+
+    ``inf`` diagonal entries (with zero off-diagonals in their rows) mark axes without
+    information; they are set to 0 in the returned covariance and flagged in the mask.
+    """
+    c = np.asarray(cov, dtype=np.float64)
+    if c.shape != (3, 3):
+        return None
+    unknown = np.isinf(np.diag(c)) & (np.diag(c) > 0)
+    finite = c.copy()
+    for a in np.flatnonzero(unknown):
+        off = np.delete(finite[a], a)
+        if np.any(off != 0) or np.any(np.delete(finite[:, a], a) != 0):
+            return None
+        finite[a, a] = 0.0
+    if not np.all(np.isfinite(finite)):
+        return None
+    known = ~unknown
+    sub = 0.5 * (finite + finite.T)[np.ix_(known, known)]
+    if sub.size:
+        try:
+            np.linalg.cholesky(sub)
+        except np.linalg.LinAlgError:
+            return None
+    return 0.5 * (finite + finite.T), unknown
+
+
+@register_backend("gtsam")
+class GtsamBackend(GridBackend):
+    """Scan matching (KISS-ICP) + iSAM2 pose graph + loop closure + occupancy grid.
+
+    Args:
+        config: SLAM settings (sections ``matcher``, ``pose_graph``, ``loop_closure``,
+            ``grid``, ``odometry``); ``None`` = defaults.
+        rng: unused (the backend is deterministic); accepted like every backend.
+        matcher: a :class:`~pulslam.slam.matching.ScanMatcher` to use instead of the one
+            ``config.matcher`` names.
+    """
+
+    def __init__(
+        self,
+        config: SlamConfig | None = None,
+        *,
+        rng: np.random.Generator | None = None,
+        matcher: ScanMatcher | None = None,
+    ) -> None:
+        super().__init__(config, rng=rng)
+        self._matcher = matcher if matcher is not None else make_matcher(self.config.matcher)
+        self._detector = LoopClosureDetector(self.config.loop_closure)
+        self._init_state()
+
+    def _init_state(self) -> None:
+        pg = self.config.pose_graph
+        self._graph = PoseGraph(pg.relinearize_threshold, pg.relinearize_skip)
+        self._keyframes: list[_Keyframe] = []
+        self._kf_poses = np.zeros((256, 3))
+        self._kf_cov = np.eye(3)
+        self._rel = np.zeros(3)
+        self._rel_cov = np.zeros((3, 3))
+        self._rel_unknown = np.zeros(3, dtype=bool)
+        self._segment_odometry: list[tuple[Pose, FloatArray]] = []  # since the last keyframe
+        self._kf_segments: list[list[tuple[Pose, FloatArray]]] = []  # odometry into each kf
+        self._row_kf = np.zeros(1024, dtype=np.int64)
+        self._row_rel = np.zeros((1024, 3))
+        self._n_rows = 0
+        self._loops = 0
+        self._rejected = 0
+        self._degraded_keyframes = 0
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def pose_graph(self) -> PoseGraph:
+        """The underlying :class:`~pulslam.slam.pose_graph.PoseGraph` (keyframe nodes)."""
+        return self._graph
+
+    @property
+    def n_keyframes(self) -> int:
+        """Number of keyframes (nodes of the pose graph)."""
+        return len(self._keyframes)
+
+    def keyframe_poses(self) -> FloatArray:
+        """``(K, 3)`` current keyframe pose estimates (world frame)."""
+        return self._kf_poses[: len(self._keyframes)].copy()
+
+    def keyframe_rows(self) -> FloatArray:
+        """``(K,) int64`` trajectory row of each keyframe."""
+        return np.array([kf.row for kf in self._keyframes], dtype=np.int64)
+
+    def graph_log_det_information(self) -> float:
+        """``log det Λ`` of the whole pose graph (see :meth:`PoseGraph.log_det_information`)."""
+        return self._graph.log_det_information()
+
+    def graph_d_optimality(self) -> float:
+        """Whole-trajectory D-optimality ``exp(−log det Λ / 3K)`` over the K keyframes."""
+        return graph_d_optimality(self.graph_log_det_information(), self.n_keyframes, 3)
+
+    # ------------------------------------------------------------------ session
+    def reset(self, pose: Pose, scan: Scan | None = None) -> Estimate:
+        """Start at world ``pose`` (keyframe 0); ``scan``, if given, is keyframe 0's scan."""
+        est = super().reset(pose, scan)
+        if scan is not None:
+            pts = self._scan_points(scan)
+            if pts is not None:
+                self._keyframes[0].points = pts
+                self._keyframes[0].scan = scan
+        return est
+
+    def _start(self, pose: Pose) -> FloatArray:
+        self._init_state()
+        pg = self.config.pose_graph
+        prior = np.diag([pg.prior_sigma_xy**2, pg.prior_sigma_xy**2, pg.prior_sigma_theta**2])
+        self._graph.add_pose(0, pose)
+        self._graph.add_prior(0, pose, prior)
+        self._graph.update()
+        self._keyframes.append(_Keyframe(points=None, scan=None, row=0))
+        self._kf_segments.append([])
+        self._kf_poses[0] = pose
+        self._kf_cov = self._graph.marginal_covariance(0)
+        self._record_row(0, np.zeros(3))
+        return self._kf_cov.copy()
+
+    # ------------------------------------------------------------------ bookkeeping
+    def _record_row(self, kf: int, rel: Pose) -> None:
+        if self._n_rows == self._row_kf.shape[0]:
+            n = 2 * self._n_rows
+            self._row_kf = np.resize(self._row_kf, n)
+            rel_grown = np.zeros((n, 3))
+            rel_grown[: self._n_rows] = self._row_rel[: self._n_rows]
+            self._row_rel = rel_grown
+        self._row_kf[self._n_rows] = kf
+        self._row_rel[self._n_rows] = rel
+        self._n_rows += 1
+
+    def _set_kf_pose(self, i: int, pose: Pose) -> None:
+        if i >= self._kf_poses.shape[0]:
+            grown = np.zeros((2 * self._kf_poses.shape[0], 3))
+            grown[: self._kf_poses.shape[0]] = self._kf_poses
+            self._kf_poses = grown
+        self._kf_poses[i] = pose
+
+    def _scan_points(self, scan: Scan) -> FloatArray | None:
+        try:
+            pts = scan.points()
+        except (ValueError, IndexError, TypeError):
+            return None
+        m = self.config.matcher
+        pts = clean_points(pts, m.min_range, m.max_range)
+        return pts if len(pts) >= m.min_points else None
+
+    # ------------------------------------------------------------------ the update
+    def _step(self, scan: Scan, odometry: Odometry, true_pose: Pose | None) -> Estimate:
+        status = "ok"
+        degraded = False
+        delta = np.asarray(odometry.delta, dtype=np.float64).reshape(-1)
+        split = _split_odometry_cov(odometry.covariance)
+        if delta.shape != (3,) or not np.all(np.isfinite(delta)) or split is None:
+            # Garbage increment: no motion, but inflate the uncertainty.
+            delta = np.zeros(3)
+            base = self._rel_cov if np.any(self._rel_cov) else self._kf_cov
+            q = self.config.pose_graph.degraded_inflation * base
+            unknown = np.zeros(3, dtype=bool)
+            status, degraded = "odometry_invalid", True
+        else:
+            q, unknown = split
+        self._rel_cov = propagate_covariance(self._rel_cov, delta, q)
+        self._rel_unknown |= unknown
+        self._rel = compose(self._rel, delta)
+        self._segment_odometry.append((delta, q))
+
+        n_kf = len(self._keyframes)
+        last = self._keyframes[-1]
+        moved = math.hypot(self._rel[0], self._rel[1]) >= self.config.pose_graph.keyframe_distance
+        turned = abs(self._rel[2]) >= self.config.pose_graph.keyframe_rotation
+        points = None
+        if moved or turned or last.points is None:
+            points = self._scan_points(scan)
+        make_kf = moved or turned or (last.points is None and points is not None)
+        extras: dict[str, float] = {}
+        if make_kf:
+            kf_status, kf_degraded, extras = self._add_keyframe(scan, points)
+            if kf_degraded:
+                degraded = True
+                status = kf_status if status == "ok" else status
+            pose = self._kf_poses[n_kf].copy()
+            cov = self._kf_cov.copy()
+            self._record_row(n_kf, np.zeros(3))
+            kf_id = n_kf
+        else:
+            kf_id = n_kf - 1
+            pose = compose(self._kf_poses[kf_id], self._rel)
+            ad = se2_adjoint(inverse_pose(self._rel))
+            cov = ad @ self._kf_cov @ ad.T + self._rel_cov
+            if np.any(self._rel_unknown):
+                cov = cov + np.diag(np.where(self._rel_unknown, UNKNOWN_AXIS_SIGMA**2, 0.0))
+            cov = 0.5 * (cov + cov.T)
+            self._record_row(kf_id, self._rel.copy())
+        return Estimate(
+            pose=pose, covariance=cov, keyframe_id=kf_id, is_keyframe=make_kf,
+            loop_closures=self._loops, rejected_loop_closures=self._rejected,
+            degraded=degraded, status=status, extras=extras,
+        )
+
+    def _reference(self) -> int | None:
+        for i in range(len(self._keyframes) - 1, -1, -1):
+            if self._keyframes[i].points is not None:
+                return i
+        return None
+
+    def _local_map(self, ref: int, count: int) -> FloatArray:
+        """Points of up to ``count`` keyframes with scans ending at ``ref``, in ``ref``'s frame."""
+        parts = []
+        ref_pose = self._kf_poses[ref]
+        i = ref
+        while i >= 0 and len(parts) < count:
+            kf = self._keyframes[i]
+            if kf.points is not None:
+                rel = between(ref_pose, self._kf_poses[i]) if i != ref else np.zeros(3)
+                parts.append(transform_points(rel, kf.points) if i != ref else kf.points)
+            i -= 1
+        return np.vstack(parts)
+
+    def _odometry_since(self, ref: int) -> tuple[Pose, FloatArray]:
+        """Odometry-composed motion and covariance from keyframe ``ref`` to now."""
+        segments = [*self._kf_segments[ref + 1:], self._segment_odometry]
+        rel, cov = np.zeros(3), np.zeros((3, 3))
+        for seg in segments:
+            for delta, q in seg:
+                cov = propagate_covariance(cov, delta, q)
+                rel = compose(rel, delta)
+        return rel, cov
+
+    def _add_keyframe(
+        self, scan: Scan, points: FloatArray | None
+    ) -> tuple[str, bool, dict[str, float]]:
+        pg = self.config.pose_graph
+        j = len(self._keyframes)
+        i = j - 1
+        prev_pose = self._kf_poses[i]
+        guess_pose = compose(prev_pose, self._rel)
+        status, degraded = "ok", False
+        extras: dict[str, float] = {}
+        ref = self._reference()
+        match_delta = match_cov = None
+        if points is None:
+            status, degraded = "scan_invalid", True
+        elif ref is not None:
+            if ref == i:
+                pred, pred_cov = self._rel.copy(), self._rel_cov
+            else:
+                pred, pred_cov = self._odometry_since(ref)
+            target = self._local_map(ref, pg.submap_keyframes)
+            result = self._matcher.match(points, target, pred)
+            extras["match_fitness"] = result.fitness
+            extras["match_rmse"] = result.rmse
+            if result.converged:
+                d = between(pred, result.delta)
+                s = pred_cov + result.covariance
+                s = s + np.diag(np.where(self._rel_unknown, UNKNOWN_AXIS_SIGMA**2, 0.0))
+                try:
+                    m2 = float(d @ np.linalg.solve(s, d))
+                except np.linalg.LinAlgError:
+                    m2 = float("inf")
+                extras["match_mahalanobis"] = m2
+                if m2 <= pg.max_odometry_mahalanobis:
+                    match_delta, match_cov = result.delta, result.covariance
+                    guess_pose = compose(self._kf_poses[ref], result.delta)
+                else:
+                    status, degraded = "matcher_diverged", True
+            else:
+                status, degraded = "matcher_diverged", True
+
+        self._graph.add_pose(j, guess_pose)
+        self._add_odometry_factor(i, j, inflate=match_delta is None and ref is not None)
+        if match_delta is not None:
+            assert ref is not None and match_cov is not None
+            self._graph.add_between(ref, j, match_delta, match_cov, kind="match")
+        try:
+            self._graph.update()
+        except SlamError:
+            status, degraded = "optimizer_failed", True
+            self._graph.add_pose(j, compose(prev_pose, self._rel))
+            self._add_odometry_factor(i, j, inflate=True, fill_unknown=True)
+            self._graph.update()
+        if degraded:
+            self._degraded_keyframes += 1
+
+        self._keyframes.append(_Keyframe(points=points, scan=scan if points is not None else None,
+                                         row=self._n_rows))
+        self._kf_segments.append(self._segment_odometry)
+        self._segment_odometry = []
+        self._set_kf_pose(j, self._graph.estimate(j))
+        self._refresh_recent(j)
+        self._kf_cov = self._graph.marginal_covariance(j)
+        self._rel = np.zeros(3)
+        self._rel_cov = np.zeros((3, 3))
+        self._rel_unknown = np.zeros(3, dtype=bool)
+
+        cfg = self.config.loop_closure
+        if cfg.enabled and points is not None and j % cfg.every == 0:
+            self._try_loop_closure(j, points)
+        return status, degraded, extras
+
+    def _add_odometry_factor(
+        self, i: int, j: int, *, inflate: bool, fill_unknown: bool = False
+    ) -> None:
+        pg = self.config.pose_graph
+        if not pg.use_odometry_factor and not inflate and not fill_unknown:
+            return
+        cov = self._rel_cov * (pg.degraded_inflation if inflate else 1.0)
+        unknown = self._rel_unknown
+        if fill_unknown and np.any(unknown):
+            cov = cov + np.diag(np.where(unknown, UNKNOWN_AXIS_SIGMA**2, 0.0))
+            unknown = np.zeros(3, dtype=bool)
+        if np.any(unknown):
+            known = ~unknown
+            info = np.zeros((3, 3))
+            sub = cov[np.ix_(known, known)]
+            info[np.ix_(known, known)] = np.linalg.inv(sub + 1e-12 * np.eye(len(sub)))
+            self._graph.add_between(i, j, self._rel, information=info, kind="odometry")
+        else:
+            self._graph.add_between(i, j, self._rel, cov + 1e-12 * np.eye(3), kind="odometry")
+
+    def _refresh_recent(self, j: int, back: int = 3) -> None:
+        for k in range(max(0, j - back), j):
+            self._kf_poses[k] = self._graph.estimate(k)
+
+    def _refresh_all(self) -> float:
+        """Copy every keyframe estimate from iSAM2; return the largest translation moved."""
+        n = len(self._keyframes)
+        values = self._graph._isam.calculateEstimate()
+        new = gtsam.utilities.extractPose2(values)[:n]
+        old = self._kf_poses[:n]
+        moved = float(np.max(np.hypot(new[:, 0] - old[:, 0], new[:, 1] - old[:, 1])))
+        self._kf_poses[:n] = new
+        return moved
+
+    def _try_loop_closure(self, j: int, points: FloatArray) -> None:
+        cfg = self.config.loop_closure
+        eligible = np.array([kf.points is not None for kf in self._keyframes])
+        cands = self._detector.candidates(j, self._kf_poses[j], self._kf_cov,
+                                          self._kf_poses[: j + 1], eligible)
+        accepted = False
+        for cand in cands:
+            target = self._candidate_map(cand.index)
+            predicted = between(self._kf_poses[cand.index], self._kf_poses[j])
+            result = self._matcher.match(points, target, predicted)
+            verdict = self._detector.verify(result, predicted)
+            if not verdict.accepted:
+                self._rejected += 1
+                continue
+            self._graph.add_between(cand.index, j, result.delta, result.covariance, kind="loop",
+                                    robust=cfg.robust_kernel, kernel_width=cfg.kernel_width)
+            try:
+                self._graph.update()
+            except SlamError:
+                self._rejected += 1
+                continue
+            self._loops += 1
+            accepted = True
+        if accepted:
+            self._graph.update()  # one more relinearisation pass for the large change
+            moved = self._refresh_all()
+            self._kf_cov = self._graph.marginal_covariance(j)
+            self._move_rows()
+            if moved > self.config.pose_graph.reintegrate_threshold:
+                self._reintegrate()
+
+    def _candidate_map(self, c: int) -> FloatArray:
+        """Scans of keyframes ``c−1 … c+1`` (those with points) in ``c``'s frame."""
+        parts = []
+        for k in range(max(0, c - 1), min(len(self._keyframes), c + 2)):
+            kf = self._keyframes[k]
+            if kf.points is None:
+                continue
+            rel = between(self._kf_poses[c], self._kf_poses[k])
+            parts.append(transform_points(rel, kf.points))
+        return np.vstack(parts)
+
+    def _move_rows(self) -> None:
+        n = self._n_rows
+        kf = self._row_kf[:n]
+        base = self._kf_poses[kf]
+        rel = self._row_rel[:n]
+        c, s = np.cos(base[:, 2]), np.sin(base[:, 2])
+        rows = np.column_stack((
+            base[:, 0] + c * rel[:, 0] - s * rel[:, 1],
+            base[:, 1] + s * rel[:, 0] + c * rel[:, 1],
+            np.angle(np.exp(1j * (base[:, 2] + rel[:, 2]))),
+        ))
+        # The row of the update in progress is appended by the base class afterwards.
+        self._set_trajectory(np.arange(n), rows)
+
+    def _reintegrate(self) -> None:
+        scans, poses = [], []
+        for i, kf in enumerate(self._keyframes):
+            if kf.scan is not None:
+                scans.append(kf.scan)
+                poses.append(self._kf_poses[i])
+        if scans:
+            self.rebuild_grid(scans, np.array(poses))
