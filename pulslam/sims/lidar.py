@@ -96,31 +96,46 @@ class Lidar:
         self._frozen = None
         self._freeze_left = 0
 
+    def noise_params(self) -> tuple[int, float, float, float, float]:
+        """``(kind, near_sigma, near_range, fraction, sigma)`` for :func:`simulate_scan`."""
+        return (self.kind, *self.params)
+
     def scan(self, safe: NDArray[np.float32], origin: FloatArray, resolution: float,
              pose: FloatArray, rng: np.random.Generator) -> FloatArray:
         """``(n_beams,) float64`` ranges (m) from world pose ``(x, y, θ)``; a new array."""
+        out = np.empty(self.n_beams)
+        normals = rng.standard_normal(self.n_beams) if self.kind != 0 else self._normals
+        near_sigma, near_range, fraction, sigma = self.params
+        simulate_scan(safe, float(origin[0]), float(origin[1]), resolution,
+                      float(pose[0]), float(pose[1]), float(pose[2]), self._cos, self._sin,
+                      self.range_min, self.range_max, self.kind, near_sigma, near_range,
+                      fraction, sigma, normals, self.below_min, out)
+        return self.apply_faults(out, rng)
+
+    @property
+    def has_faults(self) -> bool:
+        """Whether any fault is switched on."""
+        f = self.faults
+        return (f.beam_dropout > 0.0 or f.sector_probability > 0.0
+                or f.freeze_probability > 0.0)
+
+    def apply_faults(self, ranges: FloatArray, rng: np.random.Generator) -> FloatArray:
+        """Apply the configured faults to a fresh scan ``ranges (n_beams,)``; returns the
+        scan to report (the same array, or a copy of the frozen scan)."""
         f = self.faults
         if f.freeze_probability > 0.0:
             if self._freeze_left == 0 and self._frozen is not None \
                     and rng.random() < f.freeze_probability:
                 self._freeze_left = f.freeze_steps
-            if self._freeze_left > 0:
+            if self._freeze_left > 0 and self._frozen is not None:
                 self._freeze_left -= 1
-                return self._frozen.copy()  # type: ignore[union-attr]
-        out = np.empty(self.n_beams)
-        if self.kind != 0:
-            rng.standard_normal(out=self._normals)
-        near_sigma, near_range, fraction, sigma = self.params
-        simulate_scan(safe, float(origin[0]), float(origin[1]), resolution,
-                      float(pose[0]), float(pose[1]), float(pose[2]), self._cos, self._sin,
-                      self.range_min, self.range_max, self.kind, near_sigma, near_range,
-                      fraction, sigma, self._normals, self.below_min, out)
+                return self._frozen.copy()
         if f.beam_dropout > 0.0:
-            out[rng.random(self.n_beams) < f.beam_dropout] = math.inf
+            ranges[rng.random(self.n_beams) < f.beam_dropout] = math.inf
         if f.sector_probability > 0.0 and rng.random() < f.sector_probability:
             start = rng.uniform(0.0, 2.0 * math.pi)
             rel = np.mod(self.angles - start, 2.0 * math.pi)
-            out[rel < f.sector_width] = math.inf
+            ranges[rel < f.sector_width] = math.inf
         if f.freeze_probability > 0.0:
-            self._frozen = out.copy()
-        return out
+            self._frozen = ranges.copy()
+        return ranges

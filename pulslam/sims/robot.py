@@ -166,7 +166,6 @@ class DiffDriveRobot:
         self.min_variance = odo.min_variance
         self.slip = slip or SlipConfig()
         self.slip_left = 0
-        self._normals = np.zeros(3)
 
     @classmethod
     def from_config(cls, config: RobotConfig) -> DiffDriveRobot:
@@ -178,23 +177,35 @@ class DiffDriveRobot:
         """Clear the fault state (no slip burst in progress)."""
         self.slip_left = 0
 
+    def clip(self, v: float, omega: float) -> tuple[float, float]:
+        """Commands clipped to the robot's speed limits."""
+        v = min(max(v, -self.max_linear_speed), self.max_linear_speed)
+        omega = min(max(omega, -self.max_angular_speed), self.max_angular_speed)
+        return v, omega
+
+    def slip_state(self, rng: np.random.Generator) -> tuple[float, bool]:
+        """Advance the slip-burst state by one step: ``(keep, slipping)``.
+
+        ``keep`` is the fraction of the commanded motion the robot really makes.
+        """
+        if self.slip.probability <= 0.0:
+            return 1.0, False
+        if self.slip_left == 0 and rng.random() < self.slip.probability:
+            self.slip_left = self.slip.steps
+        if self.slip_left == 0:
+            return 1.0, False
+        self.slip_left -= 1
+        return 1.0 - self.slip.factor, True
+
     def step(self, safe: NDArray[np.float32], origin: FloatArray, resolution: float,
              pose: FloatArray, v: float, omega: float, dt: float,
              rng: np.random.Generator) -> tuple[FloatArray, bool, FloatArray, FloatArray]:
-        """Move one step from ``pose`` with clipped commands ``(v, omega)``.
+        """Move one step from ``pose`` with commands ``(v, omega)`` (clipped).
 
         Returns ``(new_pose (3,), collided, odometry delta (3,), odometry covariance (3, 3))``.
         """
-        v = min(max(v, -self.max_linear_speed), self.max_linear_speed)
-        omega = min(max(omega, -self.max_angular_speed), self.max_angular_speed)
-        slipping = False
-        if self.slip.probability > 0.0:
-            if self.slip_left == 0 and rng.random() < self.slip.probability:
-                self.slip_left = self.slip.steps
-            if self.slip_left > 0:
-                self.slip_left -= 1
-                slipping = True
-        keep = 1.0 - self.slip.factor if slipping else 1.0
+        v, omega = self.clip(v, omega)
+        keep, slipping = self.slip_state(rng)
         x0, y0, th0 = float(pose[0]), float(pose[1]), float(pose[2])
         x1, y1, th1, collided = move(safe, float(origin[0]), float(origin[1]), resolution,
                                      x0, y0, th0, v * keep, omega * keep, dt, self.radius,
@@ -204,11 +215,10 @@ class DiffDriveRobot:
             ex, ey, eth = arc_pose(0.0, 0.0, 0.0, v, omega, dt)
         else:
             ex, ey, eth = relative_motion(x0, y0, th0, x1, y1, th1)
-        rng.standard_normal(out=self._normals)
+        n = rng.standard_normal(3)
         delta = np.empty(3)
         cov = np.empty((3, 3))
         a1, a2, a3, a4 = self.alphas
-        n = self._normals
         odometry_sample(ex, ey, eth, a1, a2, a3, a4, n[0], n[1], n[2], self.min_variance,
                         delta, cov)
         return np.array([x1, y1, th1]), bool(collided), delta, cov

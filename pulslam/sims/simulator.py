@@ -8,8 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pulslam.errors import InvalidArgumentError
+from pulslam.sims import kernel as K
 from pulslam.sims.config import LidarConfig, RobotConfig, SimConfig
-from pulslam.sims.lidar import Lidar
+from pulslam.sims.lidar import Lidar, simulate_scan
 from pulslam.sims.robot import DiffDriveRobot
 from pulslam.sims.world import World
 from pulslam.types import Odometry, Pose, Scan, wrap_angle
@@ -66,6 +67,35 @@ class Simulator:
         self._pose = np.array(world.start_poses[0], dtype=np.float64)
         self._steps = 0
         self._zero_cov = np.eye(3) * cfg.robot.odometry.min_variance
+        self._params = self._kernel_params()
+        # normals are drawn NORMAL_BLOCK steps at a time: one generator call per block
+        self._normals = np.zeros((self.NORMAL_BLOCK, 3 + self.lidar.n_beams))
+        self._next_row = self.NORMAL_BLOCK
+
+    NORMAL_BLOCK = 32
+    """Steps' worth of standard normal draws fetched from the generator at once."""
+
+    def _kernel_params(self) -> np.ndarray:
+        p = np.zeros(K.N_PARAMS)
+        r, lid = self.robot, self.lidar
+        p[K.P_ORIGIN_X], p[K.P_ORIGIN_Y] = self._origin
+        p[K.P_RES], p[K.P_DT] = self._res, self.dt
+        p[K.P_RADIUS], p[K.P_TOL] = r.radius, r.collision_tolerance
+        p[K.P_A1], p[K.P_A2], p[K.P_A3], p[K.P_A4] = r.alphas
+        p[K.P_MINVAR] = r.min_variance
+        p[K.P_RMIN], p[K.P_RMAX] = lid.range_min, lid.range_max
+        (p[K.P_KIND], p[K.P_NEAR_SIGMA], p[K.P_NEAR_RANGE], p[K.P_FRACTION],
+         p[K.P_SIGMA]) = lid.noise_params()
+        p[K.P_BELOW] = lid.below_min
+        return p
+
+    def _normal_row(self) -> int:
+        if self._next_row == self.NORMAL_BLOCK:
+            self._rng.standard_normal(out=self._normals)
+            self._next_row = 0
+        row = self._next_row
+        self._next_row += 1
+        return row
 
     @property
     def pose(self) -> Pose:
@@ -97,6 +127,7 @@ class Simulator:
         """
         if seed is not None:
             self._rng = np.random.default_rng(seed)
+        self._next_row = self.NORMAL_BLOCK  # never reuse draws across a reset
         start = self.world.start_poses[0] if pose is None else pose
         self._pose = self._check_pose(start, "start pose")
         self._steps = 0
@@ -120,14 +151,36 @@ class Simulator:
         if not (math.isfinite(v) and math.isfinite(omega)):
             raise InvalidArgumentError(f"velocity command (v={v!r}, omega={omega!r}) must be "
                                        "finite numbers (m/s, rad/s)")
-        pose, collided, delta, cov = self.robot.step(self._safe, self._origin, self._res,
-                                                     self._pose, v, omega, self.dt, self._rng)
+        robot = self.robot
+        v, omega = robot.clip(v, omega)
+        keep, slipping = robot.slip_state(self._rng)
+        row = self._normal_row()
+        lidar = self.lidar
+        ranges = np.empty(lidar.n_beams)
+        delta = np.empty(3)
+        cov = np.empty((3, 3))
+        pose = self._pose.copy()
+        collided = K.sim_step(self._safe, self._params, pose, v, omega, keep, slipping,
+                              self._normals, row, lidar._cos, lidar._sin, ranges, delta, cov)
         self._pose = pose
         self._steps += 1
-        return self._observe(Odometry(delta, cov, self._steps * self.dt), collided)
+        t = self._steps * self.dt
+        if lidar.has_faults:
+            ranges = lidar.apply_faults(ranges, self._rng)
+        scan = Scan(ranges, lidar.angles, t, lidar.range_min, lidar.range_max)
+        return SimStep(scan, Odometry(delta, cov, t), bool(collided), pose.copy(), t)
 
     def _observe(self, odom: Odometry, collided: bool) -> SimStep:
         t = self._steps * self.dt
-        ranges = self.lidar.scan(self._safe, self._origin, self._res, self._pose, self._rng)
-        scan = Scan(ranges, self.lidar.angles, t, self.lidar.range_min, self.lidar.range_max)
+        lidar = self.lidar
+        row = self._normal_row()
+        ranges = np.empty(lidar.n_beams)
+        p = self._params
+        simulate_scan(self._safe, p[K.P_ORIGIN_X], p[K.P_ORIGIN_Y], self._res,
+                      self._pose[0], self._pose[1], self._pose[2], lidar._cos, lidar._sin,
+                      lidar.range_min, lidar.range_max, lidar.kind, p[K.P_NEAR_SIGMA],
+                      p[K.P_NEAR_RANGE], p[K.P_FRACTION], p[K.P_SIGMA],
+                      self._normals[row, 3:], lidar.below_min, ranges)
+        ranges = lidar.apply_faults(ranges, self._rng)
+        scan = Scan(ranges, lidar.angles, t, lidar.range_min, lidar.range_max)
         return SimStep(scan, odom, collided, self._pose.copy(), t)
