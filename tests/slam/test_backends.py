@@ -250,3 +250,28 @@ def test_seeded_runs_are_identical() -> None:
     (t1, c1), (t2, c2) = run(), run()
     np.testing.assert_array_equal(t1, t2)
     np.testing.assert_array_equal(c1, c2)
+
+
+def test_dead_reckoning_d_optimality_never_decreases_on_a_simulated_drive() -> None:
+    # det Ad = 1 and Q ⪰ 0, so det Σ' ≥ det Σ: dead-reckoning uncertainty only grows.
+    from pulslam.sims import Simulator, load_world
+
+    sim = Simulator(load_world("env1"), seed=3)
+    first = sim.reset()
+    odometry, oracle = OdometryBackend(), OracleBackend()
+    odometry.reset(first.true_pose, scan=first.scan)
+    oracle.reset(first.true_pose, scan=first.scan)
+    d_start = d_prev = odometry.d_optimality()
+    assert d_start == pytest.approx(1e-6, rel=1e-9)  # (σ_xy⁴ σ_θ²)^(1/3), σ = 1e-3
+    errors = []
+    for k in range(60):
+        step = sim.step(0.2, 0.3 if k < 30 else -0.3)
+        est = odometry.update(step.scan, step.odometry)
+        truth = oracle.update(step.scan, step.odometry, step.true_pose)
+        assert not est.degraded
+        assert odometry.d_optimality() >= d_prev * (1 - 1e-12)
+        d_prev = odometry.d_optimality()
+        errors.append(float(np.hypot(*(est.pose[:2] - truth.pose[:2]))))
+    assert d_prev > 10 * d_start
+    np.testing.assert_array_equal(oracle.trajectory()[-1], step.true_pose)
+    assert max(errors) > 0.0  # the simulator's odometry is noisy: dead reckoning drifts

@@ -88,6 +88,17 @@ def test_grid_max_range_caps_returns_and_free_space() -> None:
     assert not g.occupied_mask().any()
 
 
+def test_open_space_scan_knows_about_the_sensor_disc() -> None:
+    g = OccupancyGrid(0.05, (-5.0, -5.0), (200, 200), grow=False)
+    angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+    area = g.integrate(Scan(np.full(360, np.inf), angles, range_max=3.5), np.array([0.01, 0.02, 0]))
+    disc = math.pi * 3.5**2  # 38.48 m²; 360 beams 6 cm apart at the rim miss a few cells
+    assert 0.95 * disc < area < 1.01 * disc
+    assert not g.occupied_mask().any()
+    assert g.free_mask()[g.world_to_cell([3.0, 0.0])[0], g.world_to_cell([3.0, 0.0])[1]]
+    assert not g.observed_mask()[g.world_to_cell([3.7, 0.0])[0], g.world_to_cell([3.7, 0.0])[1]]
+
+
 def test_nan_and_too_short_readings_are_ignored() -> None:
     g = small_grid()
     scan = Scan(
