@@ -15,7 +15,7 @@ from gymnasium import spaces
 
 from pulslam.config import PulslamConfig, load_config
 from pulslam.errors import InvalidArgumentError
-from pulslam.observation import check_n_beams, check_sampling, sample_beams
+from pulslam.observation import BeamSampler, check_n_beams, check_sampling
 from pulslam.reward import check_reward_kind, reward_from_config
 from pulslam.run import ExplorationRun, StepReport
 from pulslam.slam.base import SlamBackend
@@ -188,7 +188,13 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self._seed = seed
         self._first_reset = True
         self.lsd = LSD.from_config(cfg.lsd, self.world)
-        self._lsd_full_scan = cfg.lsd.scan == "full"
+        lidar_cfg = cfg.sim.lidar
+        self._sampler = BeamSampler(lidar_cfg.n_beams, self.n_beams, self.beam_sampling,
+                                    lidar_cfg.range_max)
+        self._full_sampler = (
+            BeamSampler(lidar_cfg.n_beams, lidar_cfg.n_beams, "uniform", lidar_cfg.range_max)
+            if cfg.lsd.scan == "full" else None
+        )
 
         self.action_space = spaces.Discrete(3)
         self.observation_space = spaces.Dict(
@@ -202,14 +208,12 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
 
     # ---------------------------------------------------------------------------- helpers
     def _lidar_vector(self, report: StepReport) -> FloatArray:
-        scan = report.scan
-        return sample_beams(scan.ranges, self.n_beams, self.beam_sampling, scan.range_max)
+        return self._sampler(report.scan.ranges)
 
     def _lsd_vector(self, report: StepReport, lidar: FloatArray) -> FloatArray:
-        if not self._lsd_full_scan:
+        if self._full_sampler is None:
             return lidar
-        scan = report.scan
-        return sample_beams(scan.ranges, scan.ranges.shape[0], "uniform", scan.range_max)
+        return self._full_sampler(report.scan.ranges)
 
     def _observation(self, lidar: FloatArray, coverage: float) -> dict[str, np.ndarray]:
         return {
@@ -260,10 +264,13 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self, action: Any
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Apply one action for ``dt`` seconds; see the class docstring."""
-        try:
-            ok = self.action_space.contains(action)
-        except (TypeError, ValueError):
-            ok = False
+        if type(action) is int or isinstance(action, np.integer):  # fast path
+            ok = 0 <= action < 3
+        else:
+            try:
+                ok = self.action_space.contains(action)
+            except (TypeError, ValueError):
+                ok = False
         if not ok:
             raise InvalidArgumentError(
                 f"action must be 0 (forward), 1 (left) or 2 (right), got {action!r}"

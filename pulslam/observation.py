@@ -77,3 +77,42 @@ def sample_beams(
     if sampling == "uniform":
         return normalise_scan(r[starts[:-1]], range_max)
     return np.minimum.reduceat(normalise_scan(r, range_max), starts[:-1])
+
+
+class BeamSampler:
+    """:func:`sample_beams` with the sector boundaries precomputed, for per-step use.
+
+    Args:
+        n_total: beams per scan ``M``.
+        n_beams: samples ``N``.
+        sampling: ``"uniform"`` | ``"min"``.
+        range_max: normalisation range, m.
+    """
+
+    def __init__(self, n_total: int, n_beams: int, sampling: str, range_max: float) -> None:
+        check_sampling(sampling)
+        if not (np.isfinite(range_max) and range_max > 0):
+            raise InvalidArgumentError(f"range_max must be a finite number > 0, got {range_max!r}")
+        self.n_total = int(n_total)
+        self.n_beams = check_n_beams(n_beams, self.n_total)
+        self.sampling = sampling
+        self.range_max = float(range_max)
+        self._starts = sector_starts(self.n_total, self.n_beams)[:-1]
+
+    def __call__(self, ranges: FloatArray) -> FloatArray:
+        """``(N,) float64`` in [0, 1] from ``(M,)`` ranges (metres, inf/nan → 1)."""
+        r = np.asarray(ranges, dtype=np.float64)
+        if r.shape != (self.n_total,):
+            raise InvalidArgumentError(
+                f"ranges must have shape ({self.n_total},), got {r.shape}"
+            )
+        if self.sampling == "uniform":
+            r = r[self._starts]
+            out = r / self.range_max
+        else:
+            out = r / self.range_max
+        out[~np.isfinite(out)] = 1.0
+        np.clip(out, 0.0, 1.0, out=out)
+        if self.sampling == "min":
+            return np.minimum.reduceat(out, self._starts)
+        return out

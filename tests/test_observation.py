@@ -45,3 +45,16 @@ def test_sector_boundaries_uneven() -> None:
 def test_bad_arguments(kwargs: dict[str, object], name: str) -> None:
     with pytest.raises(InvalidArgumentError, match=name):
         sample_beams(np.ones(360), **kwargs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("sampling", ["uniform", "min"])
+def test_beam_sampler_equals_sample_beams(sampling: str) -> None:
+    from pulslam.observation import BeamSampler
+
+    r = np.random.default_rng(0).uniform(0.0, 5.0, 360)
+    r[::7] = np.inf
+    r[3] = np.nan
+    sampler = BeamSampler(360, 24, sampling, 3.5)
+    np.testing.assert_array_equal(sampler(r), sample_beams(r, 24, sampling, 3.5))
+    with pytest.raises(InvalidArgumentError, match="shape"):
+        sampler(np.ones(180))
