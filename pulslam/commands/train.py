@@ -79,7 +79,9 @@ def train_command(
             f"interrupted: checkpoint at timestep {result.timesteps} saved; continue with "
             f"pulslam train --out {result.run_dir} --resume"
         )
-        raise typer.Exit(130)
+        # SystemExit, not KeyboardInterrupt: typer turns the latter into a return value that
+        # ``standalone_mode=False`` hands back instead of exiting.
+        raise SystemExit(130)
 
 
 def _plot_run(run_dir: Path) -> None:

@@ -1,0 +1,118 @@
+"""The ``policy`` explorer: weights-only loading, env-identical observations, determinism."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from stable_baselines3 import PPO
+
+from pulslam.config import load_config
+from pulslam.env import ExplorationEnv
+from pulslam.errors import CheckpointError
+from pulslam.explore.base import make_explorer
+from pulslam.explore.policy import PolicyExplorer, load_policy, resolve_model
+from pulslam.explore.runner import run_episode
+from pulslam.run import ExplorationRun
+from pulslam.train import train
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("policy") / "run"
+    train(out, "full", backend="oracle", timesteps=128, seed=5, n_envs=1,
+          overrides=["train.n_steps=64", "train.n_epochs=2"])
+    return out
+
+
+def test_weights_only_load_matches_sb3_load(run_dir: Path) -> None:
+    loaded = load_policy(run_dir)
+    assert loaded.source == run_dir / "model.zip"
+    model = PPO.load(run_dir / "model.zip", device="cpu")
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        lidar = rng.uniform(0, 1, 24).astype(np.float32)
+        cov = float(rng.uniform(0, 1))
+        obs = {"lidar": lidar[None], "coverage": np.array([[cov]], np.float32)}
+        expected, _ = model.predict(obs, deterministic=True)
+        assert loaded.act(lidar, cov) == int(expected[0])
+        assert loaded.act(lidar, cov) == loaded.act(lidar, cov)  # same obs → same action
+    for name, tensor in model.policy.state_dict().items():
+        assert np.array_equal(tensor.numpy(), loaded.policy.state_dict()[name].numpy()), name
+
+
+def test_observation_equals_the_envs(run_dir: Path) -> None:
+    loaded = load_policy(run_dir)
+    env = ExplorationEnv("env1", backend="oracle", config=loaded.config, lsd=False)
+    obs, _ = env.reset(seed=11)
+    explorer = PolicyExplorer(loaded)
+    explorer.reset(env.run)
+    for _ in range(25):
+        lidar = explorer._lidar(env.run)
+        np.testing.assert_array_equal(lidar.astype(np.float32), obs["lidar"])
+        assert float(obs["coverage"][0]) == pytest.approx(env.run.last.coverage)
+        v, omega = explorer.command(env.run)
+        action = explorer.actions[-1]
+        assert (v, omega) == explorer.commands[action]
+        assert action == loaded.act(obs["lidar"], float(obs["coverage"][0]))
+        obs, _, terminated, _, _ = env.step(action)
+        if terminated:
+            break
+
+
+def test_seeded_rollouts_are_equal(run_dir: Path) -> None:
+    def rollout() -> tuple[list[int], dict[str, float]]:
+        run = ExplorationRun("env1", "oracle", load_config(), seed=7)
+        run.reset(seed=7)
+        explorer = make_explorer("policy", model=run_dir)
+        result = run_episode(run, explorer, max_time=20.0)
+        return list(explorer.actions), result.to_dict()
+
+    actions_a, summary_a = rollout()
+    actions_b, summary_b = rollout()
+    assert len(actions_a) > 0
+    assert actions_a == actions_b
+    for key in ("time_s", "path_m", "completeness", "coverage", "steps"):
+        if key in summary_a:
+            assert summary_a[key] == summary_b[key]
+    assert summary_a["termination_reason"] == summary_b["termination_reason"]
+
+
+def test_map_stagnation_ends_the_episode(tmp_path: Path, run_dir: Path) -> None:
+    folder = tmp_path / "policy"
+    folder.mkdir()
+    shutil.copy(run_dir / "model.zip", folder / "model.zip")
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    # ε = β·A_env/T_max so large that every step is stagnant; T = 2 steps of 0.2 s.
+    cfg["lsd"].update(beta=1e6, window=0.4)
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
+    run = ExplorationRun("env1", "oracle", load_config(), seed=2)
+    run.reset(seed=2)
+    explorer = make_explorer("policy", model=folder)
+    result = run_episode(run, explorer, max_time=100.0)
+    assert result.termination_reason == "map_stagnation"
+    assert run.steps == 2  # stagnant after step 1 (0.2 s) and step 2 (0.4 s = T) → stop
+
+
+def test_missing_or_foreign_models_are_clear_errors(tmp_path: Path, run_dir: Path) -> None:
+    with pytest.raises(CheckpointError, match="not found"):
+        resolve_model(tmp_path / "nope.zip")
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "model.zip").write_bytes(b"not a zip")
+    shutil.copy(run_dir / "config.yaml", tmp_path / "bad" / "config.yaml")
+    with pytest.raises(CheckpointError, match="not a stable-baselines3 model zip"):
+        load_policy(tmp_path / "bad")
+    (tmp_path / "noconf").mkdir()
+    shutil.copy(run_dir / "model.zip", tmp_path / "noconf" / "model.zip")
+    with pytest.raises(CheckpointError, match=r"config\.yaml"):
+        load_policy(tmp_path / "noconf" / "model.zip")
+    (tmp_path / "other").mkdir()
+    shutil.copy(run_dir / "model.zip", tmp_path / "other" / "model.zip")
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    cfg["env"]["n_beams"] = 12
+    (tmp_path / "other" / "config.yaml").write_text(yaml.safe_dump(cfg))
+    with pytest.raises(CheckpointError, match="do not fit"):
+        load_policy(tmp_path / "other")
