@@ -1,0 +1,150 @@
+"""``pulslam evaluate``: methods × worlds × trials → episodes.csv, Table 2 and figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from pulslam.errors import CheckpointError
+
+
+def _names(text: str, option: str) -> tuple[str, ...]:
+    from pulslam.errors import InvalidArgumentError
+
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    if not names:
+        raise InvalidArgumentError(f"{option}: give a comma-separated list, got {text!r}")
+    return names
+
+
+def shipped_missing(methods: tuple[str, ...], policy_paths: dict[str, str]) -> list[str]:
+    """RL methods whose shipped policy is not installed (and no override was given)."""
+    from pulslam.evaluate import METHODS
+    from pulslam.explore.policy import resolve_model
+
+    missing = []
+    for method in methods:
+        shipped = METHODS.get(method, ("", None))[1]
+        if shipped is None or method in policy_paths:
+            continue
+        try:
+            resolve_model(shipped)
+        except CheckpointError:
+            missing.append(method)
+    return missing
+
+
+def print_table(rows: list[dict[str, Any]], spec: Any, console: Console) -> None:
+    """The evaluation summary as a rich table in the terminal."""
+    from pulslam.evaluate import METHOD_LABELS, summarise
+
+    table = Table(title=f"pulslam evaluation ({spec.trials} trial(s), backend {spec.backend})")
+    for col in ("world", "method", "time (s)", "path (m)", "completeness (%)", "finished",
+                "collisions"):
+        table.add_column(col, justify="right" if "(" in col or col in ("finished",
+                                                                       "collisions") else "left")
+    for s in summarise(rows, spec):
+        table.add_row(
+            s.world, METHOD_LABELS[s.method], f"{s.time_mean:.1f} ± {s.time_std:.1f}",
+            f"{s.path_mean:.1f} ± {s.path_std:.1f}",
+            f"{s.completeness_mean:.1f} ± {s.completeness_std:.1f}", f"{s.finished}/{s.n}",
+            f"{s.collisions}/{s.n}",
+        )
+    console.print(table)
+
+
+def run_evaluation(
+    worlds: tuple[str, ...],
+    methods: tuple[str, ...],
+    trials: int,
+    seed: int,
+    backend: str,
+    jobs: int,
+    max_time: float,
+    out: Path,
+    policy_paths: dict[str, str],
+    config: Path | None,
+    overrides: tuple[str, ...],
+    executor: str = "process",
+    ray_address: str | None = None,
+    console: Console | None = None,
+) -> list[dict[str, Any]]:
+    """Shared by ``evaluate`` and ``demo``: skip RL methods without a shipped policy (saying
+    so), run, print the table."""
+    from pulslam.evaluate import EvalSpec, evaluate
+
+    console = console or Console()
+    missing = shipped_missing(methods, policy_paths)
+    for method in missing:
+        console.print(f"[yellow]note:[/] no shipped policy for {method!r}; it is left out "
+                      "(train one with `pulslam train` and pass it with --policy/--dasl-policy)")
+    kept = tuple(m for m in methods if m not in missing)
+    spec = EvalSpec(
+        worlds=worlds, methods=kept, trials=trials, seed=seed, backend=backend,
+        max_time=max_time, policy_paths=policy_paths,
+        config_path=str(config) if config else None, overrides=overrides,
+    )
+    spec.validate()
+    with console.status("evaluating…") as status:
+
+        def progress(row: dict[str, Any], done: int, total: int) -> None:
+            status.update(f"evaluating… {done}/{total} episodes")
+            console.print(
+                f"  {row['world']:>10} {row['method']:>8} trial {row['trial']:>2}: "
+                f"{row['time_s']:7.1f} s, {row['path_m']:6.1f} m, "
+                f"{100 * row['completeness']:5.1f} % ({row['termination_reason']})"
+            )
+
+        rows = evaluate(spec, out, jobs=jobs, executor=executor, ray_address=ray_address,
+                        progress=progress)
+    print_table(rows, spec, console)
+    console.print(f"results in {out}/ (episodes.csv, table.md, figures)")
+    return rows
+
+
+def evaluate_cmd(
+    out: Annotated[Path, typer.Option("--out", help="results folder")],
+    worlds: Annotated[str, typer.Option(help="comma-separated worlds")] = "env2,env3,env4",
+    methods: Annotated[
+        str, typer.Option(help="comma-separated: frontier, rrt, dasl, pul")
+    ] = "frontier,rrt,dasl,pul",
+    trials: Annotated[int, typer.Option(help="trials per world × method")] = 10,
+    seed: Annotated[int, typer.Option(help="base seed of the trials")] = 0,
+    backend: Annotated[str, typer.Option(help="SLAM backend")] = "gtsam",
+    jobs: Annotated[int | None, typer.Option(help="parallel processes (default: cores)")] = None,
+    max_time: Annotated[float, typer.Option("--max-time", help="time cap, simulated s")] = 1000.0,
+    policy: Annotated[
+        str | None, typer.Option(help="model for 'pul' (default: shipped full policy)")
+    ] = None,
+    dasl_policy: Annotated[
+        str | None, typer.Option(help="model for 'dasl' (default: shipped baseline policy)")
+    ] = None,
+    executor: Annotated[str, typer.Option(help="process | ray")] = "process",
+    ray_address: Annotated[
+        str | None, typer.Option(help="existing Ray cluster (default: local instance)")
+    ] = None,
+    config: Annotated[Path | None, typer.Option(help="YAML config file")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="override key=value")] = None,
+) -> None:
+    """Run every method on every world for N trials; write the Table 2 and figures to OUT.
+
+    Re-running with the same arguments skips finished episodes; a folder holding results of
+    other arguments is refused.
+    """
+    from pulslam.evaluate import default_jobs
+
+    policy_paths = {k: v for k, v in (("pul", policy), ("dasl", dasl_policy)) if v}
+    run_evaluation(
+        _names(worlds, "--worlds"), _names(methods, "--methods"), trials, seed, backend,
+        jobs if jobs is not None else default_jobs(), max_time, out, policy_paths, config,
+        tuple(set_ or ()), executor=executor, ray_address=ray_address,
+    )
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``pulslam evaluate`` to ``app``."""
+    app.command("evaluate")(evaluate_cmd)
