@@ -141,11 +141,12 @@ def test_lsd_off_and_success_coverage() -> None:
     assert r != -100.0 and info["reward_branch"] in ("progress", "idle")
 
 
-def test_same_seed_same_episode_different_seed_differs() -> None:
+@pytest.mark.parametrize("backend", backend_names())
+def test_same_seed_same_episode_different_seed_differs(backend: str) -> None:
     actions = [0, 0, 1, 1, 0, 2, 2, 0, 1, 0, 0, 2]
 
     def episode(seed: int) -> list[tuple[np.ndarray, float, np.ndarray]]:
-        env = ExplorationEnv(two_rooms(), backend="odometry", lsd=False)
+        env = ExplorationEnv(two_rooms(), backend=backend, lsd=False)
         obs, _ = env.reset(seed=seed)
         out = [(obs["lidar"].copy(), 0.0, np.zeros(3))]
         for a in actions:
@@ -158,7 +159,11 @@ def test_same_seed_same_episode_different_seed_differs() -> None:
         np.testing.assert_array_equal(la, lb)
         assert ra == rb
         np.testing.assert_array_equal(pa, pb)
-    assert any(not np.array_equal(pa, pc) for (_, _, pa), (_, _, pc) in zip(a, c, strict=True))
+    # lidar noise differs (and, for estimating backends, the estimate)
+    assert any(not np.array_equal(la, lc) for (la, _, _), (lc, _, _) in zip(a, c, strict=True))
+    if backend != "oracle":
+        assert any(not np.array_equal(pa, pc)
+                   for (_, _, pa), (_, _, pc) in zip(a, c, strict=True))
 
 
 def test_constructor_seed_used_by_first_reset() -> None:
