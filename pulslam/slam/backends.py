@@ -16,14 +16,15 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
 from pulslam.errors import InvalidArgumentError, SlamError
-from pulslam.slam.base import Estimate, covariance_is_valid, register_backend
+from pulslam.slam.base import Estimate, register_backend
 from pulslam.slam.config import SlamConfig
 from pulslam.slam.grid import OccupancyGrid
-from pulslam.slam.uncertainty import d_optimality, se2_adjoint
+from pulslam.slam.uncertainty import d_optimality, is_spd
 from pulslam.types import FloatArray, Odometry, Pose, Scan, compose, wrap_angle
 
 
@@ -57,9 +58,37 @@ def propagate_covariance(cov: FloatArray, delta: Pose, delta_cov: FloatArray) ->
         delta: ``(3,)`` motion û ``(dx, dy, dθ)`` in the frame of the pose before it.
         delta_cov: ``(3, 3)`` covariance Q of ``delta`` (local frame of the pose after it).
     """
-    f = se2_adjoint(inverse_pose(delta))
-    out = f @ cov @ f.T + delta_cov
-    return 0.5 * (out + out.T)
+    return _propagate(
+        np.asarray(cov, dtype=np.float64),
+        float(delta[0]),
+        float(delta[1]),
+        float(delta[2]),
+        np.asarray(delta_cov, dtype=np.float64),
+    )
+
+
+@numba.njit(cache=True)
+def _propagate(cov: FloatArray, dx: float, dy: float, dtheta: float, q: FloatArray) -> FloatArray:
+    # F = Ad(u⁻¹) = [[c, s, s·dx − c·dy], [−s, c, c·dx + s·dy], [0, 0, 1]] for u = (dx, dy, dθ).
+    c, s = math.cos(dtheta), math.sin(dtheta)
+    f = np.array(
+        [[c, s, s * dx - c * dy], [-s, c, c * dx + s * dy], [0.0, 0.0, 1.0]], dtype=np.float64
+    )
+    fc = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                fc[i, j] += f[i, k] * cov[k, j]
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            v = 0.0
+            for k in range(3):
+                v += fc[i, k] * f[j, k]
+            v += 0.5 * (q[i, j] + q[j, i])
+            out[i, j] = v
+            out[j, i] = v
+    return out
 
 
 class GridBackend:
@@ -187,10 +216,12 @@ class GridBackend:
 
 def _odometry_ok(odometry: Odometry) -> bool:
     delta = np.asarray(odometry.delta, dtype=np.float64)
+    cov = np.asarray(odometry.covariance, dtype=np.float64)
     return (
         delta.shape == (3,)
-        and bool(np.all(np.isfinite(delta)))
-        and covariance_is_valid(np.asarray(odometry.covariance, dtype=np.float64))
+        and cov.shape == (3, 3)
+        and math.isfinite(float(delta[0]) + float(delta[1]) + float(delta[2]))
+        and is_spd(cov)
     )
 
 

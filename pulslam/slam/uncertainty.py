@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -29,37 +30,84 @@ _ASYMMETRY_RTOL = 1e-6
 """Largest accepted |Σ − Σᵀ| relative to max |Σ| (round-off, not a wrong matrix)."""
 
 
-def _checked_eigenvalues(cov: ArrayLike, name: str = "covariance") -> FloatArray:
+@numba.njit(cache=True)
+def _spd_log_det(m: FloatArray, rtol: float) -> tuple[int, float]:
+    """Cholesky of the symmetrised ``m``: ``(status, log det)``.
+
+    status 0 = symmetric positive definite, 1 = NaN/inf, 2 = asymmetric beyond ``rtol``,
+    3 = not positive definite.
+    """
+    n = m.shape[0]
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            if not math.isfinite(m[i, j]):
+                return 1, 0.0
+            scale = max(scale, abs(m[i, j]))
+    for i in range(n):
+        for j in range(i + 1, n):
+            if abs(m[i, j] - m[j, i]) > rtol * scale + 1e-300:
+                return 2, 0.0
+    low = np.zeros((n, n))
+    log_det = 0.0
+    for j in range(n):
+        d = m[j, j]
+        for k in range(j):
+            d -= low[j, k] * low[j, k]
+        if not d > 0.0:
+            return 3, 0.0
+        low[j, j] = math.sqrt(d)
+        log_det += math.log(d)
+        for i in range(j + 1, n):
+            v = 0.5 * (m[i, j] + m[j, i])
+            for k in range(j):
+                v -= low[i, k] * low[j, k]
+            low[i, j] = v / low[j, j]
+    return 0, log_det
+
+
+def _checked(cov: ArrayLike, name: str = "covariance") -> tuple[FloatArray, float]:
+    """``(matrix, log det)`` of a valid covariance, else :class:`InvalidArgumentError`."""
     m = np.asarray(cov, dtype=np.float64)
     if m.ndim != 2 or m.shape[0] != m.shape[1] or m.shape[0] == 0:
         raise InvalidArgumentError(f"{name} must be a square (ℓ, ℓ) matrix, got shape {m.shape}")
-    if not np.all(np.isfinite(m)):
+    status, log_det = _spd_log_det(m, _ASYMMETRY_RTOL)
+    if status == 1:
         raise InvalidArgumentError(f"{name} holds NaN or inf: {m.tolist()}")
-    scale = float(np.max(np.abs(m)))
-    if float(np.max(np.abs(m - m.T))) > _ASYMMETRY_RTOL * scale + 1e-300:
+    if status == 2:
         raise InvalidArgumentError(f"{name} is not symmetric: {m.tolist()}")
-    eig = np.linalg.eigvalsh(0.5 * (m + m.T))
-    if not eig[0] > 0.0:
+    if status == 3:
+        smallest = float(np.linalg.eigvalsh(0.5 * (m + m.T))[0])
         raise InvalidArgumentError(
-            f"{name} is not positive definite (smallest eigenvalue {eig[0]:.3g}): {m.tolist()}"
+            f"{name} is not positive definite (smallest eigenvalue {smallest:.3g}): {m.tolist()}"
         )
-    return eig
+    return m, log_det
+
+
+def is_spd(cov: FloatArray) -> bool:
+    """``True`` when ``cov`` is a finite, symmetric (to round-off) positive definite matrix."""
+    m = np.asarray(cov, dtype=np.float64)
+    if m.ndim != 2 or m.shape[0] != m.shape[1] or m.shape[0] == 0:
+        return False
+    return _spd_log_det(m, _ASYMMETRY_RTOL)[0] == 0
 
 
 def d_optimality(cov: ArrayLike) -> float:
     """D-optimality ``exp((1/ℓ) Σ log λ_i(Σ))`` of an (ℓ, ℓ) positive definite covariance."""
-    eig = _checked_eigenvalues(cov)
-    return float(math.exp(float(np.mean(np.log(eig)))))
+    m, log_det = _checked(cov)
+    return math.exp(log_det / m.shape[0])
 
 
 def a_optimality(cov: ArrayLike) -> float:
     """A-optimality ``(1/ℓ) Σ λ_i(Σ) = trace(Σ)/ℓ`` of an (ℓ, ℓ) positive definite covariance."""
-    return float(np.mean(_checked_eigenvalues(cov)))
+    m, _ = _checked(cov)
+    return float(np.trace(m)) / m.shape[0]
 
 
 def e_optimality(cov: ArrayLike) -> float:
     """E-optimality ``max λ_i(Σ)`` of an (ℓ, ℓ) positive definite covariance."""
-    return float(_checked_eigenvalues(cov)[-1])
+    m, _ = _checked(cov)
+    return float(np.linalg.eigvalsh(0.5 * (m + m.T))[-1])
 
 
 def graph_d_optimality(log_det_information: float, n_poses: int, dim: int = 3) -> float:
