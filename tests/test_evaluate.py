@@ -165,3 +165,14 @@ def test_unreadable_policy_file_is_refused(tmp_path: Path) -> None:
     spec = EvalSpec(**{**TINY.__dict__, "methods": ("pul",), "policy_paths": {"pul": str(bad)}})
     with pytest.raises(CheckpointError, match="zip"):
         evaluate(spec, tmp_path / "out", jobs=1)
+
+
+@pytest.mark.ray
+def test_ray_executor_writes_the_same_table(
+    tiny_run: tuple[Path, list[dict[str, object]]], tmp_path: Path
+) -> None:
+    pytest.importorskip("ray", reason="optional extra: pip install 'pulslam[ray]'")
+    out1, rows1 = tiny_run
+    rows = evaluate(TINY, tmp_path / "ray", jobs=2, executor="ray")
+    assert _without_wall(rows) == _without_wall(rows1)
+    assert (tmp_path / "ray" / "table.csv").read_text() == (out1 / "table.csv").read_text()
