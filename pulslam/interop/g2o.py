@@ -643,6 +643,7 @@ def _run_isam2(
     pending_values = gtsam.Values()
     pending_keys: list[int] = []
     touched: set[int] = set()
+    fresh: dict[int, FloatArray] = {}
     for k, vid in enumerate(graph.ids.tolist()):
         guess = graph.poses[k]
         for m in by_vertex[k]:
@@ -650,9 +651,12 @@ def _run_isam2(
             other = index[i] if index[j] == k else index[j]
             if other != k:
                 other_id = int(graph.ids[other])
-                known = np.array(_pose_tuple(
-                    pending_values.atPose2(other_id) if pending_values.exists(other_id)
-                    else isam.calculateEstimatePose2(other_id)))
+                if pending_values.exists(other_id):
+                    known = np.array(_pose_tuple(pending_values.atPose2(other_id)))
+                elif other_id in fresh:
+                    known = fresh[other_id]
+                else:
+                    known = np.array(_pose_tuple(isam.calculateEstimatePose2(other_id)))
                 z = graph.measurements[m]
                 guess = (compose(known, z) if index[j] == k
                          else compose(known, between(z, origin)))
@@ -670,6 +674,12 @@ def _run_isam2(
         if all(key in touched for key in pending_keys):
             isam.update(pending_factors, pending_values)
             updates += 1
+            # A batch that only hangs new vertices off the graph by one edge each leaves the
+            # estimates of the others unchanged and puts the new ones at their guesses; then
+            # the guesses serve as estimates for the next vertex (saves a back-substitution).
+            leaf_only = pending_factors.size() == len(pending_keys) and k not in prior_at
+            fresh = ({key: np.array(_pose_tuple(pending_values.atPose2(key)))
+                      for key in pending_keys} if leaf_only else {})
             pending_factors = gtsam.NonlinearFactorGraph()
             pending_values = gtsam.Values()
             pending_keys = []
