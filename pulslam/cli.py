@@ -25,7 +25,6 @@ COMMAND_MODULES = (
     "evaluate",
     "demo",
     "record",
-    "notebooks",
 )
 
 app = typer.Typer(
