@@ -1,7 +1,8 @@
 """Environment speed: ``ExplorationEnv`` steps per second with random actions, per backend.
 
 Single thread, one environment, env4 by default. Episodes that terminate (collision, LSD) are
-reset and the reset time is counted. Prints a table and writes JSON.
+reset and the reset time is counted. Prints a table (wall-clock and process-CPU steps/s; on a
+shared machine the CPU figure is what an idle core gives) and writes JSON.
 
     python benchmarks/bench_env.py [--world env4] [--steps 5000] [--backends gtsam,oracle]
         [--json bench_env.json] [--no-lsd]
@@ -39,12 +40,14 @@ def bench(world: str, backend: str, steps: int, seed: int, lsd: bool) -> dict[st
     env.reset(seed=seed + 1)
     episodes = 1
     t0 = time.perf_counter()
+    c0 = time.process_time()
     for _ in range(steps):
         _, _, term, trunc, _ = env.step(int(rng.integers(3)))
         if term or trunc:
             env.reset()
             episodes += 1
     elapsed = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     return {
         "world": world,
         "backend": backend,
@@ -53,6 +56,8 @@ def bench(world: str, backend: str, steps: int, seed: int, lsd: bool) -> dict[st
         "seconds": elapsed,
         "steps_per_s": steps / elapsed,
         "ms_per_step": 1e3 * elapsed / steps,
+        "cpu_seconds": cpu,
+        "cpu_steps_per_s": steps / cpu,
     }
 
 
@@ -68,10 +73,11 @@ def main() -> None:
     rows = [bench(args.world, b, args.steps, args.seed, not args.no_lsd)
             for b in args.backends.split(",") if b]
     print(f"{'backend':<10} {'world':<6} {'steps':>6} {'episodes':>8} {'steps/s':>9} "
-          f"{'ms/step':>8}")
+          f"{'ms/step':>8} {'cpu steps/s':>11}")
     for r in rows:
         print(f"{r['backend']:<10} {r['world']:<6} {r['steps']:>6} {r['episodes']:>8} "
-              f"{r['steps_per_s']:>9.0f} {r['ms_per_step']:>8.3f}")
+              f"{r['steps_per_s']:>9.0f} {r['ms_per_step']:>8.3f} {r['cpu_steps_per_s']:>11.0f}")
+    print("steps/s = wall clock; cpu steps/s = process CPU time (what an idle core would give)")
     write_json(args.json, {"benchmark": "bench_env", "results": rows})
 
 

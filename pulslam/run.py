@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -125,7 +126,7 @@ class ExplorationRun:
     """Simulator + SLAM backend + map + metrics for one robot in one world.
 
     Args:
-        world: a :class:`~pulslam.sims.World` or a name / path for
+        world: a :class:`~pulslam.sims.World`, or a built-in name / file path for
             :func:`pulslam.sims.load_world`.
         backend: a registered backend name (``gtsam``, ``odometry``, ``oracle``) or an object
             following the :class:`~pulslam.slam.base.SlamBackend` protocol.
@@ -140,7 +141,7 @@ class ExplorationRun:
 
     def __init__(
         self,
-        world: World | str,
+        world: World | str | os.PathLike[str],
         backend: str | SlamBackend = "gtsam",
         config: PulslamConfig | None = None,
         seed: int | None = None,
@@ -149,7 +150,9 @@ class ExplorationRun:
         from pulslam.sims import Simulator, load_world
 
         self.config = PulslamConfig() if config is None else config
-        self.world: World = load_world(world) if isinstance(world, str) else world
+        self.world: World = (
+            load_world(world) if isinstance(world, str | os.PathLike) else world
+        )
         self.sim: Simulator = Simulator(self.world, self.config.sim, seed=seed)
         if isinstance(backend, str):
             self.backend: SlamBackend = make_backend(backend, self.config.slam)
