@@ -157,6 +157,9 @@ class GridBackend:
         """Consume one scan and the odometry since the previous one; see the protocol."""
         if self._estimate is None:
             raise SlamError(f"{type(self).__name__}.update() called before reset(pose)")
+        r, a = np.shape(scan.ranges), np.shape(scan.angles)
+        if r != a or len(r) != 1:  # refuse before any state changes
+            raise InvalidArgumentError(f"scan ranges {r} and angles {a} must be equal (N,) arrays")
         est = self._step(scan, odometry, true_pose)
         est.extras["new_area"] = self._grid.integrate(scan, est.pose)
         est.extras["known_area"] = self._grid.known_area

@@ -275,3 +275,30 @@ def test_dead_reckoning_d_optimality_never_decreases_on_a_simulated_drive() -> N
     assert d_prev > 10 * d_start
     np.testing.assert_array_equal(oracle.trajectory()[-1], step.true_pose)
     assert max(errors) > 0.0  # the simulator's odometry is noisy: dead reckoning drifts
+
+
+@pytest.mark.parametrize("name", ["odometry", "oracle"])
+def test_bad_scans_only_affect_the_map(name: str) -> None:
+    backend = make_backend(name)
+    backend.reset(np.zeros(3))
+    q = np.diag([1e-4, 1e-4, 1e-4])
+    odom = Odometry(np.array([0.1, 0.0, 0.0]), q)
+    angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+    bad = [
+        Scan(np.full(360, np.nan), angles),  # all invalid: nothing mapped
+        Scan(np.array([np.nan, 1.0, 0.01]), np.array([0.0, 0.0, 1.0])),  # one usable return
+        Scan(np.zeros(0), np.zeros(0)),  # no beams
+    ]
+    new_areas = []
+    for k, scan in enumerate(bad):
+        est = backend.update(scan, odom, np.array([0.1 * (k + 1), 0.0, 0.0]))
+        assert not est.degraded and est.status == "ok"
+        new_areas.append(est.extras["new_area"])
+    np.testing.assert_allclose(backend.trajectory()[:, 0], [0.0, 0.1, 0.2, 0.3], atol=1e-12)
+    # One return 1 m ahead of x = 0.2: 20 free cells + 1 occupied (of 0.05 m), nothing else.
+    assert new_areas == pytest.approx([0.0, 21 * 0.05**2, 0.0])
+    with pytest.raises(InvalidArgumentError, match="ranges"):
+        backend.update(Scan(np.ones(3), np.zeros(2)), odom, np.zeros(3))
+    assert backend.trajectory().shape == (4, 3)  # the refused update changed nothing
+    est = backend.update(bad[2], odom, np.array([0.4, 0.0, 0.0]))
+    assert est.pose[0] == pytest.approx(0.4)

@@ -103,3 +103,15 @@ def test_se2_adjoint_matches_gtsam() -> None:
         np.testing.assert_allclose(
             se2_adjoint(np.array(pose)), gtsam.Pose2(*pose).AdjointMap(), atol=1e-15
         )
+
+
+def test_is_spd() -> None:
+    from pulslam.slam.uncertainty import is_spd
+
+    assert is_spd(np.diag([1.0, 2.0, 3.0]))
+    assert is_spd(np.array([[2.0, 1.0], [1.0, 2.0]]))
+    assert not is_spd(np.array([[1.0, 2.0], [2.0, 1.0]]))
+    assert not is_spd(np.diag([1.0, 0.0, 1.0]))
+    assert not is_spd(np.diag([1.0, np.nan, 1.0]))
+    assert not is_spd(np.array([[1.0, 0.5], [0.0, 1.0]]))
+    assert not is_spd(np.ones(3))
