@@ -319,9 +319,10 @@ class ExplorationRun:
         """Share of the world's ground-truth free cells whose centre the SLAM map knows as free."""
         grid = self.backend.grid
         rc = grid.world_to_cell(self._free_centres)
-        h, w = grid.free_mask().shape
+        free = grid.free_mask()
+        h, w = free.shape
         inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
-        known_free = grid.free_mask()[rc[inside, 0], rc[inside, 1]]
+        known_free = free[rc[inside, 0], rc[inside, 1]]
         return float(np.count_nonzero(known_free)) / float(self._free_centres.shape[0])
 
     def ate_rmse(self) -> float:
