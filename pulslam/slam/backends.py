@@ -29,10 +29,15 @@ from pulslam.types import FloatArray, Odometry, Pose, Scan, compose, wrap_angle
 
 
 def _as_pose(pose: ArrayLike, what: str) -> Pose:
-    p = np.asarray(pose, dtype=np.float64).reshape(-1)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
+    p = np.asarray(pose, dtype=np.float64)
+    if p.shape != (3,):
+        p = p.reshape(-1)
+    if p.shape != (3,) or not math.isfinite(float(p[0]) + float(p[1]) + float(p[2])):
         raise InvalidArgumentError(f"{what} must be a finite (x, y, theta) pose, got {pose!r}")
-    return np.array([p[0], p[1], wrap_angle(float(p[2]))], dtype=np.float64)
+    theta = float(p[2])
+    if not -math.pi < theta <= math.pi:  # wrap only when needed: keeps in-range θ bit-exact
+        theta = float(wrap_angle(theta))
+    return np.array([p[0], p[1], theta], dtype=np.float64)
 
 
 def inverse_pose(pose: Pose) -> Pose:
