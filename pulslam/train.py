@@ -290,6 +290,7 @@ def train(
     progress_bar: bool = False,
     env_factory: EnvFactory | None = None,
     start_method: str | None = None,
+    torch_threads: int | None = 1,
 ) -> TrainResult:
     """Train (or resume) one variant with PPO and write the run folder ``out``.
 
@@ -310,6 +311,9 @@ def train(
         env_factory: environment class with ``ExplorationEnv``'s signature (default
             :class:`pulslam.env.ExplorationEnv`).
         start_method: multiprocessing start method of ``SubprocVecEnv`` (SB3 default).
+        torch_threads: ``torch.set_num_threads`` for this process (default 1: the 64×64 MLP
+            gains nothing from intra-op threads, and the env workers need the cores);
+            ``None`` leaves PyTorch's setting alone.
 
     Returns:
         :class:`TrainResult`. On Ctrl-C a checkpoint is written and ``interrupted`` is set.
@@ -320,6 +324,7 @@ def train(
         CheckpointError: ``resume`` without a checkpoint or with different settings.
         ResultsError: ``out`` holds a run and neither ``force`` nor ``resume`` is given.
     """
+    import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CallbackList
 
@@ -354,6 +359,9 @@ def train(
         if force:
             _clear_run_artifacts(run_dir)
 
+    if torch_threads is not None:
+        _check_positive_int("torch_threads", torch_threads)
+        torch.set_num_threads(int(torch_threads))
     provenance = {"git_revision": git_revision(), "versions": package_versions()}
     run_info = dict(settings.as_json(), **provenance)
     if not resume:

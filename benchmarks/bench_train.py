@@ -1,0 +1,74 @@
+"""Training throughput: env steps per wall second of ``pulslam.train`` (PPO + the real env).
+
+Runs a short training of one variant (default ``full`` on env1 with the ``gtsam`` backend, the
+Table 1 hyperparameters, ``n_envs`` parallel ``SubprocVecEnv`` workers) into a temporary folder
+and reports steps/s over the whole ``learn`` call (env stepping, SLAM, rollouts and the PPO
+updates), the projected wall time of the paper's 350,000-step budget, and the episode count.
+
+    python benchmarks/bench_train.py [--timesteps 8192] [--n-envs 2] [--variant full]
+        [--backend gtsam] [--world env1] [--torch-threads 1] [--json FILE]
+
+Goal (issue 6): 350k steps in <= 15 min (>= 389 steps/s), at least <= 30 min (>= 195 steps/s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from pulslam.atomic import write_json
+from pulslam.train import default_n_envs, train
+
+PAPER_BUDGET = 350_000
+
+
+def bench(variant: str, backend: str, world: str, timesteps: int, n_envs: int, seed: int,
+          torch_threads: int | None) -> dict[str, float | int | str]:
+    """One short training run; returns the measured numbers."""
+    with tempfile.TemporaryDirectory(prefix="bench_train_") as tmp:
+        result = train(Path(tmp) / "run", variant, world=world, backend=backend,
+                       timesteps=timesteps, seed=seed, n_envs=n_envs,
+                       torch_threads=torch_threads)
+    sps = result.steps_per_second
+    return {
+        "variant": variant,
+        "backend": backend,
+        "world": world,
+        "n_envs": n_envs,
+        "timesteps": result.timesteps,
+        "episodes": result.episodes,
+        "seconds": result.elapsed,
+        "steps_per_s": sps,
+        "projected_350k_min": PAPER_BUDGET / sps / 60 if sps > 0 else float("inf"),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--timesteps", type=int, default=8192)
+    parser.add_argument("--n-envs", type=int, default=default_n_envs())
+    parser.add_argument("--variant", default="full")
+    parser.add_argument("--backend", default="gtsam")
+    parser.add_argument("--world", default="env1")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--torch-threads", type=int, default=1)
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args()
+    row = bench(args.variant, args.backend, args.world, args.timesteps, args.n_envs, args.seed,
+                args.torch_threads)
+    table = Table(title="pulslam train throughput")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for key, value in row.items():
+        table.add_row(key, f"{value:.1f}" if isinstance(value, float) else str(value))
+    Console().print(table)
+    if args.json is not None:
+        write_json(args.json, row)
+
+
+if __name__ == "__main__":
+    main()
