@@ -152,8 +152,9 @@ def configuration_space(occupancy: NDArray[np.bool_], resolution: float,
 def default_start(occupancy: NDArray[np.bool_], resolution: float, origin: FloatArray,
                   radius: float = DEFAULT_ROBOT_RADIUS) -> FloatArray:
     """The documented default start ``(x, y, 0)``: the free cell deepest inside the largest
-    region the footprint can roam (largest connected component of the configuration space,
-    ties broken by the lowest row, then column)."""
+    region the footprint can roam (the largest connected component of the configuration
+    space). Cells within half a cell of the greatest depth tie; of those, the one nearest the
+    region's centroid wins (so a corridor-like room starts in its middle)."""
     cspace = configuration_space(occupancy, resolution, radius)
     labels, n = ndimage.label(cspace)
     if n == 0:
@@ -161,12 +162,14 @@ def default_start(occupancy: NDArray[np.bool_], resolution: float, origin: Float
                          f"(radius {radius} m) fits; nothing to explore")
     sizes = np.bincount(labels.ravel())
     sizes[0] = 0
-    biggest = int(np.argmax(sizes))
-    depth = np.where(labels == biggest, _centre_clearance(_pad_blocked(occupancy),
-                                                          resolution)[1:-1, 1:-1], -np.inf)
-    row, col = np.unravel_index(int(np.argmax(depth)), depth.shape)
-    x = origin[0] + (col + 0.5) * resolution
-    y = origin[1] + (row + 0.5) * resolution
+    region = labels == int(np.argmax(sizes))
+    depth = np.where(region, _centre_clearance(_pad_blocked(occupancy), resolution)[1:-1, 1:-1],
+                     -np.inf)
+    rows, cols = np.nonzero(depth >= depth.max() - 0.5 * resolution)
+    rr, cc = np.nonzero(region)
+    k = int(np.argmin((rows - rr.mean()) ** 2 + (cols - cc.mean()) ** 2))
+    x = origin[0] + (cols[k] + 0.5) * resolution
+    y = origin[1] + (rows[k] + 0.5) * resolution
     return np.array([x, y, 0.0], dtype=np.float64)
 
 
