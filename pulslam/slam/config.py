@@ -35,6 +35,9 @@ class GridConfig(BaseModel):
         description="returns beyond this (and no-returns) only clear free space up to it, m; "
         "None = the scan's range_max",
     )
+    max_cells: int = Field(
+        25_000_000, ge=1, description="growth beyond this many cells is refused (memory guard)"
+    )
 
     @model_validator(mode="after")
     def _clamps_hold_updates(self) -> GridConfig:

@@ -233,6 +233,9 @@ class OccupancyGrid:
             that grows also gains a quarter of the current size so regrowth stays rare.
         max_range: returns beyond this and no-returns clear free space up to it only, metres;
             ``None`` uses each scan's ``range_max``.
+        max_cells: growth that would exceed this many cells is refused (a diverging pose
+            estimate must not exhaust memory); the parts of that scan outside are dropped and
+            :attr:`refused_growths` counts it.
 
     Attributes:
         log_odds: ``(H, W) float32`` log-odds ``log(p / (1 − p))`` of each cell; 0 = unknown.
@@ -253,6 +256,7 @@ class OccupancyGrid:
         grow: bool = True,
         grow_margin: float = 2.0,
         max_range: float | None = None,
+        max_cells: int = 25_000_000,
     ) -> None:
         if not (resolution > 0 and math.isfinite(resolution)):
             raise InvalidArgumentError(
@@ -282,6 +286,8 @@ class OccupancyGrid:
         self.grow = bool(grow)
         self.grow_margin = float(grow_margin)
         self.max_range = None if max_range is None else float(max_range)
+        self.max_cells = int(max_cells)
+        self.refused_growths = 0
         self.log_odds: NDArray[np.float32] = np.zeros((rows, cols), dtype=np.float32)
         # Id of the last scan that updated each cell (0 = never observed).
         self._stamp: NDArray[np.int32] = np.zeros((rows, cols), dtype=np.int32)
@@ -310,6 +316,7 @@ class OccupancyGrid:
             grow=config.grow,
             grow_margin=config.grow_margin,
             max_range=config.max_range,
+            max_cells=config.max_cells,
         )
 
     # ----------------------------------------------------------------------------- geometry
@@ -390,7 +397,8 @@ class OccupancyGrid:
         )
         if new_cells < 0:  # the scan reaches beyond the grid: grow it, then integrate
             box = _scan_extent(px, py, ptheta, ranges, angles, range_min, max_range)
-            self._grow_to(*box)
+            if not self._grow_to(*box):
+                self.refused_growths += 1
             new_cells = _integrate_scan(
                 self.log_odds,
                 self._stamp,
@@ -417,7 +425,7 @@ class OccupancyGrid:
             raise InvalidArgumentError(f"{len(scans)} scans but {p.shape[0]} poses")
         return float(sum(self.integrate(s, pose) for s, pose in zip(scans, p, strict=True)))
 
-    def _grow_to(self, xmin: float, xmax: float, ymin: float, ymax: float) -> None:
+    def _grow_to(self, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:
         # Each side that must grow gets the missing part, the margin, and at least a quarter of
         # the current size more, so a robot driving away regrows O(log distance) times.
         res = self.resolution
@@ -434,12 +442,15 @@ class OccupancyGrid:
         right = extra(xmax - gx1 + res, cols)
         down = extra(gy0 - ymin, rows)
         up = extra(ymax - gy1 + res, rows)
+        if (rows + down + up) * (cols + left + right) > self.max_cells:
+            return False
         new_log = np.zeros((rows + down + up, cols + left + right), dtype=np.float32)
         new_stamp = np.zeros(new_log.shape, dtype=np.int32)
         new_log[down : down + rows, left : left + cols] = self.log_odds
         new_stamp[down : down + rows, left : left + cols] = self._stamp
         self.log_odds, self._stamp = new_log, new_stamp
         self.origin = self.origin - np.array([left, down], dtype=np.float64) * res
+        return True
 
     def clear(self) -> None:
         """Forget every observation (keeps size and origin); known area becomes 0."""

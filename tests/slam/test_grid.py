@@ -202,6 +202,16 @@ def test_growth_in_every_direction_keeps_the_map() -> None:
     np.testing.assert_array_equal(g.state(), ref.state()[r0 : r0 + h, c0 : c0 + w])
 
 
+def test_growth_beyond_max_cells_is_refused_and_counted() -> None:
+    g = small_grid(grow=True, grow_margin=0.0, max_cells=150)
+    # Growing left to x = −0.45 needs 10 × (10 + 5 + 10 // 4) = 170 cells > 150: refused.
+    g.integrate(beams([0.5], [math.pi]), np.array([0.05, 0.05, 0.0]))
+    assert g.shape == (10, 10) and g.refused_growths == 1
+    assert cells(g.free_mask()) == {(0, 0)}  # the part inside is still mapped
+    g.integrate(beams([0.5], [0.0]), np.array([0.05, 0.05, 0.0]))
+    assert g.refused_growths == 1 and g.known_cells == 6
+
+
 def test_clear_then_reintegrate_reproduces_the_map() -> None:
     g = small_grid()
     scans = [beams([0.5], [0.0]), beams([0.3, 0.4], [math.pi / 2, 0.2])]
