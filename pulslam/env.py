@@ -197,7 +197,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         )
 
         self.action_space = spaces.Discrete(3)
-        self.observation_space = spaces.Dict(
+        self.observation_space = spaces.Dict(  # type: ignore[assignment]
             {
                 "lidar": spaces.Box(0.0, 1.0, shape=(self.n_beams,), dtype=np.float32),
                 "coverage": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),

@@ -151,7 +151,7 @@ class ExplorationRun:
 
         self.config = PulslamConfig() if config is None else config
         self.world: World = (
-            load_world(world) if isinstance(world, str | os.PathLike) else world
+            load_world(os.fspath(world)) if isinstance(world, str | os.PathLike) else world
         )
         self.sim: Simulator = Simulator(self.world, self.config.sim, seed=seed)
         if isinstance(backend, str):
