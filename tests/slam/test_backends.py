@@ -46,7 +46,7 @@ def empty_scan() -> Scan:
 
 def test_the_three_builtin_backends_are_registered() -> None:
     names = backend_names()
-    assert {"odometry", "oracle"} <= set(names)
+    assert {"gtsam", "odometry", "oracle"} <= set(names)
     assert names == sorted(names)
 
 
