@@ -7,7 +7,8 @@ a ROS ``OccupancyGrid``'s data). ``origin`` is the world position of the lower-l
 cell ``(0, 0)``. Image files put the highest ``y`` on the top row, so writers flip.
 
 Each scan is integrated by a numba kernel in two passes so that every cell gets at most one
-update per scan, and hits win over misses within a scan (as Cartographer and GMapping do):
+update per scan, and hits win over misses within a scan (as Cartographer's range inserter
+does):
 
 1. every return inside ``[range_min, max_range]`` adds ``l_occ`` to the cell it ends in;
 2. every beam that is not NaN and not below ``range_min`` adds ``l_free`` to the cells it
@@ -238,7 +239,8 @@ class OccupancyGrid:
             :attr:`refused_growths` counts it.
 
     Attributes:
-        log_odds: ``(H, W) float32`` log-odds ``log(p / (1 − p))`` of each cell; 0 = unknown.
+        log_odds: ``(H, W) float32`` log-odds ``log(p / (1 − p))`` of each cell (0 for cells
+            never observed; :meth:`observed_mask` tells them from observed ones).
         resolution: metres per cell.
         origin: ``(2,) float64`` world coordinates of cell (0, 0)'s lower-left corner.
     """
