@@ -1,10 +1,12 @@
 """Configuration of the exploration baselines. Owned by ``pulslam.explore``.
 
-Defaults follow the ROS packages the baselines reproduce (see ``docs/exploration.md``):
-explore_lite (``potential_scale`` 1e-3, ``gain_scale`` 1.0, ``progress_timeout`` 30 s,
-``planner_frequency`` 1 Hz, ``min_frontier_size`` 0.5 m) and rrt_exploration (local ``eta``
-1 m, global ``Geta`` 15 m, mean-shift bandwidth 0.3 m, ``info_radius`` 1 m,
-``info_multiplier`` 3, ``hysteresis_radius`` 3 m, ``hysteresis_gain`` 2, detector rate 100 Hz).
+Defaults follow the ROS packages the baselines reproduce (see ``docs/exploration.md``).
+explore_lite: ``potential_scale`` 3.0 as its shipped ``explore.launch`` sets it (its README's
+1e-3 makes the robot ping-pong between the two largest frontiers), ``gain_scale`` 1.0,
+``progress_timeout`` 30 s, ``planner_frequency`` 1 Hz, ``min_frontier_size`` 0.5 m.
+rrt_exploration: local ``eta`` 1 m, global ``Geta`` 15 m, mean-shift bandwidth 0.3 m,
+``info_radius`` 1 m, ``info_multiplier`` 3, ``hysteresis_radius`` 3 m, ``hysteresis_gain`` 2,
+detector rate 100 Hz.
 """
 
 from __future__ import annotations
@@ -45,7 +47,9 @@ class FrontierConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    potential_scale: float = Field(1e-3, ge=0, description="explore_lite potential_scale")
+    potential_scale: float = Field(
+        3.0, ge=0, description="explore_lite potential_scale (explore.launch; README: 1e-3)"
+    )
     gain_scale: float = Field(1.0, ge=0, description="explore_lite gain_scale")
     min_frontier_size: float = Field(0.5, ge=0, description="m (cells × resolution)")
     progress_timeout: float = Field(

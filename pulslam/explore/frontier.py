@@ -13,7 +13,8 @@ Goal choice (explore_lite ``frontier_search.cpp``): each cluster of at least
 ``potential_scale`` 1e-3 and ``gain_scale`` 1.0 (explore_lite's defaults). Unlike
 explore_lite's straight-line ``min_distance``, ``distance`` here is the path distance (metres,
 Dijkstra over the inflated costmap) from the robot to the frontier's goal cell: the reachable
-costmap cell within ``goal_search_radius`` of the cluster that is nearest along paths. The
+costmap cell closest to the cluster (within ``goal_search_radius``; among near-ties, the one
+nearest along paths). The
 cheapest cluster is the goal. A goal the robot does not get closer to (path distance) for
 ``progress_timeout`` = 30 s is blacklisted, as is a goal reached while its frontier remains;
 frontiers with no reachable goal cell are skipped. Exploration is finished when no reachable,
@@ -243,8 +244,14 @@ def frontier_goals(
     traversable: NDArray[np.bool_],
     resolution: float,
     search_radius: float,
+    slack: float = 0.1,
 ) -> list[tuple[Frontier, IntArray, float]]:
-    """For each frontier the reachable cell nearest along paths within ``search_radius``.
+    """For each frontier, a reachable goal cell next to it and its path distance.
+
+    The goal is the reachable traversable cell closest to the cluster (within
+    ``search_radius``); among cells at most ``slack`` metres farther from the cluster than
+    that, the one nearest along paths from the robot. Being next to the frontier lets the
+    robot see past walls' edges it would otherwise stop short of.
 
     Args:
         frontiers: clusters from :func:`detect_frontiers` (cells in the same grid).
@@ -252,9 +259,11 @@ def frontier_goals(
         traversable: ``(H, W) bool`` costmap cells the robot may occupy.
         resolution: metres per cell.
         search_radius: metres around the cluster's cells.
+        slack: metres of extra distance from the cluster tolerated to shorten the path.
 
     Returns:
-        ``(frontier, goal_cell, path_distance_m)`` for the frontiers that have one.
+        ``(frontier, goal_cell, path_distance_m)`` for the frontiers that have one, in the
+        order of ``frontiers``.
     """
     if not frontiers:
         return []
@@ -263,13 +272,19 @@ def frontier_goals(
     for i, f in enumerate(frontiers, start=1):
         label[f.cells[:, 0], f.cells[:, 1]] = i
     edt, (ir, ic) = ndimage.distance_transform_edt(label == 0, return_indices=True)
-    near = (edt * resolution <= search_radius) & traversable & np.isfinite(distance)
+    edt = edt * resolution
+    near = (edt <= search_radius) & traversable & np.isfinite(distance)
     rr, cc = np.nonzero(near)
-    owner = label[ir[rr, cc], ic[rr, cc]]
-    d = distance[rr, cc]
     out: list[tuple[Frontier, IntArray, float]] = []
     if len(rr) == 0:
         return out
+    owner = label[ir[rr, cc], ic[rr, cc]]
+    e = edt[rr, cc]
+    d = distance[rr, cc]
+    best_e = np.full(len(frontiers) + 1, np.inf)
+    np.minimum.at(best_e, owner, e)
+    ok = e <= best_e[owner] + slack + 1e-9
+    rr, cc, owner, d = rr[ok], cc[ok], owner[ok], d[ok]
     order = np.lexsort((d, owner))
     owner_sorted = owner[order]
     first = np.ones(len(order), dtype=bool)
@@ -309,6 +324,12 @@ class FrontierExplorer(GoalExplorer):
             same_goal_radius=cfg.same_goal_radius,
         )
         self.frontiers: list[Frontier] = []
+        self.unreachable: list[FloatArray] = []
+
+    def on_reset(self, run: Any) -> None:
+        """Forget the frontiers of the previous episode."""
+        self.frontiers = []
+        self.unreachable = []
 
     @classmethod
     def from_config(cls, config: Any = None, seed: int | None = None) -> FrontierExplorer:
@@ -328,6 +349,10 @@ class FrontierExplorer(GoalExplorer):
             self.frontiers, ctx.field.distance, ctx.costmap.traversable, res,
             cfg.goal_search_radius,
         )
+        # Frontiers with no reachable goal cell (e.g. seen through a gap the inflated robot
+        # cannot pass) are skipped at this decision and recorded.
+        reachable = {id(f) for f, _, _ in goals}
+        self.unreachable = [f.centroid for f in self.frontiers if id(f) not in reachable]
         scored = [
             (frontier_cost(d, f.size, res, cfg.potential_scale, cfg.gain_scale), i, cell, d)
             for i, (f, cell, d) in enumerate(goals)

@@ -1,0 +1,119 @@
+"""``pulslam explore``: run one exploration episode with a classical method.
+
+Writes ``metrics.json`` (time, path length, completeness, coverage, collisions, steps,
+ATE, termination reason, planning cost, the settings used) and ``map.png`` (the final SLAM
+map with the true and estimated trajectories) into ``--out``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from pulslam.commands._common import parse_start, prepare_out_dir
+
+
+def explore(
+    world: Annotated[str, typer.Option("--world", help="built-in world name or world file")],
+    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    method: Annotated[str, typer.Option("--method", help="frontier | rrt")] = "frontier",
+    backend: Annotated[str, typer.Option(help="SLAM backend: gtsam | odometry | oracle")] = (
+        "gtsam"
+    ),
+    seed: Annotated[int, typer.Option(help="seed of the simulator noise and RRT sampling")] = 0,
+    max_time: Annotated[
+        float, typer.Option("--max-time", help="common time cap, simulated s")
+    ] = 1000.0,
+    start: Annotated[
+        str | None, typer.Option(help="start pose x,y,theta (m, m, rad)")
+    ] = None,
+    config: Annotated[Path | None, typer.Option(help="YAML config file")] = None,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="config override key=value")
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="overwrite earlier results")] = False,
+) -> None:
+    """Explore WORLD with the frontier or RRT baseline; write metrics.json and map.png."""
+    from pulslam.config import load_config
+    from pulslam.explore.base import explorer_names, make_explorer
+
+    if method not in explorer_names():
+        # Fail before loading the world or creating the output folder.
+        make_explorer(method)
+    cfg = load_config(config, tuple(set_ or ()))
+    start_pose = parse_start(start)
+    out_dir = prepare_out_dir(out, "metrics.json", force)
+    summary = explore_episode(world, method, backend, seed, max_time, start_pose, cfg, out_dir)
+    _print_summary(summary, out_dir)
+
+
+def explore_episode(
+    world: str,
+    method: str,
+    backend: str,
+    seed: int,
+    max_time: float,
+    start: Any,
+    config: Any,
+    out_dir: Path,
+) -> dict[str, Any]:
+    """Run one episode and write ``metrics.json`` + ``map.png``; return the summary dict."""
+    import numpy as np
+
+    from pulslam.atomic import write_json
+    from pulslam.explore.base import make_explorer
+    from pulslam.explore.runner import run_episode
+    from pulslam.plots.maps import plot_exploration_map
+    from pulslam.run import ExplorationRun
+
+    explorer = make_explorer(method, config, seed=seed)
+    run = ExplorationRun(world, backend=backend, config=config, seed=seed, start=start)
+    run.reset(seed=seed)
+    result = run_episode(run, explorer, max_time=max_time)
+    summary = result.to_dict()
+    plan = np.asarray(getattr(explorer, "planning_seconds", []), dtype=np.float64) * 1e3
+    blacklist = getattr(explorer, "blacklist", [])
+    summary.update(
+        world=run.world.name,
+        method=method,
+        backend=backend,
+        seed=seed,
+        max_time=max_time,
+        start=np.asarray(run.true_path[0]).tolist(),
+        finished_by_itself=result.termination_reason == "finished",
+        decisions=int(plan.size),
+        planning_ms_mean=float(plan.mean()) if plan.size else 0.0,
+        planning_ms_max=float(plan.max()) if plan.size else 0.0,
+        blacklisted_goals=[np.asarray(b).tolist() for b in blacklist],
+        config=config.explore.model_dump(),
+    )
+    write_json(out_dir / "metrics.json", summary)
+    plot_exploration_map(
+        run,
+        out_dir / "map.png",
+        title=f"{run.world.name} · {method} · {backend} · seed {seed} · "
+        f"{result.termination_reason} · {summary['completeness'] * 100:.1f} %",
+        goals=np.asarray(blacklist) if len(blacklist) else None,
+    )
+    return summary
+
+
+def _print_summary(summary: dict[str, Any], out_dir: Path) -> None:
+    table = Table(title=f"pulslam explore → {out_dir}")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for key in ("world", "method", "backend", "seed", "termination_reason", "time_s", "path_m",
+                "completeness", "coverage", "collisions", "steps", "ate_rmse",
+                "planning_ms_mean", "wall_seconds"):
+        value = summary.get(key)
+        table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
+    Console().print(table)
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``pulslam explore`` to ``app``."""
+    app.command("explore")(explore)
