@@ -12,6 +12,15 @@
 #
 # A variant fixes reward.kind and lsd.enabled; changing them with --set is refused
 # (choose the other variant instead).
+#
+# Deviation from Table 1 (LSD variants only): lsd.alpha = 0.9995 instead of 0.98. With the
+# paper's alpha the lidar static detector fires during ordinary driving: consecutive 24-beam
+# scans 0.2 s apart have a median cosine similarity of 0.9993 (benchmarks/lsd_drive.py,
+# env2 productive drive: 82 % of steps above 0.98, first false alarm at step 15; env1 with
+# random actions: every episode ends after exactly Omega = 10 steps), so no policy could learn.
+# At 0.9995 the env2 drive raises 1 false alarm in 504 steps, random driving in env1 none,
+# and a robot pushing against a wall is still detected after 10 steps (26 of 30 windows).
+# --set lsd.alpha=0.98 restores the paper's value.
 
 variants:
   baseline:
@@ -34,10 +43,10 @@ variants:
   lsd:
     description: "DA-SLAM reward (eq. 1 without P_t) + LSD"
     reward: {kind: dasl}
-    lsd: {enabled: true}
+    lsd: {enabled: true, alpha: 0.9995}
     train: *table1
   full:
     description: "PUR reward (eq. 1-2) + LSD (the paper's method)"
     reward: {kind: pur}
-    lsd: {enabled: true}
+    lsd: {enabled: true, alpha: 0.9995}
     train: *table1
