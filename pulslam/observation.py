@@ -32,9 +32,10 @@ def normalise_scan(ranges: FloatArray, range_max: float) -> FloatArray:
     """``(M,) float64`` ranges in metres → ``(M,) float64`` in [0, 1]; ``inf``/``nan`` → 1."""
     if not (np.isfinite(range_max) and range_max > 0):
         raise InvalidArgumentError(f"range_max must be a finite number > 0, got {range_max!r}")
-    r = np.asarray(ranges, dtype=np.float64)
-    out = np.clip(r / range_max, 0.0, 1.0)
-    out[~np.isfinite(r)] = 1.0
+    out = np.asarray(ranges, dtype=np.float64) / range_max
+    # fmin ignores NaN and maps inf to 1: inf/nan → 1, finite values clipped to [0, 1]
+    np.fmin(out, 1.0, out=out)
+    np.fmax(out, 0.0, out=out)
     return out
 
 
@@ -108,11 +109,10 @@ class BeamSampler:
             )
         if self.sampling == "uniform":
             r = r[self._starts]
-            out = r / self.range_max
-        else:
-            out = r / self.range_max
-        out[~np.isfinite(out)] = 1.0
-        np.clip(out, 0.0, 1.0, out=out)
+        out = r / self.range_max
+        # fmin ignores NaN and maps inf to 1: inf/nan → 1, finite clipped to [0, 1]
+        np.fmin(out, 1.0, out=out)
+        np.fmax(out, 0.0, out=out)
         if self.sampling == "min":
             return np.minimum.reduceat(out, self._starts)
         return out

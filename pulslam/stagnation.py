@@ -117,17 +117,19 @@ class LidarStaticDetector:
         self.counter = 0
         self.similarity = math.nan
         self._previous: FloatArray | None = None
+        self._previous_norm = 0.0
 
     def reset(self) -> None:
         """Forget the previous frame and zero the counter."""
         self.counter = 0
         self.similarity = math.nan
         self._previous = None
+        self._previous_norm = 0.0
 
     def update(self, normalised_scan: FloatArray) -> bool:
         """Consume ``ŝ_t`` (``(N,)`` floats, normally in [0, 1]) and return the flag ``F(t)``."""
         scan = np.asarray(normalised_scan, dtype=np.float64)
-        if scan.ndim != 1 or scan.size == 0 or not np.all(np.isfinite(scan)):
+        if scan.ndim != 1 or scan.size == 0 or not math.isfinite(float(np.sum(scan))):
             raise InvalidArgumentError(
                 "normalised_scan must be a non-empty 1-D array of finite numbers, got shape "
                 f"{scan.shape}"
@@ -139,11 +141,16 @@ class LidarStaticDetector:
                 f"{previous.size}; call reset() between sensors"
             )
         self._previous = scan.copy()
+        norm = math.sqrt(float(np.dot(scan, scan)))
+        prev_norm, self._previous_norm = self._previous_norm, norm
         if previous is None:
             self.similarity = math.nan
             self.counter = 0
             return False
-        self.similarity = cosine_similarity(scan, previous)
+        if norm == 0.0 or prev_norm == 0.0:
+            self.similarity = 1.0 if norm == prev_norm else 0.0
+        else:
+            self.similarity = float(np.dot(scan, previous)) / (norm * prev_norm)
         self.counter = self.counter + 1 if self.similarity > self.alpha else 0
         return self.counter >= self.omega
 
