@@ -63,9 +63,9 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
     ``Dict({"lidar": Box(0, 1, (N,), float32), "coverage": Box(0, 1, (1,), float32)})``:
 
     - ``lidar``: ``ŝ_t``, ``N`` (24) of the 360 ranges divided by the lidar's maximum range,
-      ``inf`` (no return) → 1; sampled uniformly (every 15th beam from beam 0, the paper) or,
-      with ``beam_sampling="min"``, the minimum over each 15° sector
-      (:func:`pulslam.observation.sample_beams`).
+      ``inf`` (no return) → 1, ``nan`` (invalid / closer than ``range_min``) → 0; sampled
+      uniformly (every 15th beam from beam 0, the paper) or, with ``beam_sampling="min"``,
+      the minimum over each 15° sector (:func:`pulslam.observation.sample_beams`).
     - ``coverage``: ``c_t``, the SLAM map's known area over the world's free area, clipped to 1.
 
     ## Rewards

@@ -2,9 +2,11 @@
 
 Pure functions, shared by the gymnasium environment and the learned-policy explorer.
 
-``ranges`` are metres with ``inf`` = no return (ROS convention) and ``nan`` = invalid reading;
-both normalise to 1 (nothing seen within the maximum range). Finite ranges are divided by
-``range_max`` and clipped to [0, 1].
+``ranges`` are metres with ``inf`` = no return (ROS convention) → 1 (nothing within the
+maximum range), ``nan`` = invalid reading → 0 and ``−inf`` (REP 117 "too close") → 0. The
+simulator reports hits closer than ``range_min`` (0.12 m, i.e. an obstacle touching the
+0.105 m footprint) as ``nan``, and ROBOTIS's TurtleBot3 DRL examples map NaN to 0 too.
+Finite ranges are divided by ``range_max`` and clipped to [0, 1].
 
 Sampling of ``N`` of ``M`` beams (``N <= M``): sector ``k`` (``k = 0 … N−1``) holds beams
 ``floor(k·M/N) … floor((k+1)·M/N) − 1``.
@@ -29,13 +31,13 @@ BEAM_SAMPLINGS: tuple[str, ...] = ("uniform", "min")
 
 
 def normalise_scan(ranges: FloatArray, range_max: float) -> FloatArray:
-    """``(M,) float64`` ranges in metres → ``(M,) float64`` in [0, 1]; ``inf``/``nan`` → 1."""
+    """``(M,) float64`` ranges in metres → ``(M,) float64`` in [0, 1]; ``inf`` → 1, ``nan`` → 0."""
     if not (np.isfinite(range_max) and range_max > 0):
         raise InvalidArgumentError(f"range_max must be a finite number > 0, got {range_max!r}")
     out = np.asarray(ranges, dtype=np.float64) / range_max
-    # fmin ignores NaN and maps inf to 1: inf/nan → 1, finite values clipped to [0, 1]
-    np.fmin(out, 1.0, out=out)
+    # fmax ignores NaN: NaN → 0, −inf → 0; then fmin: inf → 1; finite values clipped to [0, 1]
     np.fmax(out, 0.0, out=out)
+    np.fmin(out, 1.0, out=out)
     return out
 
 
@@ -101,7 +103,7 @@ class BeamSampler:
         self._starts = sector_starts(self.n_total, self.n_beams)[:-1]
 
     def __call__(self, ranges: FloatArray) -> FloatArray:
-        """``(N,) float64`` in [0, 1] from ``(M,)`` ranges (metres, inf/nan → 1)."""
+        """``(N,) float64`` in [0, 1] from ``(M,)`` ranges (metres; inf → 1, nan → 0)."""
         r = np.asarray(ranges, dtype=np.float64)
         if r.shape != (self.n_total,):
             raise InvalidArgumentError(
@@ -110,9 +112,9 @@ class BeamSampler:
         if self.sampling == "uniform":
             r = r[self._starts]
         out = r / self.range_max
-        # fmin ignores NaN and maps inf to 1: inf/nan → 1, finite clipped to [0, 1]
-        np.fmin(out, 1.0, out=out)
+        # as normalise_scan: NaN → 0, −inf → 0, inf → 1, finite clipped to [0, 1]
         np.fmax(out, 0.0, out=out)
+        np.fmin(out, 1.0, out=out)
         if self.sampling == "min":
             return np.minimum.reduceat(out, self._starts)
         return out

@@ -10,8 +10,9 @@ from pulslam.observation import normalise_scan, sample_beams, sector_starts
 
 
 def test_normalise_inf_nan_and_clip() -> None:
-    r = np.array([0.0, 1.75, 3.5, 7.0, np.inf, np.nan])
-    assert normalise_scan(r, 3.5).tolist() == [0.0, 0.5, 1.0, 1.0, 1.0, 1.0]
+    # inf = no return → 1; nan = invalid (the simulator's "closer than range_min") → 0
+    r = np.array([0.0, 1.75, 3.5, 7.0, np.inf, np.nan, -np.inf, -1.0])
+    assert normalise_scan(r, 3.5).tolist() == [0.0, 0.5, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0]
 
 
 def test_uniform_takes_every_15th_of_360() -> None:
