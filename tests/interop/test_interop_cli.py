@@ -96,3 +96,27 @@ def test_slam_g2o_on_a_manhattan_graph(tmp_path, capsys, method):
     err_pos = np.linalg.norm(optimized.poses[:, :2] - ds.truth[:, :2], axis=1)
     assert err_pos.max() < 0.5
     assert "final_chi2" in out
+
+
+def test_record_start_pose_and_ros1_format(tmp_path, capsys):
+    bag = tmp_path / "ep.bag"
+    code, _, err = _run(["record", "--world", "env1", "--steps", "4", "--start", "1.0,1.0,0.5",
+                         "--policy", "random", "--format", "ros1", "--out", str(bag)], capsys)
+    assert code == 0, err
+    ep = read_bag(bag)
+    np.testing.assert_allclose(ep.truth[0], [1.0, 1.0, 0.5], atol=1e-12)
+    np.testing.assert_allclose(ep.odom_poses[0], [1.0, 1.0, 0.5], atol=1e-12)
+
+
+def test_slam_g2o_unknown_line_error_or_warning(tmp_path, capsys):
+    src = tmp_path / "x.g2o"
+    src.write_text("VERTEX_SE2 0 0 0 0\nVERTEX_SE2 1 1.2 0 0\nEDGE_SE3:QUAT 0 1 0 0 0 0 0 0 1\n"
+                   "EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\n")
+    code, _, err = _run(["slam", "--g2o", str(src), "--out", str(tmp_path / "a")], capsys)
+    assert code == 2 and "x.g2o:3: unknown g2o line type 'EDGE_SE3:QUAT'" in err
+    code, _, err = _run(["slam", "--g2o", str(src), "--out", str(tmp_path / "b"),
+                         "--ignore-unknown"], capsys)
+    assert code == 0
+    assert "pulslam: warning:" in err and "EDGE_SE3:QUAT ×1 (line 3)" in err
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert summary["skipped_lines"] == 1 and summary["final_chi2"] < 1e-12

@@ -7,6 +7,8 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pulslam.errors import DataFormatError
 from pulslam.interop.g2o import (
@@ -204,3 +206,23 @@ def test_robust_kernel_rejects_an_outlier_loop_closure():
     err_robust = np.abs(robust.poses - truth).max()
     assert err_plain > 0.3
     assert err_robust < 0.1 * err_plain
+
+
+finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(finite, finite, st.floats(-np.pi, np.pi)), min_size=2, max_size=8),
+       st.lists(finite, min_size=3, max_size=3), st.floats(1e-3, 1e6))
+def test_round_trip_property(tmp_path_factory, rows, z, scale):
+    poses = np.array(rows, dtype=np.float64)
+    poses[:, 2] = np.pi - np.mod(np.pi - poses[:, 2], 2 * np.pi)
+    n = poses.shape[0]
+    info = scale * np.array([[2.0, 0.1, -0.2], [0.1, 3.0, 0.05], [-0.2, 0.05, 1.0]])
+    graph = PoseGraph2D.from_arrays(poses, [(k, k + 1) for k in range(n - 1)],
+                                    np.tile(z, (n - 1, 1)), info)
+    path = write_g2o(tmp_path_factory.mktemp("g") / "p.g2o", graph)
+    back = read_g2o(path)
+    np.testing.assert_array_equal(back.poses, graph.poses)
+    np.testing.assert_array_equal(back.measurements, graph.measurements)
+    np.testing.assert_array_equal(back.information, graph.information)
