@@ -9,7 +9,9 @@ Supported line types (the 2D subset of g2o's text format)::
 ``VERTEX_SE2`` is a pose in the world frame (metres, radians). ``EDGE_SE2`` measures pose
 ``j`` in the frame of pose ``i`` (``z = x_i⁻¹ ⊕ x_j``) with a 3×3 information matrix over
 ``(x, y, theta)`` given as its upper triangle in row-major order. ``FIX`` holds a vertex at
-its initial value (the gauge). ``#`` starts a comment. Other line types (landmarks, 3D) are
+its initial value (the gauge). ``#`` starts a comment. The older TORO lines ``VERTEX2`` (as
+``VERTEX_SE2``) and ``EDGE2 i j dx dy dtheta Ixx Ixy Iyy Itt Ixt Iyt`` (note the order) are
+read too; files are always written as g2o. Other line types (landmarks, 3D) are
 an error naming the line, or skipped with a :class:`G2oWarning` when ``ignore_unknown``.
 
 A file with edges but no ``VERTEX_SE2`` lines gets an initial guess composed from the
@@ -45,7 +47,7 @@ from pulslam.types import FloatArray, wrap_angle
 
 IntArray = NDArray[np.int64]
 
-SUPPORTED_TYPES = ("VERTEX_SE2", "EDGE_SE2", "FIX")
+SUPPORTED_TYPES = ("VERTEX_SE2", "EDGE_SE2", "FIX", "VERTEX2", "EDGE2")
 METHODS = ("lm", "isam2")
 ROBUST_KERNELS = ("huber", "cauchy")
 DEFAULT_ROBUST_K = {"huber": 1.345, "cauchy": 2.3849}
@@ -53,6 +55,9 @@ DEFAULT_ROBUST_K = {"huber": 1.345, "cauchy": 2.3849}
 
 _UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 """g2o's order of the upper triangle of a 3×3 information matrix (row-major)."""
+
+_TORO = ((0, 0), (0, 1), (1, 1), (2, 2), (0, 2), (1, 2))
+"""TORO's (``EDGE2``) order of the same entries: xx xy yy tt xt yt."""
 
 GAUGE_SIGMA = 1e-6
 """Standard deviation (m, rad) of the prior that holds the gauge vertices."""
@@ -177,10 +182,13 @@ def _vertex_id(text: str, path: Path, lineno: int) -> int:
     return value
 
 
-def information_from_upper(values: FloatArray) -> FloatArray:
-    """``(3, 3)`` symmetric matrix from g2o's 6 upper-triangular values (row-major)."""
+def information_from_upper(values: FloatArray, *, toro: bool = False) -> FloatArray:
+    """``(3, 3)`` symmetric matrix from g2o's 6 upper-triangular values (row-major).
+
+    ``toro=True`` reads TORO's ``EDGE2`` order (xx xy yy tt xt yt) instead.
+    """
     info = np.zeros((3, 3), dtype=np.float64)
-    for (r, c), v in zip(_UPPER, values, strict=True):
+    for (r, c), v in zip(_TORO if toro else _UPPER, values, strict=True):
         info[r, c] = info[c, r] = v
     return info
 
@@ -227,27 +235,29 @@ def read_g2o(path: str | os.PathLike[str], *, ignore_unknown: bool = False) -> P
                 continue
             parts = line.split()
             kind = parts[0]
-            if kind == "VERTEX_SE2":
+            if kind in ("VERTEX_SE2", "VERTEX2"):
                 if len(parts) != 5:
-                    raise DataFormatError(f"{path}:{lineno}: VERTEX_SE2 needs 4 fields "
+                    raise DataFormatError(f"{path}:{lineno}: {kind} needs 4 fields "
                                           f"(id x y theta), got {len(parts) - 1}")
                 vid = _vertex_id(parts[1], path, lineno)
                 if vid in vertices:
                     raise DataFormatError(f"{path}:{lineno}: vertex {vid} defined again "
                                           f"(first on line {vertices[vid][1]})")
                 vertices[vid] = (_floats(parts[2:5], path, lineno), lineno)
-            elif kind == "EDGE_SE2":
+            elif kind in ("EDGE_SE2", "EDGE2"):
                 if len(parts) != 12:
+                    order = "Ixx Ixy Iyy Itt Ixt Iyt" if kind == "EDGE2" else \
+                        "I11 I12 I13 I22 I23 I33"
                     raise DataFormatError(
-                        f"{path}:{lineno}: EDGE_SE2 needs 11 fields "
-                        f"(i j dx dy dtheta I11 I12 I13 I22 I23 I33), got {len(parts) - 1}"
+                        f"{path}:{lineno}: {kind} needs 11 fields "
+                        f"(i j dx dy dtheta {order}), got {len(parts) - 1}"
                     )
                 i = _vertex_id(parts[1], path, lineno)
                 j = _vertex_id(parts[2], path, lineno)
                 if i == j:
                     raise DataFormatError(f"{path}:{lineno}: edge from vertex {i} to itself")
                 values = _floats(parts[3:12], path, lineno)
-                info = information_from_upper(np.asarray(values[3:9]))
+                info = information_from_upper(np.asarray(values[3:9]), toro=kind == "EDGE2")
                 if not _is_positive_definite(info):
                     raise DataFormatError(f"{path}:{lineno}: information matrix of edge "
                                           f"({i}, {j}) is not positive definite: {values[3:9]}")

@@ -226,3 +226,18 @@ def test_round_trip_property(tmp_path_factory, rows, z, scale):
     np.testing.assert_array_equal(back.poses, graph.poses)
     np.testing.assert_array_equal(back.measurements, graph.measurements)
     np.testing.assert_array_equal(back.information, graph.information)
+
+
+def test_toro_vertex2_edge2_read_with_their_information_order(tmp_path):
+    info = np.array([[11.0, 12.0, 13.0], [12.0, 22.0, 23.0], [13.0, 23.0, 33.0]])
+    g2o = tmp_path / "a.g2o"
+    g2o.write_text("VERTEX_SE2 0 0 0 0\nVERTEX_SE2 1 1 0.5 0.2\n"
+                   "EDGE_SE2 0 1 1 0.4 0.1 11 12 13 22 23 33\n")
+    toro = tmp_path / "a.graph"
+    toro.write_text("VERTEX2 0 0 0 0\nVERTEX2 1 1 0.5 0.2\n"
+                    "EDGE2 0 1 1 0.4 0.1 11 12 22 33 13 23\n")
+    a, b = read_g2o(g2o), read_g2o(toro)
+    np.testing.assert_array_equal(a.information[0], info)
+    np.testing.assert_array_equal(b.information[0], info)
+    np.testing.assert_array_equal(a.poses, b.poses)
+    np.testing.assert_array_equal(a.measurements, b.measurements)
