@@ -240,3 +240,21 @@ def test_dt_argument() -> None:
     assert info["time"] == pytest.approx(0.1)
     assert info["distance"] == pytest.approx(0.02, rel=1e-6)
     assert not math.isnan(info["d_opt"])
+
+
+def test_lsd_on_full_scan_option() -> None:
+    from pulslam.observation import normalise_scan
+    from pulslam.stagnation import cosine_similarity
+
+    env = ExplorationEnv(two_rooms(), backend="oracle", overrides=["lsd.scan=full"], seed=0)
+    env.reset()
+    first = normalise_scan(env.run.last.scan.ranges, 3.5)
+    info = env.step(0)[4]
+    second = normalise_scan(env.run.last.scan.ranges, 3.5)
+    assert info["lsd_similarity"] == pytest.approx(cosine_similarity(second, first), abs=1e-12)
+    env = ExplorationEnv(two_rooms(), backend="oracle", seed=0)
+    obs0, _ = env.reset()
+    obs1, _, _, _, info = env.step(0)
+    assert info["lsd_similarity"] == pytest.approx(
+        cosine_similarity(obs1["lidar"].astype(np.float64), obs0["lidar"].astype(np.float64)),
+        abs=1e-6)

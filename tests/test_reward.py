@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pulslam.config import RewardConfig
 from pulslam.errors import InvalidArgumentError, UnknownNameError
@@ -142,3 +144,24 @@ def test_bad_arguments_name_the_argument(call, name: str) -> None:  # type: igno
 def test_unknown_reward_kind() -> None:
     with pytest.raises(UnknownNameError, match="pur, dasl"):
         reward_from_config("entropy", 0.0, 0.0, 0.5, False, RewardConfig())
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    delta_area=st.floats(-1.0, 1.0),
+    distance=st.floats(0.0, 1.0),
+    d_opt=st.floats(0.0, 1e3),
+    done=st.booleans(),
+)
+def test_pur_minus_dasl_is_the_path_penalty(delta_area: float, distance: float, d_opt: float,
+                                            done: bool) -> None:
+    pur = pur_reward(delta_area, distance, d_opt, done)
+    dasl = dasl_reward(delta_area, d_opt, done, distance=distance)
+    p_t = path_penalty(delta_area, distance)
+    assert -0.1 <= p_t <= 0.0
+    if done:
+        assert pur.total == dasl.total == -100.0
+    else:
+        assert pur.total == pytest.approx(dasl.total + p_t, abs=1e-12)
+        assert pur.branch == dasl.branch == ("progress" if delta_area > 0 else "idle")
+        assert 0.001 - 0.1 <= pur.total <= 2.0
