@@ -92,23 +92,23 @@ class MatcherConfig(BaseModel):
     voxel_size: float = Field(0.1, gt=0, description="KISS-ICP voxel size, m (DESIGN: 0.4 ms)")
     min_range: float = Field(0.0, ge=0, description="returns closer than this are ignored, m")
     max_range: float = Field(30.0, gt=0, description="returns farther than this are ignored, m")
-    max_iterations: int = Field(100, ge=1, description="KISS-ICP iterations")
+    max_iterations: int = Field(30, ge=1, description="KISS-ICP iterations")
     convergence: float = Field(1e-4, gt=0, description="KISS-ICP convergence criterion")
     max_correspondence: float = Field(
         0.5, gt=0, description="largest point distance accepted as a correspondence, m"
     )
     kernel: float = Field(0.1, gt=0, description="Geman–McClure kernel scale of KISS-ICP, m")
     refine_iterations: int = Field(
-        5, ge=0, description="point-to-line Gauss–Newton steps after KISS-ICP (0 = none)"
+        0, ge=0, description="point-to-line Gauss–Newton steps after KISS-ICP (0 = none)"
     )
     inlier_distance: float = Field(
         0.1, gt=0, description="point-to-line residual counted as an inlier, m"
     )
     min_points: int = Field(20, ge=3, description="fewer valid returns = scan unusable")
     min_fitness: float = Field(
-        0.5, ge=0, le=1, description="inlier fraction below which a match has diverged"
+        0.3, ge=0, le=1, description="inlier fraction below which a match has diverged"
     )
-    max_rmse: float = Field(0.08, gt=0, description="inlier RMSE above which a match diverged, m")
+    max_rmse: float = Field(0.15, gt=0, description="inlier RMSE above which a match diverged, m")
     min_sigma_xy: float = Field(0.005, gt=0, description="floor of the match std in x, y, m")
     min_sigma_theta: float = Field(
         0.002, gt=0, description="floor of the match std in heading, rad"
@@ -119,6 +119,14 @@ class MatcherConfig(BaseModel):
     covariance_scale: float = Field(
         4.0, gt=0, description="factor on the Hessian covariance (neighbouring residuals correlate)"
     )
+    range_sigma_floor: float = Field(
+        0.01, ge=0, description="range noise σ(r) = √(floor² + (fraction·r)²): floor, m"
+    )
+    range_sigma_fraction: float = Field(
+        0.01, ge=0, description="range noise fraction of r (weights far returns down)"
+    )
+    normal_neighbours: int = Field(6, ge=3, description="neighbours of a target normal (PCA)")
+    normal_radius: float = Field(0.3, gt=0, description="neighbourhood radius of a normal, m")
 
 
 class PoseGraphConfig(BaseModel):
@@ -126,8 +134,8 @@ class PoseGraphConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    keyframe_distance: float = Field(0.2, gt=0, description="travel that makes a keyframe, m")
-    keyframe_rotation: float = Field(0.2, gt=0, description="turn that makes a keyframe, rad")
+    keyframe_distance: float = Field(0.25, gt=0, description="travel that makes a keyframe, m")
+    keyframe_rotation: float = Field(0.35, gt=0, description="turn that makes a keyframe, rad")
     prior_sigma_xy: float = Field(1e-3, gt=0, description="std of the prior on the first pose, m")
     prior_sigma_theta: float = Field(
         1e-3, gt=0, description="std of the prior on the first pose, rad"
@@ -138,8 +146,13 @@ class PoseGraphConfig(BaseModel):
     submap_keyframes: int = Field(
         3, ge=1, description="recent keyframes whose scans form the matching target"
     )
+    extra_match_keyframes: int = Field(
+        0, ge=0, description="older keyframes a new keyframe is also matched to, one factor each"
+    )
     max_odometry_mahalanobis: float = Field(
-        30.0, gt=0, description="match rejected when its squared Mahalanobis distance to the "
+        30.0,
+        gt=0,
+        description="match rejected when its squared Mahalanobis distance to the "
         "odometry prediction exceeds this (odometry covariance)",
     )
     degraded_inflation: float = Field(
@@ -163,19 +176,19 @@ class LoopClosureConfig(BaseModel):
         9.21, gt=0, description="chi-square gate on x, y with the marginal covariance (99 %, 2 dof)"
     )
     min_separation: int = Field(
-        20, ge=1, description="candidates are at least this many keyframes older"
+        10, ge=1, description="candidates are at least this many keyframes older"
     )
-    max_candidates: int = Field(2, ge=1, description="candidates verified per keyframe")
-    every: int = Field(1, ge=1, description="search at every n-th keyframe")
-    min_fitness: float = Field(0.6, ge=0, le=1, description="inlier fraction to accept a closure")
-    max_rmse: float = Field(0.05, gt=0, description="inlier RMSE to accept a closure, m")
+    max_candidates: int = Field(1, ge=1, description="candidates verified per keyframe")
+    every: int = Field(2, ge=1, description="search at every n-th keyframe")
+    min_fitness: float = Field(0.4, ge=0, le=1, description="inlier fraction to accept a closure")
+    max_rmse: float = Field(0.12, gt=0, description="inlier RMSE to accept a closure, m")
     max_correction: float = Field(
         1.0, gt=0, description="largest translation between prediction and match accepted, m"
     )
     robust_kernel: Literal["cauchy", "huber", "none"] = Field(
         "cauchy", description="robust noise model of closure factors"
     )
-    kernel_width: float = Field(1.0, gt=0, description="robust kernel width (whitened units)")
+    kernel_width: float = Field(3.0, gt=0, description="robust kernel width (whitened units)")
 
 
 class SlamConfig(BaseModel):

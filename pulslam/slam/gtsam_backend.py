@@ -70,6 +70,14 @@ def _split_odometry_cov(cov: FloatArray) -> tuple[FloatArray, FloatArray] | None
     c = np.asarray(cov, dtype=np.float64)
     if c.shape != (3, 3):
         return None
+    if np.isfinite(c).all():
+        c = 0.5 * (c + c.T)
+        # Sylvester's criterion: all leading principal minors positive.
+        m1 = c[0, 0]
+        m2 = c[0, 0] * c[1, 1] - c[0, 1] * c[1, 0]
+        if m1 > 0 and m2 > 0 and np.linalg.det(c) > 0:
+            return c, np.zeros(3, dtype=bool)
+        return None
     unknown = np.isinf(np.diag(c)) & (np.diag(c) > 0)
     finite = c.copy()
     for a in np.flatnonzero(unknown):
@@ -338,6 +346,8 @@ class GtsamBackend(GridBackend):
         if match_delta is not None:
             assert ref is not None and match_cov is not None
             self._graph.add_between(ref, j, match_delta, match_cov, kind="match")
+            assert points is not None
+            self._extra_matches(ref, j, points, guess_pose)
         try:
             self._graph.update()
         except SlamError:
@@ -363,6 +373,21 @@ class GtsamBackend(GridBackend):
         if cfg.enabled and points is not None and j % cfg.every == 0:
             self._try_loop_closure(j, points)
         return status, degraded, extras
+
+    def _extra_matches(self, ref: int, j: int, points: FloatArray, pose: Pose) -> None:
+        """Match keyframe ``j`` to each of ``extra_match_keyframes`` older scans alone."""
+        count = self.config.pose_graph.extra_match_keyframes
+        k = ref - 1
+        while count > 0 and k >= 0:
+            kf = self._keyframes[k]
+            if kf.points is not None:
+                count -= 1
+                guess = between(self._kf_poses[k], pose)
+                result = self._matcher.match(points, kf.points, guess)
+                corr = between(guess, result.delta)
+                if result.converged and math.hypot(corr[0], corr[1]) < 0.2:
+                    self._graph.add_between(k, j, result.delta, result.covariance, kind="match")
+            k -= 1
 
     def _add_odometry_factor(
         self, i: int, j: int, *, inflate: bool, fill_unknown: bool = False

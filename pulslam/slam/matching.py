@@ -161,42 +161,60 @@ def point_to_line_refine(
     iterations: int,
     max_correspondence: float,
     inlier_distance: float,
+    sigma: FloatArray | None = None,
 ) -> _LineFit:
     """Gauss–Newton on point-to-line residuals ``nᵀ(R p + t − m)`` with right perturbations.
 
-    Returns the refined pose, the Hessian ``Σ Jᵀ J`` of the inliers at the final pose (local
-    tangent space, order x, y, theta), the residual variance, fitness and inlier RMSE.
+    Args:
+        source: ``(N, 2)`` source points (source frame).
+        target: the prepared target (reference frame).
+        guess: ``(3,)`` initial pose of the source frame in the reference frame.
+        iterations: Gauss–Newton steps (0 = only evaluate at ``guess``).
+        max_correspondence: nearest-neighbour search radius, m.
+        inlier_distance: a residual counts as an inlier when ``|r| ≤ max(inlier_distance,
+            3 σ_i)``, m.
+        sigma: ``(N,)`` prior standard deviation of each residual, m (range noise model);
+            ``None`` = ``inlier_distance / 2`` for all.
+
+    Each step minimises ``Σ ρ(r_i / σ_i)`` (Cauchy ρ, scale 2) over the inliers. Returns the
+    refined pose, the information ``H = Σ Jᵢᵀ Jᵢ / σ_i²`` of the inliers at the final pose
+    (local tangent space, order x, y, theta), the normalised residual variance
+    ``Σ (r_i/σ_i)² / (n − 3)``, fitness and the inliers' RMS residual in metres.
     """
     pose = np.asarray(guess, dtype=np.float64).copy()
     n_src = len(source)
+    sig = (np.full(n_src, 0.5 * inlier_distance) if sigma is None
+           else np.asarray(sigma, dtype=np.float64))
+    band = np.maximum(inlier_distance, 3.0 * sig)
+    empty = len(target.points) == 0 or target.tree is None
     done = False
     for step in range(iterations + 1):
         moved = transform_points(pose, source)
-        if target.tree is None:
+        if empty:
             dist = np.full(n_src, np.inf)
             idx = np.zeros(n_src, dtype=np.int64)
+            normal = np.zeros((n_src, 2))
+            m = np.zeros((n_src, 2))
         else:
             dist, idx = target.tree.query(moved, k=1, distance_upper_bound=max_correspondence)
+            idx = np.where(np.isfinite(dist), idx, 0)
+            normal = target.normals[idx]
+            m = target.points[idx]
         found = np.isfinite(dist)
-        idx = np.where(found, idx, 0)
-        if len(target.points) == 0:
-            found[:] = False
-        normal = target.normals[idx] if len(target.points) else np.zeros((n_src, 2))
-        m = target.points[idx] if len(target.points) else np.zeros((n_src, 2))
         r = np.einsum("ij,ij->i", normal, moved - m)
-        inl = found & (np.abs(r) <= inlier_distance)
+        inl = found & (np.abs(r) <= band)
         c, s = np.cos(pose[2]), np.sin(pose[2])
         # n^T R [I, perp(p)]: rotate the normal into the source frame.
         nl = np.column_stack((c * normal[:, 0] + s * normal[:, 1],
                               -s * normal[:, 0] + c * normal[:, 1]))
         jac = np.column_stack((nl[:, 0], nl[:, 1],
                                -nl[:, 0] * source[:, 1] + nl[:, 1] * source[:, 0]))
-        j_in, r_in = jac[inl], r[inl]
-        # Cauchy-like weights keep the refinement robust to the inlier band's edge.
-        w = 1.0 / (1.0 + (r_in / (0.5 * inlier_distance)) ** 2)
-        hess = (j_in * w[:, None]).T @ j_in
+        j_in, r_in, s_in = jac[inl], r[inl], sig[inl]
         if done or step == iterations or len(r_in) < 3:
             break
+        u = r_in / s_in
+        w = 1.0 / (s_in**2 * (1.0 + (0.5 * u) ** 2))
+        hess = (j_in * w[:, None]).T @ j_in
         grad = (j_in * w[:, None]).T @ r_in
         try:
             xi = -np.linalg.solve(hess + 1e-9 * np.eye(3), grad)
@@ -206,11 +224,11 @@ def point_to_line_refine(
         # After a negligible step, one more pass evaluates the residuals at the final pose.
         done = bool(np.hypot(xi[0], xi[1]) < 1e-6 and abs(xi[2]) < 1e-7)
     n_in = int(inl.sum())
-    hess_plain = j_in.T @ j_in
+    info = (j_in / s_in[:, None] ** 2).T @ j_in
     dof = max(n_in - 3, 1)
-    var = float(np.sum(r_in**2) / dof) if n_in else float("inf")
+    var = float(np.sum((r_in / s_in) ** 2) / dof) if n_in else float("inf")
     rmse = float(np.sqrt(np.mean(r_in**2))) if n_in else float("inf")
-    return _LineFit(pose=pose, hessian=hess_plain, residual_var=var,
+    return _LineFit(pose=pose, hessian=info, residual_var=var,
                     fitness=n_in / max(n_src, 1), rmse=rmse, n_inliers=n_in)
 
 
@@ -262,6 +280,11 @@ class KissIcpMatcher:
         min_fitness, max_rmse: below / above these the match is ``poor_fit`` (not converged).
         min_sigma_xy, min_sigma_theta, max_sigma, covariance_scale: see
             :func:`covariance_from_hessian`.
+        range_sigma_floor, range_sigma_fraction: range noise model of a return at range
+            ``r``: ``σ(r) = √(floor² + (fraction·r)²)`` m (default: LDS-01-like, 2.5 %);
+            residuals are weighted by ``1 / (2 σ(r)²)``.
+        normal_neighbours, normal_radius: a target point's line normal comes from its
+            ``normal_neighbours`` nearest neighbours within ``normal_radius`` m.
     """
 
     def __init__(
@@ -269,19 +292,23 @@ class KissIcpMatcher:
         voxel_size: float = 0.1,
         min_range: float = 0.0,
         max_range: float = 30.0,
-        max_iterations: int = 100,
+        max_iterations: int = 30,
         convergence: float = 1e-4,
         max_correspondence: float = 0.5,
         kernel: float = 0.1,
-        refine_iterations: int = 5,
+        refine_iterations: int = 0,
         inlier_distance: float = 0.1,
         min_points: int = 20,
-        min_fitness: float = 0.5,
-        max_rmse: float = 0.08,
+        min_fitness: float = 0.3,
+        max_rmse: float = 0.15,
         min_sigma_xy: float = 0.005,
         min_sigma_theta: float = 0.002,
         max_sigma: float = 10.0,
         covariance_scale: float = 4.0,
+        range_sigma_floor: float = 0.01,
+        range_sigma_fraction: float = 0.01,
+        normal_neighbours: int = 6,
+        normal_radius: float = 0.3,
     ) -> None:
         from kiss_icp.registration import Registration
 
@@ -304,6 +331,10 @@ class KissIcpMatcher:
         self.min_sigma_theta = min_sigma_theta
         self.max_sigma = max_sigma
         self.covariance_scale = covariance_scale
+        self.range_sigma_floor = range_sigma_floor
+        self.range_sigma_fraction = range_sigma_fraction
+        self.normal_neighbours = normal_neighbours
+        self.normal_radius = normal_radius
         self._registration = Registration(
             max_num_iterations=max_iterations, convergence_criterion=convergence,
             max_num_threads=1,
@@ -314,6 +345,13 @@ class KissIcpMatcher:
         """Build from a :class:`MatcherConfig`."""
         fields = config.model_dump(exclude={"kind"})
         return cls(**fields)
+
+    def _downsample(self, points: FloatArray) -> FloatArray:
+        """One point per ``voxel_size / 2`` voxel (KISS-ICP's voxel filter), ``(M', 2)``."""
+        from kiss_icp.voxelization import voxel_down_sample
+
+        pts3 = np.column_stack((points, np.zeros(len(points))))
+        return np.asarray(voxel_down_sample(pts3, 0.5 * self.voxel_size))[:, :2].copy()
 
     def _kiss_align(self, source: FloatArray, target: FloatArray, guess: Pose) -> Pose | None:
         from kiss_icp.mapping import VoxelHashMap
@@ -346,16 +384,23 @@ class KissIcpMatcher:
         tgt = clean_points(target, 0.0, np.inf)
         if len(src) < self.min_points or len(tgt) < self.min_points:
             return _failed(guess, "too_few_points", self.max_sigma)
+        tgt = self._downsample(tgt)
         aligned = self._kiss_align(src, tgt, guess)
         if aligned is None:
             return _failed(guess, "diverged", self.max_sigma)
         return self._finish(src, tgt, aligned)
 
     def _finish(self, src: FloatArray, tgt: FloatArray, aligned: Pose) -> MatchResult:
-        line_target = prepare_line_target(tgt, radius=max(0.3, 3.0 * self.voxel_size))
+        line_target = prepare_line_target(tgt, neighbours=self.normal_neighbours,
+                                          radius=self.normal_radius)
+        # Both scans see a wall with the range noise of the source point's range: √2 σ(r).
+        rng = np.hypot(src[:, 0], src[:, 1])
+        sigma = np.sqrt(2.0 * (self.range_sigma_floor**2
+                               + (self.range_sigma_fraction * rng) ** 2))
         fit = point_to_line_refine(
             src, line_target, aligned, iterations=self.refine_iterations,
             max_correspondence=self.max_correspondence, inlier_distance=self.inlier_distance,
+            sigma=sigma,
         )
         if fit.n_inliers < max(3, self.min_points // 2) or not np.all(np.isfinite(fit.pose)):
             return _failed(aligned, "diverged", self.max_sigma)

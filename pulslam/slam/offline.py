@@ -22,6 +22,7 @@ Outputs in the result folder (each written atomically):
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from pathlib import Path
@@ -103,7 +104,7 @@ def relative_errors(
     if len(idx) < 2:
         return float("nan"), float("nan")
     et, er = [], []
-    for a, b in zip(idx[:-1], idx[1:], strict=True):
+    for a, b in itertools.pairwise(idx):
         err = between(between(reference[a], reference[b]), between(estimate[a], estimate[b]))
         et.append(math.hypot(err[0], err[1]))
         er.append(abs(err[2]))
