@@ -344,7 +344,10 @@ def train(
         given = {"variant": variant, "world": world, "backend": backend, "seed": seed,
                  "n_envs": n_envs}
         settings = _resume_settings(run_dir, given, timesteps, config_path, overrides)
-        ckpt_path, ckpt_meta = latest_checkpoint(run_dir)
+        try:
+            ckpt_path, ckpt_meta = latest_checkpoint(run_dir)
+        except CheckpointError as err:
+            raise CheckpointError(f"--resume: {err}; start a new run without --resume") from None
         start_timestep = int(ckpt_meta["timestep"])
         total = settings.config.train.total_timesteps
         if total <= start_timestep:

@@ -150,8 +150,7 @@ def latest_checkpoint(run_dir: Path) -> tuple[Path, dict[str, Any]]:
     latest = run_dir / CHECKPOINT_DIR / LATEST_FILE
     if not latest.is_file():
         raise CheckpointError(
-            f"--resume: {run_dir} holds no checkpoint ({CHECKPOINT_DIR}/{LATEST_FILE} missing); "
-            "start a new run without --resume"
+            f"{run_dir} holds no checkpoint ({CHECKPOINT_DIR}/{LATEST_FILE} missing)"
         )
     meta = read_json(latest)
     name = meta.get("model")
