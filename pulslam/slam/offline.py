@@ -11,7 +11,8 @@ Outputs in the result folder (each written atomically):
 
 * ``trajectory.tum`` — the backend's trajectory, one pose per scan, stamped with the
   scan's log time (TUM: ``t x y z qx qy qz qw``);
-* ``map.pgm`` + ``map.yaml`` — the occupancy grid as a ROS map;
+* ``map.pgm`` + ``map.yaml`` — the occupancy grid as a ROS map (beams clear free space up to
+  ``slam.grid.max_range``, or :data:`MAP_MAX_RANGE` when that is unset);
 * ``graph.g2o`` — the pose graph (keyframes and constraints; for backends without a graph,
   the odometry chain of all scans);
 * ``summary.json`` — ATE RMSE against the reference (anchored at the common first pose, and
@@ -36,6 +37,11 @@ from pulslam.errors import DataFormatError, InvalidArgumentError
 from pulslam.slam.base import make_backend
 from pulslam.slam.carmen import read_carmen
 from pulslam.types import FloatArray, Odometry, between, compose, wrap_angle
+
+
+MAP_MAX_RANGE = 20.0
+"""Map range used when ``slam.grid.max_range`` is unset, m: beams (and no-returns) clear free
+space only up to here; laser logs report no-returns at the sensor maximum (81.83 m)."""
 
 
 def drift_increments(
@@ -149,7 +155,12 @@ def run_carmen_log(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
-    slam = make_backend(backend, config.slam)
+    slam_cfg = config.slam
+    if slam_cfg.grid.max_range is None:
+        # SICK no-returns would otherwise clear free space out to 81.83 m.
+        slam_cfg = slam_cfg.model_copy(
+            update={"grid": slam_cfg.grid.model_copy(update={"max_range": MAP_MAX_RANGE})})
+    slam = make_backend(backend, slam_cfg)
     t0 = time.perf_counter()
     try:
         slam.reset(reference[0], scan=lasers[0].scan)  # type: ignore[call-arg]
@@ -206,6 +217,7 @@ def run_carmen_log(
         "degraded_updates": degraded,
         "statuses": statuses,
         "known_area_m2": float(slam.grid.known_area),
+        "map_max_range_m": slam_cfg.grid.max_range,
         "run_time_s": run_time,
         "ms_per_scan": 1e3 * run_time / max(len(lasers) - 1, 1),
     }
