@@ -191,11 +191,13 @@ def _open_reader(bag: Path) -> Any:
 
     if not bag.exists():
         raise DataFormatError(f"{bag}: no such bag (a ROS 1 .bag file or a ROS 2 bag folder)")
-    reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
     try:
+        reader = AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
         reader.open()
     except Exception as err:  # rosbags raises its own reader errors per format
-        raise DataFormatError(f"{bag}: cannot be read as a ROS bag: {err}") from None
+        hint = (" (a ROS 1 bag must be a file ending in .bag)"
+                if bag.is_file() and bag.suffix != ".bag" else "")
+        raise DataFormatError(f"{bag}: cannot be read as a ROS bag: {err}{hint}") from None
     return reader
 
 
@@ -456,9 +458,11 @@ def write_episode_bag(
     if not steps:
         raise InvalidArgumentError("an episode needs at least one step")
     path = Path(path)
+    ros1 = fmt == "ros1"
+    if ros1 and path.suffix != ".bag":
+        raise InvalidArgumentError(f"{path}: a ROS 1 bag's name must end in .bag")
     if path.exists() and not force:
         raise ResultsError(f"{path}: exists; pass --force to overwrite")
-    ros1 = fmt == "ros1"
     ts = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp_dir = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))

@@ -138,6 +138,22 @@ def test_not_a_bag(tmp_path):
         read_bag(tmp_path / "x.bag")
     with pytest.raises(DataFormatError, match="no such bag"):
         read_bag(tmp_path / "missing")
+    (tmp_path / "x.dat").write_text("hello")
+    with pytest.raises(DataFormatError, match=r"must be a file ending in \.bag"):
+        read_bag(tmp_path / "x.dat")
+
+
+def test_writer_refuses_existing_bag_and_bad_ros1_name(episode, tmp_path):
+    from pulslam.errors import InvalidArgumentError, ResultsError
+
+    path = write_episode_bag(tmp_path / "a", episode[:3])
+    with pytest.raises(ResultsError, match="pass --force"):
+        write_episode_bag(path, episode[:3])
+    write_episode_bag(path, episode[:5], force=True)
+    assert len(read_bag(path)) == 5
+    with pytest.raises(InvalidArgumentError, match=r"must end in \.bag"):
+        write_episode_bag(tmp_path / "b", episode[:3], fmt="ros1")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a"]  # no temporary left behind
 
 
 # ---------------------------------------------------------------- a foreign bag, written by hand
