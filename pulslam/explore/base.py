@@ -340,7 +340,21 @@ class GoalExplorer:
             self.decisions += 1
 
     def _decide_inner(self, run: Any, pose: FloatArray, t: float) -> str:
-        state, costmap = self.build_costmap(run)
+        grid = run.grid
+        return self.decide_on(grid.state(), grid.resolution, np.asarray(grid.origin), pose, t)
+
+    def decide_on(
+        self, state: NDArray[np.int8], resolution: float, origin: FloatArray, pose: FloatArray,
+        t: float,
+    ) -> str:
+        """One decision on a grid state: ``"ok"`` (a path to follow), ``"finished"``,
+        ``"wait"`` (no goal yet) or ``"stuck"`` (no traversable cell near ``pose``)."""
+        p = self.planner
+        costmap = build_costmap(
+            state, resolution, origin, self.inflation_radius,
+            unknown_traversable=p.unknown_traversable, cost_weight=p.cost_weight,
+            cost_decay=p.cost_decay,
+        )
         start = nearest_traversable(costmap, pose[:2], self.planner.start_escape_radius)
         if start is None:
             if self.decisions == 0:

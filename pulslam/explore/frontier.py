@@ -34,6 +34,7 @@ from scipy import ndimage
 
 from pulslam.explore.base import GoalExplorer, PlanContext, as_explore_config, register_explorer
 from pulslam.explore.config import FrontierConfig, PlannerConfig
+from pulslam.explore.planning import brushfire
 from pulslam.types import FloatArray
 
 IntArray = NDArray[np.int64]
@@ -204,9 +205,9 @@ def _clusters(
     n = int(labels_padded.max())
     if n == 0:
         return []
-    # Cells of the padding ring are frontier cells outside the grid: dropped (their
-    # in-grid neighbours' unknown cells, if any, remain).
-    order = np.argsort(flat, kind="stable")
+    # Cells of the padding ring are frontier cells outside the grid: dropped.
+    nz = np.flatnonzero(flat)
+    order = nz[np.argsort(flat[nz], kind="stable")]
     sorted_labels = flat[order]
     starts = np.searchsorted(sorted_labels, np.arange(1, n + 2))
     out: list[Frontier] = []
@@ -271,14 +272,14 @@ def frontier_goals(
     label = np.zeros((h, w), dtype=np.int64)
     for i, f in enumerate(frontiers, start=1):
         label[f.cells[:, 0], f.cells[:, 1]] = i
-    edt, (ir, ic) = ndimage.distance_transform_edt(label == 0, return_indices=True)
+    edt, src = brushfire(label > 0, search_radius / resolution)
     edt = edt * resolution
     near = (edt <= search_radius) & traversable & np.isfinite(distance)
     rr, cc = np.nonzero(near)
     out: list[tuple[Frontier, IntArray, float]] = []
     if len(rr) == 0:
         return out
-    owner = label[ir[rr, cc], ic[rr, cc]]
+    owner = label.ravel()[src[rr, cc]]
     e = edt[rr, cc]
     d = distance[rr, cc]
     best_e = np.full(len(frontiers) + 1, np.inf)

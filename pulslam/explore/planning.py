@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from pulslam.errors import InvalidArgumentError
 from pulslam.types import FloatArray, wrap_angle
@@ -93,6 +92,77 @@ class Costmap:
         return self.in_bounds(rc) and bool(np.isfinite(self.cost[int(rc[0]), int(rc[1])]))
 
 
+@numba.njit(cache=True)
+def brushfire(sources: BoolArray, max_cells: float) -> tuple[FloatArray, IntArray]:
+    """Distance (cells) from every cell to its nearest source cell, up to ``max_cells``.
+
+    Vector propagation from all sources at once (like ROS costmap_2d's inflation): each
+    cell inherits the nearest source of a neighbour and keeps the Euclidean distance to it
+    (integer squared distances while propagating); cells farther than ``max_cells`` stay at
+    ``inf`` with source −1. Only sources with a non-source 8-neighbour seed the propagation.
+    Cost O(cells reached).
+
+    Returns:
+        ``(dist (H, W) float64, source (H, W) int64 flat index)``.
+    """
+    h, w = sources.shape
+    n = h * w
+    big = np.iinfo(np.int64).max
+    d2 = np.full(n, big, dtype=np.int64)
+    src = np.full(n, -1, dtype=np.int64)
+    qlen = 8 * n + 1
+    queue = np.empty(qlen, dtype=np.int64)
+    head = 0
+    tail = 0
+    flat = sources.ravel()
+    for i in range(n):
+        if not flat[i]:
+            continue
+        d2[i] = 0
+        src[i] = i
+        r0 = i // w
+        c0 = i % w
+        border = False
+        for dr in range(-1, 2):
+            for dc in range(-1, 2):
+                r = r0 + dr
+                c = c0 + dc
+                if 0 <= r < h and 0 <= c < w and not flat[r * w + c]:
+                    border = True
+        if border:
+            queue[tail] = i
+            tail += 1
+    lim = int(math.floor(max_cells * max_cells + 1e-9))  # noqa: RUF046
+    while head < tail:
+        u = queue[head]
+        head += 1
+        su = src[u]
+        sr = su // w
+        sc = su % w
+        ur = u // w
+        uc = u % w
+        for dr in range(-1, 2):
+            r = ur + dr
+            if r < 0 or r >= h:
+                continue
+            for dc in range(-1, 2):
+                c = uc + dc
+                if c < 0 or c >= w or (dr == 0 and dc == 0):
+                    continue
+                v = r * w + c
+                dd = (r - sr) * (r - sr) + (c - sc) * (c - sc)
+                if dd < d2[v] and dd <= lim:
+                    d2[v] = dd
+                    src[v] = su
+                    if tail < qlen:
+                        queue[tail] = v
+                        tail += 1
+    dist = np.empty(n)
+    for i in range(n):
+        dist[i] = np.inf if d2[i] == big else math.sqrt(d2[i])
+    return dist.reshape(h, w), src.reshape(h, w)
+
+
 def build_costmap(
     state: NDArray[np.int8],
     resolution: float,
@@ -101,6 +171,7 @@ def build_costmap(
     unknown_traversable: bool = False,
     cost_weight: float = 3.0,
     cost_decay: float = 5.0,
+    cost_cutoff: float = 0.05,
 ) -> Costmap:
     """Build a :class:`Costmap` from a SLAM grid state.
 
@@ -114,6 +185,9 @@ def build_costmap(
         unknown_traversable: let plans cross unknown cells (``False``: lethal).
         cost_weight: ``w`` of the decaying cost ``w·exp(−k·(d − r_infl))`` beyond inflation.
         cost_decay: ``k`` of the decaying cost, 1/m.
+        cost_cutoff: the decaying cost is computed where it exceeds this (distances are
+            propagated only that far, :func:`brushfire`); beyond, cells cost exactly 1 and
+            ``obstacle_distance`` is ``inf``.
     """
     if state.ndim != 2 or state.size == 0:
         raise InvalidArgumentError(f"grid state must be a non-empty 2-D array, got {state.shape}")
@@ -122,10 +196,11 @@ def build_costmap(
             f"resolution {resolution} must be > 0 and inflation radius {inflation_radius} ≥ 0"
         )
     occupied = state >= 50
-    if occupied.any():
-        dist = ndimage.distance_transform_edt(~occupied) * resolution
-    else:
-        dist = np.full(state.shape, np.inf)
+    reach = inflation_radius
+    if cost_weight > cost_cutoff > 0:
+        reach += math.log(cost_weight / cost_cutoff) / cost_decay
+    dist, _ = brushfire(occupied, reach / resolution)
+    dist = dist * resolution
     cost = 1.0 + cost_weight * np.exp(-cost_decay * np.maximum(dist - inflation_radius, 0.0))
     lethal = dist <= inflation_radius + 1e-9
     if not unknown_traversable:
@@ -431,6 +506,46 @@ def line_cells(a: IntArray, b: IntArray) -> IntArray:
     return pts[keep]
 
 
+@numba.njit(cache=True)
+def _shortcut_kernel(cost: FloatArray, cells: IntArray, max_cells: float) -> IntArray:
+    """Indices of the way points kept by line-of-sight shortcutting (see smooth_path)."""
+    n = cells.shape[0]
+    keep = np.empty(n, dtype=np.int64)
+    keep[0] = 0
+    nk = 1
+    i = 0
+    while i < n - 1:
+        best = i + 1
+        j = min(n - 1, i + int(max_cells * 1.5) + 1)
+        while j > i + 1:
+            dr = cells[j, 0] - cells[i, 0]
+            dc = cells[j, 1] - cells[i, 1]
+            if math.sqrt(dr * dr + dc * dc) <= max_cells:
+                allowed = 0.0
+                for m in range(i, j + 1):
+                    cm = cost[cells[m, 0], cells[m, 1]]
+                    if cm > allowed:
+                        allowed = cm
+                steps = max(abs(dr), abs(dc)) * 4
+                ok = True
+                for s in range(steps + 1):
+                    t = s / steps
+                    r = int(math.floor(cells[i, 0] + 0.5 + t * dr))  # noqa: RUF046
+                    c = int(math.floor(cells[i, 1] + 0.5 + t * dc))  # noqa: RUF046
+                    cv = cost[r, c]
+                    if cv == np.inf or cv > allowed + 1e-9:
+                        ok = False
+                        break
+                if ok:
+                    best = j
+                    break
+            j -= 1
+        keep[nk] = best
+        nk += 1
+        i = best
+    return keep[:nk]
+
+
 def smooth_path(costmap: Costmap, cells: IntArray, max_segment: float = 2.0) -> FloatArray:
     """Shortcut a cell path by line of sight; return ``(M, 2)`` world-frame way points.
 
@@ -438,27 +553,10 @@ def smooth_path(costmap: Costmap, cells: IntArray, max_segment: float = 2.0) -> 
     traversable cells none costlier than the costliest path cell it skips (so shortcuts never
     trade clearance for length), and no longer than ``max_segment`` metres.
     """
-    cells = np.asarray(cells, dtype=np.int64)
+    cells = np.ascontiguousarray(cells, dtype=np.int64)
     if len(cells) <= 2:
         return costmap.cell_to_world(cells)
-    costs = costmap.cost[cells[:, 0], cells[:, 1]]
-    max_cells = max_segment / costmap.resolution
-    keep = [0]
-    i = 0
-    n = len(cells)
-    while i < n - 1:
-        best = i + 1
-        j = min(n - 1, i + int(max_cells * 1.5) + 1)
-        while j > i + 1:
-            if np.hypot(*(cells[j] - cells[i])) <= max_cells:
-                line = line_cells(cells[i], cells[j])
-                lc = costmap.cost[line[:, 0], line[:, 1]]
-                if np.all(np.isfinite(lc)) and lc.max() <= costs[i : j + 1].max() + 1e-9:
-                    best = j
-                    break
-            j -= 1
-        keep.append(best)
-        i = best
+    keep = _shortcut_kernel(costmap.cost, cells, max_segment / costmap.resolution)
     return costmap.cell_to_world(cells[keep])
 
 

@@ -192,34 +192,79 @@ def information_gain(
     return _visible_unknown(state, rows, cols, offsets) * resolution**2
 
 
-def mean_shift(points: FloatArray, bandwidth: float, max_iter: int = 50) -> FloatArray:
+@numba.njit(cache=True)
+def _mean_shift_kernel(
+    pts: FloatArray, weights: FloatArray, bandwidth: float, max_iter: int
+) -> tuple[FloatArray, FloatArray]:
+    """Weighted flat-kernel mean shift from every point; returns ``(modes, support)``."""
+    n = pts.shape[0]
+    modes = pts.copy()
+    support = np.zeros(n)
+    b2 = bandwidth * bandwidth
+    tol = 1e-3 * bandwidth
+    for i in range(n):
+        mx = modes[i, 0]
+        my = modes[i, 1]
+        for _ in range(max_iter):
+            sx = 0.0
+            sy = 0.0
+            sw = 0.0
+            for j in range(n):
+                dx = pts[j, 0] - mx
+                dy = pts[j, 1] - my
+                if dx * dx + dy * dy <= b2:
+                    sx += weights[j] * pts[j, 0]
+                    sy += weights[j] * pts[j, 1]
+                    sw += weights[j]
+            if sw == 0.0:
+                break
+            nx = sx / sw
+            ny = sy / sw
+            moved = math.hypot(nx - mx, ny - my)
+            mx = nx
+            my = ny
+            if moved < tol:
+                break
+        modes[i, 0] = mx
+        modes[i, 1] = my
+        sw = 0.0
+        for j in range(n):
+            dx = pts[j, 0] - mx
+            dy = pts[j, 1] - my
+            if dx * dx + dy * dy <= b2:
+                sw += weights[j]
+        support[i] = sw
+    return modes, support
+
+
+def mean_shift(
+    points: FloatArray, bandwidth: float, max_iter: int = 50, snap: float = 0.0
+) -> FloatArray:
     """Flat-kernel mean shift; ``(C, 2)`` cluster centres (modes merged within bandwidth).
 
-    Every point seeds a mode that moves to the mean of the points within ``bandwidth``
-    until it moves less than 1e-3·bandwidth; modes closer than ``bandwidth`` to an earlier,
-    more populated mode are merged (as scikit-learn's ``MeanShift`` does).
+    Every (distinct) point seeds a mode that moves to the weighted mean of the points within
+    ``bandwidth`` until it moves less than 1e-3·bandwidth; modes closer than ``bandwidth``
+    to a better-supported mode are merged (as scikit-learn's ``MeanShift`` does). With
+    ``snap`` > 0 the points are first rounded to a ``snap``-metre lattice and duplicates
+    become weights (a point moves by at most ``snap``/√2; RRT detections repeat a lot).
     """
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if len(pts) == 0:
         return np.zeros((0, 2))
-    modes = pts.copy()
-    b2 = bandwidth * bandwidth
-    for _ in range(max_iter):
-        d2 = ((modes[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2)
-        within = d2 <= b2
-        counts = within.sum(axis=1)
-        new = (within.astype(np.float64) @ pts) / np.maximum(counts, 1)[:, None]
-        moved = np.hypot(*(new - modes).T)
-        modes = new
-        if moved.max() < 1e-3 * bandwidth:
-            break
-    d2 = ((modes[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2)
-    support = (d2 <= b2).sum(axis=1)
+    if snap > 0:
+        keys = np.round(pts / snap).astype(np.int64)
+        uniq, counts = np.unique(keys, axis=0, return_counts=True)
+        pts = uniq.astype(np.float64) * snap
+        weights = counts.astype(np.float64)
+    else:
+        weights = np.ones(len(pts))
+    modes, support = _mean_shift_kernel(np.ascontiguousarray(pts), weights, bandwidth, max_iter)
     order = np.lexsort((modes[:, 1], modes[:, 0], -support))
     kept: list[FloatArray] = []
     for i in order:
-        if all(np.hypot(*(modes[i] - k)) >= bandwidth for k in kept):
-            kept.append(modes[i])
+        m = modes[i]
+        if not kept or np.min(np.hypot(*(np.asarray(kept) - m).T)) >= bandwidth:
+            kept.append(m)
     return np.asarray(kept, dtype=np.float64).reshape(-1, 2)
 
 
@@ -279,13 +324,17 @@ class RRTExplorer(GoalExplorer):
             return
         self._iter_debt -= k
         grid = run.grid
-        state = grid.state()
-        res = float(grid.resolution)
-        ox, oy = (float(v) for v in grid.origin)
+        self.grow(grid.state(), float(grid.resolution), np.asarray(grid.origin),
+                  np.asarray(run.estimate.pose, dtype=np.float64), k)
+
+    def grow(
+        self, state: NDArray[np.int8], res: float, origin: FloatArray, pose: FloatArray, k: int
+    ) -> None:
+        """``k`` iterations of each tree on a grid state; detections are queued."""
+        ox, oy = float(origin[0]), float(origin[1])
         h, w = state.shape
         lo = np.array([ox, oy])
         span = np.array([w * res, h * res])
-        pose = np.asarray(run.estimate.pose, dtype=np.float64)
         cfg = self.rrt_config
         for is_local in (True, False):
             samples = lo + self.rng.random((k, 2)) * span
@@ -307,7 +356,7 @@ class RRTExplorer(GoalExplorer):
         cm = ctx.costmap
         pts = np.vstack([self.centroids, *self.detections]) if self.detections else self.centroids
         self.detections = []
-        cents = mean_shift(pts, cfg.bandwidth)
+        cents = mean_shift(pts, cfg.bandwidth, snap=0.5 * cm.resolution)
         if len(cents) == 0:
             self.centroids = cents
             return cents, np.zeros(0), []
