@@ -432,6 +432,7 @@ def write_episode_bag(
     odom_topic: str = "/odom",
     truth_topic: str = "/ground_truth",
     force: bool = False,
+    ros2_version: int = 8,
 ) -> Path:
     """Write a simulated episode as a bag and return its path.
 
@@ -444,6 +445,9 @@ def write_episode_bag(
         start_time: header stamp of the first step, s (simulated time is added to it).
         scan_topic, odom_topic, truth_topic: topic names.
         force: replace an existing bag.
+        ros2_version: ROS 2 bag metadata version, 8 (Iron and later read it) or 9 (Jazzy
+            and later) — the two ``rosbags`` writes. ROS 2 Humble reads only up to version 5;
+            there, ``ros2 bag reindex BAG`` rebuilds the metadata.
 
     The bag is written next to ``path`` under a temporary name and renamed when complete, so
     an interrupted run never leaves a half-written bag at ``path``.
@@ -455,6 +459,8 @@ def write_episode_bag(
 
     if fmt not in BAG_FORMATS:
         raise InvalidArgumentError(f"bag format {fmt!r}: expected one of {', '.join(BAG_FORMATS)}")
+    if ros2_version not in (8, 9):
+        raise InvalidArgumentError(f"ros2_version {ros2_version!r}: rosbags writes 8 or 9")
     if not steps:
         raise InvalidArgumentError("an episode needs at least one step")
     path = Path(path)
@@ -476,7 +482,8 @@ def write_episode_bag(
             from rosbags.rosbag2 import StoragePlugin, Writer
 
             plugin = StoragePlugin.MCAP if fmt == "ros2-mcap" else StoragePlugin.SQLITE3
-            writer = Writer(tmp, version=9, storage_plugin=plugin)
+            writer = Writer(tmp, version=ros2_version,  # type: ignore[arg-type]
+                            storage_plugin=plugin)
         serialize = ts.serialize_ros1 if ros1 else ts.serialize_cdr
         with writer:
             conn_scan = writer.add_connection(scan_topic, LASER_SCAN, typestore=ts)
