@@ -174,7 +174,9 @@ class GoalExplorer:
     cells (best first), and follows the smoothed path to the first goal that is not
     blacklisted. Goals are blacklisted (within ``blacklist_radius``) when the path distance
     to them has not shrunk by ``progress_epsilon`` for ``progress_timeout`` seconds
-    (explore_lite's rule), or when they are reached and proposed again. No goal left →
+    (explore_lite's rule), when they are reached and proposed again, or when the robot has
+    not moved ``stall_distance`` for ``stall_timeout`` s while following them (a guard against
+    goals that alternate, or a lidar veto on a path the map allows). No goal left →
     ``command`` returns ``None`` with ``termination_reason = "finished"``.
 
     Subclasses implement :meth:`choose_goals` and may override :meth:`on_reset` and
@@ -216,6 +218,9 @@ class GoalExplorer:
         self._last_progress = 0.0
         self._next_plan = -np.inf
         self._stuck_since: float | None = None
+        self._anchor: FloatArray | None = None
+        self._anchor_time = 0.0
+        self.stalls = 0
 
     def reset(self, run: Any) -> None:
         """Forget goals, blacklist and plans; start a new episode on ``run``."""
@@ -271,6 +276,8 @@ class GoalExplorer:
         pose = np.asarray(run.estimate.pose, dtype=np.float64)
         t = float(run.time)
         replan = t >= self._next_plan
+        if self._stalled(pose, t):
+            replan = True
         if not replan and self.path is not None and self._path_blocked(run, pose):
             replan = True
         if replan:
@@ -300,6 +307,26 @@ class GoalExplorer:
             self._next_plan = min(self._next_plan, t + 0.2)
             v = 0.0
         return float(v), float(omega)
+
+    def _stalled(self, pose: FloatArray, t: float) -> bool:
+        """Whether the robot, while having a goal, has not moved ``stall_distance`` for
+        ``stall_timeout`` s (e.g. goals alternating, or the lidar vetoing a path the map
+        allows); then the current goal is blacklisted."""
+        if self._anchor is None or self.path is None or (
+            np.hypot(*(pose[:2] - self._anchor)) > self.planner.stall_distance
+        ):
+            self._anchor = pose[:2].copy()
+            self._anchor_time = t
+            return False
+        if t - self._anchor_time < self.planner.stall_timeout:
+            return False
+        if self.goal is not None:
+            self.blacklist.append(self.goal.copy())
+        self.goal = None
+        self.stalls += 1
+        self._anchor = pose[:2].copy()
+        self._anchor_time = t
+        return True
 
     def _handle(self, outcome: str, t: float) -> tuple[float, float] | None:
         if outcome == "finished":

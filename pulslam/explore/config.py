@@ -37,6 +37,10 @@ class PlannerConfig(BaseModel):
     start_escape_radius: float = Field(
         0.5, gt=0, description="m searched for a traversable cell when the robot's is not"
     )
+    stall_timeout: float = Field(
+        15.0, gt=0, description="s without moving stall_distance before the goal is dropped"
+    )
+    stall_distance: float = Field(0.15, gt=0, description="m, see stall_timeout")
     scan_stop_distance: float = Field(
         0.05, ge=0, description="m of clearance (beyond the radius) the lidar must see ahead"
     )
