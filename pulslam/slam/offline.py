@@ -38,7 +38,6 @@ from pulslam.slam.base import make_backend
 from pulslam.slam.carmen import read_carmen
 from pulslam.types import FloatArray, Odometry, between, compose, wrap_angle
 
-
 MAP_MAX_RANGE = 20.0
 """Map range used when ``slam.grid.max_range`` is unset, m: beams (and no-returns) clear free
 space only up to here; laser logs report no-returns at the sensor maximum (81.83 m)."""

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from pulslam.sims import Simulator, SimStep, load_world
+from pulslam.sims import SimStep, Simulator, load_world
 from pulslam.slam.base import SlamBackend, check_backend, make_backend
 from pulslam.slam.config import SlamConfig
 from pulslam.slam.drive import ReactiveDriver
