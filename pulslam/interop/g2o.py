@@ -652,7 +652,8 @@ def _run_isam2(
     pending_factors = gtsam.NonlinearFactorGraph()
     pending_values = gtsam.Values()
     pending_keys: list[int] = []
-    touched: set[int] = set()
+    pending_edges: list[tuple[int, int]] = []
+    anchored_keys: set[int] = set()  # in iSAM2 already, or holding a gauge prior
     fresh: dict[int, FloatArray] = {}
     for k, vid in enumerate(graph.ids.tolist()):
         guess = graph.poses[k]
@@ -673,27 +674,29 @@ def _run_isam2(
                 break
         for m in by_vertex[k]:
             pending_factors.add(factors[m])
-            touched.update(int(v) for v in graph.edges[m])
+            pending_edges.append((int(graph.edges[m, 0]), int(graph.edges[m, 1])))
         if k in prior_at:
             pending_factors.add(prior_at[k])
-            touched.add(int(vid))
+            anchored_keys.add(int(vid))
         pending_values.insert(int(vid), gtsam.Pose2(*map(float, guess)))
         pending_keys.append(int(vid))
-        # A vertex whose edges all lead to later vertices waits for them (an update with an
-        # unconstrained variable would be an indeterminate system).
-        if all(key in touched for key in pending_keys):
+        # New vertices wait until each is tied to the anchored graph (an update with a
+        # variable that is not would be an indeterminate system): e.g. a vertex whose edges
+        # all lead to later vertices, or everything before the FIX vertex.
+        if _all_anchored(pending_keys, pending_edges, anchored_keys):
             isam.update(pending_factors, pending_values)
             updates += 1
-            # A batch that only hangs new vertices off the graph by one edge each leaves the
-            # estimates of the others unchanged and puts the new ones at their guesses; then
-            # the guesses serve as estimates for the next vertex (saves a back-substitution).
-            leaf_only = pending_factors.size() == len(pending_keys) and k not in prior_at
-            fresh = ({key: np.array(_pose_tuple(pending_values.atPose2(key)))
-                      for key in pending_keys} if leaf_only else {})
+            anchored_keys.update(pending_keys)
+            # One new vertex hung off the graph by one edge leaves the estimates of the
+            # others unchanged and sits at its guess; the guess then serves as its estimate
+            # for the next vertex (saves a back-substitution).
+            leaf = len(pending_keys) == 1 and pending_factors.size() == 1
+            fresh = ({pending_keys[0]: np.array(_pose_tuple(pending_values.atPose2(
+                pending_keys[0])))} if leaf else {})
             pending_factors = gtsam.NonlinearFactorGraph()
             pending_values = gtsam.Values()
             pending_keys = []
-            touched = set()
+            pending_edges = []
     result = isam.calculateEstimate()
     cost = float(isam.getFactorsUnsafe().error(result))
     for _ in range(max_updates):
@@ -706,6 +709,30 @@ def _run_isam2(
             break
         cost = new_cost
     return result, updates
+
+
+def _all_anchored(keys: list[int], edges: list[tuple[int, int]], anchored: set[int]) -> bool:
+    """Whether every key in ``keys`` is joined by ``edges`` to a key in ``anchored``."""
+    parent: dict[int, int] = {}
+
+    def find(a: int) -> int:
+        parent.setdefault(a, a)
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    anchor = -1  # g2o ids are ≥ 0
+    for i, j in edges:
+        for v in (i, j):
+            if v in anchored:
+                parent[find(v)] = find(anchor)
+        parent[find(i)] = find(j)
+    for v in keys:
+        if v in anchored:
+            parent[find(v)] = find(anchor)
+    root = find(anchor)
+    return all(find(v) == root for v in keys)
 
 
 def _pose_tuple(pose: Any) -> tuple[float, float, float]:

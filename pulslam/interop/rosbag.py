@@ -503,6 +503,7 @@ def write_episode_bag(
                 else:
                     delta = np.asarray(s.odometry.delta, dtype=np.float64)
                     step_cov = np.asarray(s.odometry.covariance, dtype=np.float64)
+                    assert prev_ns is not None
                     dt = (ns - prev_ns) * 1e-9  # the stamps the reader will see
                     odom_pose = compose(odom_pose, delta)
                     odom_cov = odom_cov + step_cov  # a plain accumulation, for display tools

@@ -47,7 +47,7 @@ def plot_pose_graph_before_after(
             ax.plot(truth[:, 0], truth[:, 1], color="0.75", lw=2.0, label="truth")
         if loops.any():
             segs = np.stack((p[rows[loops, 0], :2], p[rows[loops, 1], :2]), axis=1)
-            ax.add_collection(LineCollection(segs, colors="tab:red", linewidths=0.4,
+            ax.add_collection(LineCollection(list(segs), colors="tab:red", linewidths=0.4,
                                              alpha=0.5, label="loop closures"))
         ax.plot(p[:, 0], p[:, 1], color="tab:blue", lw=0.8, label="trajectory")
         ax.set_aspect("equal", adjustable="datalim")

@@ -241,3 +241,17 @@ def test_toro_vertex2_edge2_read_with_their_information_order(tmp_path):
     np.testing.assert_array_equal(b.information[0], info)
     np.testing.assert_array_equal(a.poses, b.poses)
     np.testing.assert_array_equal(a.measurements, b.measurements)
+
+
+@pytest.mark.parametrize("method", ["lm", "isam2"])
+def test_vertex_reached_only_through_a_later_one_and_fix_on_another(method):
+    # vertex 0 and 1 each hang off vertex 2; vertex 3 is held by FIX
+    truth = np.array([[0.0, 0, 0], [1.0, -1.0, 0.3], [2.0, 0.5, 1.0], [2.5, 2.0, 2.0]])
+    edges = [(0, 2), (1, 2), (2, 3), (1, 3)]
+    meas = np.array([between(truth[i], truth[j]) for i, j in edges])
+    initial = truth + np.array([[0.3, -0.2, 0.1], [0.2, 0.2, -0.1], [-0.1, 0.3, 0.2],
+                                [0.0, 0.0, 0.0]])
+    graph = PoseGraph2D.from_arrays(initial, edges, meas, np.eye(3) * 10, fixed=(3,))
+    result = optimize_graph(graph, method=method)
+    np.testing.assert_allclose(result.poses, truth, atol=1e-6)
+    assert result.final_chi2 < 1e-10
