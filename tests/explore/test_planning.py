@@ -177,3 +177,24 @@ def test_scan_blocks_forward() -> None:
     ranges[180] = np.inf
     ranges[90] = 0.12  # straight to the side: no block
     assert not scan_blocks_forward(ranges, angles, 0.105, 0.05)
+
+
+def test_brushfire_equals_euclidean_distance_transform() -> None:
+    from scipy import ndimage
+
+    from pulslam.explore.planning import brushfire
+
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        sources = rng.random((50, 60)) < rng.uniform(0.002, 0.05)
+        sources[0, 0] = True
+        dist, src = brushfire(sources, 15.0)
+        ref = ndimage.distance_transform_edt(~sources)
+        near = ref <= 15.0
+        assert np.allclose(dist[near], ref[near])
+        assert np.all(np.isinf(dist[~near])) and np.all(src[~near] == -1)
+        # Each reached cell's source is a source cell at exactly that distance.
+        rr, cc = np.nonzero(near)
+        s = src[rr, cc]
+        assert np.all(sources.ravel()[s])
+        assert np.allclose(np.hypot(rr - s // 60, cc - s % 60), dist[rr, cc])
