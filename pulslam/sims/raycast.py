@@ -70,9 +70,11 @@ def _advance(safe: NDArray[np.float32], h: int, w: int, gx: float, gy: float, dx
         return t, math.floor(gx + t * dx), math.floor(gy + t * dy), 0
     tx = (col + (1.0 if dx > 0.0 else 0.0) - gx) / dx if dx != 0.0 else math.inf
     ty = (row + (1.0 if dy > 0.0 else 0.0) - gy) / dy if dy != 0.0 else math.inf
+    # t never decreases: a ray grazing a cell boundary (|dx| ~ 1e-16) can land, after a jump,
+    # in a cell whose exit lies "behind" it; stepping back would re-walk the ray forever
     if tx < ty:
-        return tx, col + (1 if dx > 0.0 else -1), row, 0
-    return ty, col, row + (1 if dy > 0.0 else -1), 0
+        return max(t, tx), col + (1 if dx > 0.0 else -1), row, 0
+    return max(t, ty), col, row + (1 if dy > 0.0 else -1), 0
 
 
 @numba.njit(cache=True, fastmath=_FAST)
@@ -95,9 +97,18 @@ def cast_ray(
     col = math.floor(gx)
     row = math.floor(gy)
     status = 0
-    while status == 0:
+    budget = _step_budget(h, w, max_cells)
+    while status == 0 and budget > 0:
         t, col, row, status = _advance(safe, h, w, gx, gy, dx, dy, t, col, row, max_cells)
+        budget -= 1
     return t if status == 1 else math.inf
+
+
+@numba.njit(cache=True, inline="always")
+def _step_budget(h: int, w: int, max_cells: float) -> int:
+    """A bound on the steps of one ray walk (every step advances t by ≥ 1 cell or moves to a
+    neighbouring cell); exceeding it means a bug, and the beam is reported as no return."""
+    return 4 * (h + w) + 2 * int(min(max_cells, 4.0 * (h + w))) + 16
 
 
 @numba.njit(cache=True, inline="always")
@@ -152,7 +163,9 @@ def cast_rays(
         ca = cb = cc = ce = c0
         ra = rb = rc = re = r0
         sa = sb = sc = se = 0
-        while sa == 0 or sb == 0 or sc == 0 or se == 0:
+        budget = _step_budget(h, w, mc)
+        while (sa == 0 or sb == 0 or sc == 0 or se == 0) and budget > 0:
+            budget -= 1
             if sa == 0:
                 ta, ca, ra, sa = _advance(safe, h, w, gx, gy, ax, ay, ta, ca, ra, mc)
             if sb == 0:
@@ -172,8 +185,10 @@ def cast_rays(
         col = c0
         row = r0
         status = 0
-        while status == 0:
+        budget = _step_budget(h, w, mc)
+        while status == 0 and budget > 0:
             t, col, row, status = _advance(safe, h, w, gx, gy, dx, dy, t, col, row, mc)
+            budget -= 1
         out[i] = _finish(t, status, resolution, range_max)
 
 

@@ -145,3 +145,22 @@ def test_clearance_is_a_safe_jump() -> None:
         nx = np.clip(p[0], cols, cols + 1) - p[0]
         ny = np.clip(p[1], rows, rows + 1) - p[1]
         assert safe[r, c] <= np.min(np.hypot(nx, ny)) + 1e-6
+
+
+def test_rays_along_cell_boundaries_terminate_and_hit() -> None:
+    """Regression: a beam at 270° has |dx| ≈ 1.8e-16; from a point on a cell boundary it
+    used to step back after a jump and walk forever."""
+    occ = np.zeros((60, 60), dtype=bool)
+    occ[5, :] = True  # a wall whose top face is at y = 6 cells
+    safe = clearance_field(occ)
+    for angle in (1.5 * math.pi, 0.5 * math.pi, math.pi, 0.0, 0.25 * math.pi):
+        for gx in (30.0, 30.5, 31.0):
+            got = cast_ray(safe, gx, 40.0, math.cos(angle), math.sin(angle), 1e9)
+            if angle == 1.5 * math.pi:
+                assert abs(got - 34.0) < 1e-9
+            else:
+                assert got >= 0.0  # returns at all (inf or a hit)
+    out = np.empty(360)
+    angles = np.arange(360) * 2 * math.pi / 360
+    cast_rays(safe, 0.0, 0.0, 1.0, 30.0, 40.0, 0.0, np.cos(angles), np.sin(angles), 100.0, out)
+    assert abs(out[270] - 34.0) < 1e-9
