@@ -14,8 +14,9 @@ is paired with the odometry at its header time stamp:
   zero motion;
 * its covariance is the sum, over the odometry messages inside the interval, of each
   message's increment covariance ``twist.covariance × Δt²`` (x, y, yaw block; each message
-  counted by the fraction of its interval that lies inside). A bag whose twist covariances
-  are all zero gets the α₁…α₄ motion model of ``config.sim.robot.odometry`` instead.
+  counted by the fraction of its interval that lies inside; ``min_variance`` is added to the
+  diagonal when that sum is not positive definite). A bag whose twist covariances are all
+  zero gets the α₁…α₄ motion model of ``config.sim.robot.odometry`` instead.
 
 Scans: beam ``i`` is at ``angle_min + i · angle_increment`` (robot frame); ranges are
 float32 in ROS and become float64; a reading above ``range_max`` becomes ``inf`` (no return,
@@ -260,6 +261,14 @@ def _laser_scan(msg: Any) -> Scan:
     return Scan(ranges, angles, _stamp(msg), float(msg.range_min), range_max)
 
 
+def _is_spd(cov: FloatArray) -> bool:
+    try:
+        np.linalg.cholesky(cov)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
 def _interval_covariance(odom: OdometryMessage, t0: float, t1: float) -> FloatArray:
     """Sum of the message increment covariances overlapping ``(t0, t1]``, by overlap."""
     stamps = odom.stamps
@@ -344,6 +353,8 @@ def read_bag(
             delta = between(odom_poses[k - 1], odom_poses[k])
             if use_twist:
                 cov = _interval_covariance(odom, stamps[k - 1], stamps[k])
+                if not _is_spd(cov):  # e.g. outside the odometry's time span
+                    cov = cov + noise.min_variance * np.eye(3)
             else:
                 cov = motion_model_covariance(delta, noise)
         odometry.append(Odometry(delta, cov, float(stamps[k])))

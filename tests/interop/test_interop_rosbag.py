@@ -232,12 +232,17 @@ def test_interval_covariance_sums_twist_covariances(tmp_path):
 
     twist_cov = np.zeros((6, 6))
     twist_cov[0, 0], twist_cov[1, 1], twist_cov[5, 5] = 4.0, 1.0, 9.0
-    bag = _foreign_bag(tmp_path / "c", [0.0, 0.2, 0.4], np.round(np.arange(0, 0.45, 0.05), 9),
-                       pose_at, twist_cov=twist_cov.reshape(36))
+    bag = _foreign_bag(tmp_path / "c", [0.0, 0.2, 0.4, 0.45],
+                       np.round(np.arange(0, 0.45, 0.05), 9), pose_at,
+                       twist_cov=twist_cov.reshape(36))
     ep = read_bag(bag, scan_topic="/base_scan", odom_topic="/wheel_odom")
     # four odometry increments of Δt = 0.05 s per scan interval: 4 · Σ_twist · Δt²
     np.testing.assert_allclose(ep.odometry[1].covariance, np.diag([4.0, 1.0, 9.0]) * 4 * 0.05**2,
                                rtol=1e-6)
+    # the last scan is past the last odometry message: no motion, the variance floor
+    np.testing.assert_array_equal(ep.odometry[3].delta, np.zeros(3))
+    np.testing.assert_allclose(ep.odometry[3].covariance,
+                               OdometryNoiseConfig().min_variance * np.eye(3))
 
 
 def test_scan_without_odometry_within_max_dt_is_an_error(tmp_path):
