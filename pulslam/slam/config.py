@@ -160,6 +160,13 @@ class PoseGraphConfig(BaseModel):
     )
     relinearize_threshold: float = Field(0.01, gt=0, description="iSAM2 relinearisation threshold")
     relinearize_skip: int = Field(1, ge=1, description="iSAM2 relinearise every n updates")
+    refresh_threshold: float = Field(
+        0.02, gt=0, description="closure correction above which all keyframe poses are copied "
+        "from iSAM2 and the trajectory moved (else only recent ones), m",
+    )
+    full_refresh_every: int = Field(
+        100, ge=1, description="keyframes between full refreshes after small closures"
+    )
     reintegrate_threshold: float = Field(
         0.05, gt=0, description="re-integrate the grid when a closure moves a keyframe this far, m"
     )

@@ -138,6 +138,9 @@ class GtsamBackend(GridBackend):
         self._loops = 0
         self._rejected = 0
         self._degraded_keyframes = 0
+        self._has_scan = np.zeros(256, dtype=bool)
+        self._last_full_refresh = 0
+        self._stale = False  # keyframe poses / trajectory rows lag iSAM2 after small closures
 
     # ------------------------------------------------------------------ properties
     @property
@@ -152,7 +155,19 @@ class GtsamBackend(GridBackend):
 
     def keyframe_poses(self) -> FloatArray:
         """``(K, 3)`` current keyframe pose estimates (world frame)."""
+        if self._stale:
+            self._full_refresh()
         return self._kf_poses[: len(self._keyframes)].copy()
+
+    def trajectory(self) -> FloatArray:
+        """``(K, 3)`` best estimate of every update's pose (rows move with their keyframes).
+
+        Small loop closures leave older rows to be refreshed lazily: asking for the
+        trajectory first copies every keyframe estimate from iSAM2 (O(n)).
+        """
+        if self._stale:
+            self._full_refresh()
+        return super().trajectory()
 
     def keyframe_rows(self) -> FloatArray:
         """``(K,) int64`` trajectory row of each keyframe."""
@@ -175,6 +190,7 @@ class GtsamBackend(GridBackend):
             if pts is not None:
                 self._keyframes[0].points = pts
                 self._keyframes[0].scan = scan
+                self._has_scan[0] = True
         return est
 
     def _start(self, pose: Pose) -> FloatArray:
@@ -208,6 +224,7 @@ class GtsamBackend(GridBackend):
             grown = np.zeros((2 * self._kf_poses.shape[0], 3))
             grown[: self._kf_poses.shape[0]] = self._kf_poses
             self._kf_poses = grown
+            self._has_scan = np.concatenate((self._has_scan, np.zeros_like(self._has_scan)))
         self._kf_poses[i] = pose
 
     def _scan_points(self, scan: Scan) -> FloatArray | None:
@@ -363,6 +380,7 @@ class GtsamBackend(GridBackend):
         self._kf_segments.append(self._segment_odometry)
         self._segment_odometry = []
         self._set_kf_pose(j, self._graph.estimate(j))
+        self._has_scan[j] = points is not None
         self._refresh_recent(j)
         self._kf_cov = self._graph.marginal_covariance(j)
         self._rel = np.zeros(3)
@@ -425,10 +443,10 @@ class GtsamBackend(GridBackend):
 
     def _try_loop_closure(self, j: int, points: FloatArray) -> None:
         cfg = self.config.loop_closure
-        eligible = np.array([kf.points is not None for kf in self._keyframes])
         cands = self._detector.candidates(j, self._kf_poses[j], self._kf_cov,
-                                          self._kf_poses[: j + 1], eligible)
+                                          self._kf_poses[: j + 1], self._has_scan[: j + 1])
         accepted = False
+        largest = 0.0
         for cand in cands:
             target = self._candidate_map(cand.index)
             predicted = between(self._kf_poses[cand.index], self._kf_poses[j])
@@ -446,13 +464,30 @@ class GtsamBackend(GridBackend):
                 continue
             self._loops += 1
             accepted = True
-        if accepted:
-            self._graph.update()  # one more relinearisation pass for the large change
-            moved = self._refresh_all()
-            self._kf_cov = self._graph.marginal_covariance(j)
-            self._move_rows()
-            if moved > self.config.pose_graph.reintegrate_threshold:
-                self._reintegrate()
+            largest = max(largest, verdict.correction)
+        if not accepted:
+            return
+        self._graph.update()  # one more relinearisation pass for the large change
+        pg = self.config.pose_graph
+        # A closure that barely corrects the prediction moves only nearby poses: refreshing
+        # the recent keyframes is enough (O(1)); larger corrections, and every
+        # ``full_refresh_every`` keyframes, copy all estimates and move the trajectory (O(n)).
+        if largest > pg.refresh_threshold or j - self._last_full_refresh >= pg.full_refresh_every:
+            self._full_refresh()
+        else:
+            self._set_kf_pose(j, self._graph.estimate(j))
+            self._refresh_recent(j)
+            self._stale = True
+        self._kf_cov = self._graph.marginal_covariance(j)
+
+    def _full_refresh(self) -> None:
+        """Copy all keyframe estimates, move the trajectory rows, re-integrate if needed."""
+        moved = self._refresh_all()
+        self._last_full_refresh = len(self._keyframes) - 1
+        self._stale = False
+        self._move_rows()
+        if moved > self.config.pose_graph.reintegrate_threshold:
+            self._reintegrate()
 
     def _candidate_map(self, c: int) -> FloatArray:
         """Scans of keyframes ``c−1 … c+1`` (those with points) in ``c``'s frame."""
