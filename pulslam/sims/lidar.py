@@ -80,6 +80,10 @@ class Lidar:
         self.params = (float(near_sigma), float(near_range), float(fraction), float(sigma))
         self.below_min = float(below_min)
         self.faults = faults or LidarFaultConfig()
+        f = self.faults
+        self.has_faults = (f.beam_dropout > 0.0 or f.sector_probability > 0.0
+                           or f.freeze_probability > 0.0)
+        """Whether any fault is switched on."""
         self._normals = np.zeros(self.n_beams)
         self._frozen: FloatArray | None = None
         self._freeze_left = 0
@@ -112,24 +116,13 @@ class Lidar:
                       fraction, sigma, normals, self.below_min, out)
         return self.apply_faults(out, rng)
 
-    @property
-    def has_faults(self) -> bool:
-        """Whether any fault is switched on."""
-        f = self.faults
-        return (f.beam_dropout > 0.0 or f.sector_probability > 0.0
-                or f.freeze_probability > 0.0)
-
     def apply_faults(self, ranges: FloatArray, rng: np.random.Generator) -> FloatArray:
         """Apply the configured faults to a fresh scan ``ranges (n_beams,)``; returns the
         scan to report (the same array, or a copy of the frozen scan)."""
         f = self.faults
-        if f.freeze_probability > 0.0:
-            if self._freeze_left == 0 and self._frozen is not None \
-                    and rng.random() < f.freeze_probability:
-                self._freeze_left = f.freeze_steps
-            if self._freeze_left > 0 and self._frozen is not None:
-                self._freeze_left -= 1
-                return self._frozen.copy()
+        if self._freeze_left > 0 and self._frozen is not None:
+            self._freeze_left -= 1
+            return self._frozen.copy()
         if f.beam_dropout > 0.0:
             ranges[rng.random(self.n_beams) < f.beam_dropout] = math.inf
         if f.sector_probability > 0.0 and rng.random() < f.sector_probability:
@@ -137,5 +130,8 @@ class Lidar:
             rel = np.mod(self.angles - start, 2.0 * math.pi)
             ranges[rel < f.sector_width] = math.inf
         if f.freeze_probability > 0.0:
+            # a freeze starts after a fresh scan and repeats it for the next freeze_steps
             self._frozen = ranges.copy()
+            if rng.random() < f.freeze_probability:
+                self._freeze_left = f.freeze_steps
         return ranges
