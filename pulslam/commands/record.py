@@ -28,7 +28,9 @@ def record(
     ] = None,
     seed: Annotated[int, typer.Option(help="seed of the simulator and the behaviour")] = 0,
     start: Annotated[str | None, typer.Option(help="start pose x,y,theta (m, m, rad)")] = None,
-    policy: Annotated[str, typer.Option(help="driving behaviour: wander | random")] = "wander",
+    policy: Annotated[
+        str, typer.Option(help="driving behaviour: wander | random | frontier | rrt")
+    ] = "wander",
     fmt: Annotated[
         str, typer.Option("--format", help="ros2 (sqlite3) | ros2-mcap | ros1")
     ] = "ros2",
@@ -40,15 +42,15 @@ def record(
 ) -> None:
     """Record a simulated episode in WORLD as a ROS bag with /scan, /odom and /ground_truth."""
     from pulslam.config import load_config
-    from pulslam.interop.recording import BEHAVIOURS, simulate_episode
+    from pulslam.interop.recording import POLICIES, simulate_episode
     from pulslam.interop.rosbag import BAG_FORMATS, write_episode_bag
     from pulslam.sims import load_world
 
     if (steps is None) == (max_time is None):
         raise InvalidArgumentError("give exactly one of --steps N or --max-time S")
-    if policy not in BEHAVIOURS:
+    if policy not in POLICIES:
         raise InvalidArgumentError(f"--policy {policy!r}: expected one of "
-                                   f"{', '.join(BEHAVIOURS)}")
+                                   f"{', '.join(POLICIES)}")
     if fmt not in BAG_FORMATS:
         raise InvalidArgumentError(f"--format {fmt!r}: expected one of {', '.join(BAG_FORMATS)}")
     if out.exists() and not force:
@@ -78,7 +80,8 @@ def record(
         "world": w.name,
         "policy": policy,
         "format": fmt,
-        "steps": str(n_steps),
+        "steps": f"{len(episode) - 1}" + ("" if len(episode) - 1 == n_steps
+                                            else f" of {n_steps} (explorer done)"),
         "simulated time s": f"{episode[-1].time:.1f}",
         "distance m": f"{np.sum(np.linalg.norm(np.diff(truth[:, :2], axis=0), axis=1)):.2f}",
         "collisions": str(sum(int(s.collided) for s in episode)),

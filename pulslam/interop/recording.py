@@ -7,6 +7,9 @@ Behaviours (``command(scan) -> (v, ω)``, m/s and rad/s, from the latest scan on
   towards the more open half of the scan until the front is clear.
 * ``random`` — hold a random ``(v, ω)`` (``v`` in ``[0, speed]``, ``|ω| ≤ turn_rate``) for
   1–4 s, with the same obstacle avoidance.
+* ``frontier`` / ``rrt`` — the exploration baselines of :mod:`pulslam.explore`, planning on
+  the map of the ``oracle`` SLAM backend (true poses), so the recorded drive explores the
+  world; the episode ends early when the explorer reports it is done.
 
 Each behaviour owns a ``numpy.random.Generator`` handed in, so the same seed gives the same
 episode bit for bit (the simulator is seeded separately, from the same seed).
@@ -14,15 +17,16 @@ episode bit for bit (the simulator is seeded separately, from the same seed).
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from pulslam.errors import InvalidArgumentError, UnknownNameError
-from pulslam.types import Pose, Scan
+from pulslam.types import Odometry, Pose, Scan
 
 if TYPE_CHECKING:
     from pulslam.sims.config import SimConfig
@@ -121,7 +125,44 @@ BEHAVIOURS: dict[str, Callable[..., WanderBehaviour | RandomBehaviour]] = {
     "wander": WanderBehaviour,
     "random": RandomBehaviour,
 }
-"""Behaviour name → class (a constant table, not run state)."""
+"""Reactive behaviour name → class (a constant table, not run state)."""
+
+EXPLORER_POLICIES = ("frontier", "rrt")
+"""Policies driven by an explorer of :mod:`pulslam.explore` on an oracle-SLAM map."""
+
+POLICIES = (*BEHAVIOURS, *EXPLORER_POLICIES)
+
+
+class _RecordingBackend:
+    """A SLAM backend wrapper that keeps every ``(scan, odometry)`` handed to ``update``."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+        self.odometry: list[Odometry] = []
+        self._reset_takes_scan = "scan" in inspect.signature(inner.reset).parameters
+
+    def reset(self, pose: Pose, scan: Scan | None = None) -> Any:
+        self.odometry.clear()
+        if self._reset_takes_scan:
+            return self.inner.reset(pose, scan=scan)
+        return self.inner.reset(pose)
+
+    def update(self, scan: Scan, odometry: Odometry, true_pose: Pose | None = None) -> Any:
+        self.odometry.append(odometry)
+        return self.inner.update(scan, odometry, true_pose)
+
+    def trajectory(self) -> Any:
+        return self.inner.trajectory()
+
+    @property
+    def grid(self) -> Any:
+        return self.inner.grid
+
+    def d_optimality(self) -> float:
+        return float(self.inner.d_optimality())
+
+    def __getattr__(self, name: str) -> Any:  # anything else the explorer asks the backend
+        return getattr(self.inner, name)
 
 
 def simulate_episode(
@@ -140,15 +181,45 @@ def simulate_episode(
     """
     from pulslam.sims.simulator import Simulator
 
-    if policy not in BEHAVIOURS:
-        raise UnknownNameError(f"unknown policy {policy!r}; known: {', '.join(BEHAVIOURS)}")
+    if policy not in POLICIES:
+        raise UnknownNameError(f"unknown policy {policy!r}; known: {', '.join(POLICIES)}")
     if n_steps < 1:
         raise InvalidArgumentError(f"steps {n_steps}: need at least 1")
     sim_seq, policy_seq = np.random.SeedSequence(seed).spawn(2)
+    if policy in EXPLORER_POLICIES:
+        return _explorer_episode(world, n_steps, int(sim_seq.generate_state(1)[0]),
+                                 int(policy_seq.generate_state(1)[0]), start, policy, config)
     sim = Simulator(world, config=config, seed=int(sim_seq.generate_state(1)[0]))
     behaviour = BEHAVIOURS[policy](np.random.default_rng(policy_seq), sim.dt)
     steps = [sim.reset(pose=start)]
     for _ in range(n_steps):
         v, omega = behaviour.command(steps[-1].scan)
         steps.append(sim.step(v, omega))
+    return steps
+
+
+def _explorer_episode(world: World, n_steps: int, sim_seed: int, policy_seed: int,
+                      start: Pose | None, policy: str, config: SimConfig | None) -> list[SimStep]:
+    """Drive an explorer through :class:`pulslam.run.ExplorationRun`, recording every step."""
+    from pulslam.config import PulslamConfig
+    from pulslam.explore.base import make_explorer
+    from pulslam.run import ExplorationRun
+    from pulslam.sims.simulator import SimStep
+    from pulslam.slam.base import make_backend
+
+    cfg = PulslamConfig() if config is None else PulslamConfig(sim=config)
+    backend = _RecordingBackend(make_backend("oracle", cfg.slam))
+    run = ExplorationRun(world, backend=backend, config=cfg, seed=sim_seed, start=start)
+    explorer = make_explorer(policy, cfg, seed=policy_seed)
+    first = run.reset(seed=sim_seed)
+    zero = Odometry(np.zeros(3), cfg.sim.robot.odometry.min_variance * np.eye(3), 0.0)
+    steps = [SimStep(first.scan, zero, first.collided, first.true_pose, first.time)]
+    explorer.reset(run)
+    for _ in range(n_steps):
+        cmd = explorer.command(run)
+        if cmd is None:
+            break
+        report = run.step(*cmd)
+        steps.append(SimStep(report.scan, backend.odometry[-1], report.collided,
+                             report.true_pose, report.time))
     return steps

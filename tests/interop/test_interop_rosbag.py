@@ -274,3 +274,21 @@ def test_motion_model_covariance_matches_a_numerical_jacobian():
     np.testing.assert_allclose(f(u0), delta, atol=1e-12)
     back = between(np.zeros(3), delta)
     np.testing.assert_allclose(back, delta)
+
+
+def test_frontier_recording_is_seeded_and_its_truth_feeds_the_oracle(tmp_path):
+    world = load_world("env1")
+    a = simulate_episode(world, n_steps=80, seed=5, policy="frontier")
+    b = simulate_episode(world, n_steps=80, seed=5, policy="frontier")
+    truth = np.array([s.true_pose for s in a])
+    np.testing.assert_array_equal(truth, [s.true_pose for s in b])
+    for sa, sb in zip(a, b, strict=True):
+        np.testing.assert_array_equal(sa.odometry.delta, sb.odometry.delta)
+    assert np.sum(np.linalg.norm(np.diff(truth[:, :2], axis=0), axis=1)) > 1.0
+    assert not any(s.collided for s in a)
+    bag = write_episode_bag(tmp_path / "f", a)
+    summary = run_bag_slam(bag, tmp_path / "o", backend="oracle", config=load_config(),
+                           scan_topic="/scan", odom_topic="/odom", max_dt=0.1)
+    _, traj = read_tum(tmp_path / "o" / "trajectory.tum")
+    np.testing.assert_allclose(traj, truth, atol=1e-12)
+    assert summary["ate_rmse_m"] < 1e-12
