@@ -557,8 +557,8 @@ def optimize_graph(
         max_iterations: LM iterations, or extra iSAM2 relinearisation updates.
         relative_tolerance: stop when the cost falls by less than this fraction.
         relinearize_threshold: iSAM2 relinearises a variable whose update exceeds this
-            (GTSAM's default is 0.1; 0.01 reaches LM's χ² to ~1e-7 relative on the
-            Manhattan benchmark).
+            (GTSAM's default is 0.1; with 0.01 the final χ² is within 2e-7 (3,500 poses)
+            to 2e-4 (1,500 poses) of LM's on the Manhattan benchmark).
         relinearize_skip: iSAM2 checks for relinearisation every this many updates during
             the incremental pass (GTSAM's default 10); the final passes force it.
 
