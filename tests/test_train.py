@@ -211,17 +211,20 @@ def test_cli_errors_are_one_line_with_exit_2(
         assert len(err) == 1 and message in err[0]
 
 
-def test_cli_trains_and_plots(tmp_path: Path, trained_run: Path) -> None:
+def test_cli_trains_and_plots(tmp_path: Path) -> None:
     out = tmp_path / "cli"
     overrides = [arg for s in TINY for arg in ("--set", s)]
-    main(["train", "--variant", "lsd", "--backend", "oracle", "--timesteps", "64",
+    main(["train", "--variant", "lsd", "--backend", "oracle", "--timesteps", "256", "--seed", "1",
           "--n-envs", "1", "--no-progress", "--out", str(out), *overrides])
-    assert PPO.load(out / "model.zip").num_timesteps == 64
+    assert PPO.load(out / "model.zip").num_timesteps == 256
+    rows = read_episodes(out / "episodes.csv")
+    assert rows  # the same seeded run as test_each_variant_…[lsd]
+    assert (out / "training.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     png = tmp_path / "ablation.png"
-    main(["plot-training", str(trained_run), str(out), "--out", str(png)])
+    main(["plot-training", str(out), str(out / "episodes.csv"), "--out", str(png)])
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(SystemExit) as exc:  # refuses to overwrite without --force
-        main(["plot-training", str(trained_run), "--out", str(png)])
+        main(["plot-training", str(out), "--out", str(png)])
     assert exc.value.code == 2
 
 
