@@ -348,7 +348,7 @@ class GoalExplorer:
         path = self.follower.path
         if len(path) == 0:
             return True
-        ahead = path[self.follower._progress :]
+        ahead = path[self.follower.progress_index :]
         ahead = ahead[np.hypot(ahead[:, 0] - pose[0], ahead[:, 1] - pose[1]) > 0.25][:60]
         grid = run.grid
         return path_hits_obstacle(

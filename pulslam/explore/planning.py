@@ -629,6 +629,11 @@ class PurePursuit:
         """``(M, 2)`` the (densified) path being followed."""
         return self._path
 
+    @property
+    def progress_index(self) -> int:
+        """Index in :attr:`path` of the robot's latest projection on it."""
+        return self._progress
+
     def remaining_length(self, pose: FloatArray) -> float:
         """Metres left along the path from the robot's projection to the goal."""
         if len(self._path) == 0:
