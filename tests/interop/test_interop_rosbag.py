@@ -292,3 +292,11 @@ def test_frontier_recording_is_seeded_and_its_truth_feeds_the_oracle(tmp_path):
     _, traj = read_tum(tmp_path / "o" / "trajectory.tum")
     np.testing.assert_allclose(traj, truth, atol=1e-12)
     assert summary["ate_rmse_m"] < 1e-12
+
+
+def test_oracle_on_a_bag_without_ground_truth_is_an_error(tmp_path):
+    bag = _foreign_bag(tmp_path / "g", [0.0, 0.1], [0.0, 0.1], lambda t: (t, 0.0, 0.0))
+    with pytest.raises(DataFormatError, match=r"oracle backend needs a ground-truth topic "
+                       r"\('/ground_truth'\); the bag has: /base_scan"):
+        run_bag_slam(bag, tmp_path / "o", backend="oracle", config=load_config(),
+                     scan_topic="/base_scan", odom_topic="/wheel_odom", max_dt=0.1)
