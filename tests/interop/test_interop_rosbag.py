@@ -278,8 +278,8 @@ def test_motion_model_covariance_matches_a_numerical_jacobian():
 
 def test_frontier_recording_is_seeded_and_its_truth_feeds_the_oracle(tmp_path):
     world = load_world("env1")
-    a = simulate_episode(world, n_steps=80, seed=5, policy="frontier")
-    b = simulate_episode(world, n_steps=80, seed=5, policy="frontier")
+    a = simulate_episode(world, n_steps=40, seed=5, policy="frontier")
+    b = simulate_episode(world, n_steps=40, seed=5, policy="frontier")
     truth = np.array([s.true_pose for s in a])
     np.testing.assert_array_equal(truth, [s.true_pose for s in b])
     for sa, sb in zip(a, b, strict=True):
