@@ -50,7 +50,7 @@ from pulslam.training.checkpoints import (
     read_json,
     save_final,
 )
-from pulslam.training.envs import EnvFactory, EnvSpec, make_vec_env
+from pulslam.training.envs import EnvFactory, EnvSpec, build_env, make_vec_env
 from pulslam.training.episodes import EpisodeWriter
 from pulslam.training.variants import check_variant, variant_config
 
@@ -358,6 +358,15 @@ def train(
     else:
         settings = _fresh_settings(variant, world, backend, seed, n_envs, timesteps,
                                    config_path, overrides)
+        if (run_dir / RUN_FILE).exists() and not force:
+            prepare_out_dir(run_dir, RUN_FILE, force)  # raises: refuses to overwrite
+
+    spec = EnvSpec(world=settings.world, backend=settings.backend, config=settings.config,
+                   factory=env_factory)
+    # Build one env here first: a bad world or backend name is then a clear error raised in
+    # this process (not a crashed worker), before anything is written to the run folder.
+    build_env(spec).close()
+    if not resume:
         prepare_out_dir(run_dir, RUN_FILE, force)
         if force:
             _clear_run_artifacts(run_dir)
@@ -374,8 +383,6 @@ def train(
 
     writer = EpisodeWriter(run_dir / EPISODES_FILE)
     writer.start(resume_timestep=start_timestep if resume else None)
-    spec = EnvSpec(world=settings.world, backend=settings.backend, config=settings.config,
-                   factory=env_factory)
     venv = make_vec_env(spec, settings.n_envs, start_method=start_method)
     flag = StopFlag()
     try:

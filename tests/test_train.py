@@ -147,6 +147,10 @@ def test_bad_input_is_a_clear_error(tmp_path: Path, trained_run: Path) -> None:
     for bad in (0, -5):
         with pytest.raises(InvalidArgumentError, match="--timesteps must be a positive"):
             train(tmp_path / "a", "full", backend="oracle", timesteps=bad)
+    with pytest.raises(UnknownNameError, match="nowhere"):
+        train(tmp_path / "a", "full", world="nowhere", backend="oracle", n_envs=2)
+    with pytest.raises(UnknownNameError, match="nope"):
+        train(tmp_path / "a", "full", backend="nope", n_envs=2)
     with pytest.raises(InvalidArgumentError, match="--variant is required"):
         train(tmp_path / "a", backend="oracle")
     (tmp_path / "empty").mkdir()

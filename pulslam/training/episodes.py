@@ -24,7 +24,6 @@ training restarts from there; a torn last line from a hard kill is dropped the s
 from __future__ import annotations
 
 import csv
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -159,12 +158,3 @@ def _quote(field: str) -> str:
     if any(c in field for c in ',"\n'):
         return '"' + field.replace('"', '""') + '"'
     return field
-
-
-def finite_or_nan(value: Any) -> float:
-    """``float(value)`` or ``nan`` if it is not a finite number."""
-    try:
-        f = float(value)
-    except (TypeError, ValueError):
-        return math.nan
-    return f if math.isfinite(f) else math.nan
