@@ -71,7 +71,8 @@ class Lidar:
         self.n_beams = int(n_beams)
         self.range_min = float(range_min)
         self.range_max = float(range_max)
-        angles = angle_min + np.arange(self.n_beams) * (2.0 * math.pi / self.n_beams)
+        angles = (angle_min + np.arange(self.n_beams) * (2.0 * math.pi / self.n_beams)).astype(
+            np.float64)
         angles.setflags(write=False)
         self.angles: FloatArray = angles
         self._cos = np.cos(angles)
