@@ -6,8 +6,19 @@
 >>> step = sim.step(0.2, 0.0)   # v m/s, omega rad/s, dt = 0.2 s
 """
 
+from pulslam.sims.config import LidarConfig, RobotConfig, SimConfig
 from pulslam.sims.formats import list_worlds, load_world
 from pulslam.sims.simulator import SimStep, Simulator
 from pulslam.sims.world import World, make_world
 
-__all__ = ["SimStep", "Simulator", "World", "list_worlds", "load_world", "make_world"]
+__all__ = [
+    "LidarConfig",
+    "RobotConfig",
+    "SimConfig",
+    "SimStep",
+    "Simulator",
+    "World",
+    "list_worlds",
+    "load_world",
+    "make_world",
+]

@@ -9,6 +9,10 @@ Rays are cast exactly: the returned range is where the ray enters the first occu
 tracing on a *clearance* field (see :func:`clearance_field`): from any point of a free cell the
 ray may jump ahead by that cell's clearance without crossing an occupied cell, and it walks
 cell by cell only near obstacles, so the hit is still the exact cell entry.
+
+Developer note: these kernels are compiled with ``cache=True`` and called from kernels in
+other modules (``lidar``, ``robot``, ``kernel``). Numba checks only the defining file when it
+reuses a cache, so after editing this file delete ``pulslam/sims/__pycache__/*.nb[ic]``.
 """
 
 from __future__ import annotations

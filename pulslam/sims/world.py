@@ -37,7 +37,7 @@ MAX_RASTER_CELLS = 25_000_000
 0.05 m. Larger maps would need gigabytes for the distance fields."""
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class World:
     """A 2D world for the simulator.
 
@@ -68,6 +68,13 @@ class World:
     t_max: float
     robot_radius: float = DEFAULT_ROBOT_RADIUS
     source: str = ""
+
+    def __repr__(self) -> str:
+        h, w = self.shape
+        return (f"World(name={self.name!r}, {h}×{w} cells of {self.resolution:g} m, "
+                f"origin=({self.origin[0]:g}, {self.origin[1]:g}), "
+                f"free_area={self.free_area:.2f} m², starts={len(self.start_poses)}, "
+                f"t_max={self.t_max:g} s)")
 
     @property
     def shape(self) -> tuple[int, int]:

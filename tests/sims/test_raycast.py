@@ -164,3 +164,24 @@ def test_rays_along_cell_boundaries_terminate_and_hit() -> None:
     angles = np.arange(360) * 2 * math.pi / 360
     cast_rays(safe, 0.0, 0.0, 1.0, 30.0, 40.0, 0.0, np.cos(angles), np.sin(angles), 100.0, out)
     assert abs(out[270] - 34.0) < 1e-9
+
+
+@settings(max_examples=40, deadline=None)
+@given(x=st.floats(0.2, 15.0), y=st.floats(0.2, 9.6), theta=st.floats(-math.pi, math.pi),
+       n=st.sampled_from([1, 7, 360, 361]))
+def test_interleaved_beams_equal_one_by_one(builtin_worlds, x, y, theta, n) -> None:
+    """The four-at-a-time walk gives the same ranges as casting each beam alone."""
+    world = builtin_worlds["env4"]
+    angles = np.arange(n) * 2 * math.pi / n
+    out = np.empty(n)
+    ox, oy, res = world.origin[0], world.origin[1], world.resolution
+    cast_rays(world.clearance, ox, oy, res, x, y, theta, np.cos(angles), np.sin(angles),
+              3.5, out)
+    gx, gy = (x - ox) / res, (y - oy) / res
+    for i, a in enumerate(angles):
+        ct, st_ = math.cos(theta), math.sin(theta)
+        dx = ct * math.cos(a) - st_ * math.sin(a)
+        dy = st_ * math.cos(a) + ct * math.sin(a)
+        t = cast_ray(world.clearance, gx, gy, dx, dy, 3.5 / res) * res
+        want = t if t <= 3.5 else math.inf
+        assert out[i] == want or abs(out[i] - want) < 1e-12  # FMA rounding of dx, dy
