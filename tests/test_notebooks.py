@@ -61,13 +61,8 @@ def execute(name: str, workdir: Path, monkeypatch: pytest.MonkeyPatch) -> dict[s
 
 
 def test_notebooks_exist() -> None:
-    assert NOTEBOOKS == [
-        "01_uncertainty_effects.ipynb",
-        "02_swap_slam_backends.ipynb",
-        "03_train_and_evaluate.ipynb",
-        "04_real_data.ipynb",
-    ][: len(NOTEBOOKS)]
-    assert NOTEBOOKS, "no notebooks found"
+    assert NOTEBOOKS == sorted(CHECKS), "every notebook needs a RESULTS check in this file"
+    assert (NOTEBOOK_DIR / "README.md").is_file()
 
 
 @pytest.mark.parametrize("name", NOTEBOOKS)
