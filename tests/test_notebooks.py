@@ -61,7 +61,7 @@ def execute(name: str, workdir: Path, monkeypatch: pytest.MonkeyPatch) -> dict[s
 
 
 def test_notebooks_exist() -> None:
-    assert NOTEBOOKS == sorted(CHECKS), "every notebook needs a RESULTS check in this file"
+    assert sorted(CHECKS) == NOTEBOOKS, "every notebook needs a RESULTS check in this file"
     assert (NOTEBOOK_DIR / "README.md").is_file()
 
 
