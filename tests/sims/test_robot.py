@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pulslam.sims import Simulator
 from pulslam.sims.config import LidarConfig, OdometryNoiseConfig, RobotConfig, SimConfig
@@ -160,3 +162,38 @@ def test_dead_reckoning_drifts_tens_of_centimetres_over_2000_steps(builtin_world
         est = compose(est, out.odometry.delta)
         errors.append(math.hypot(est[0] - out.true_pose[0], est[1] - out.true_pose[1]))
     assert 0.1 < max(errors) < 1.0
+
+
+def test_collision_with_a_cylinder_stops_at_contact() -> None:
+    from pulslam.sims import make_world
+    from pulslam.sims.shapes import paint_circle
+
+    res, cx, cy, rad = 0.02, 2.0, 1.0, 0.3
+    grid = np.zeros((100, 200), dtype=bool)
+    paint_circle(grid, np.zeros(2), res, cx, cy, rad)
+    world = make_world("cyl", grid, res, (0.0, 0.0), start_poses=[[0.8, 1.1, 0.0]])
+    sim = Simulator(world, EXACT, seed=0)
+    sim.reset()
+    collided = False
+    for _ in range(60):
+        collided = sim.step(0.2, 0.0).collided or collided
+        if collided:
+            break
+    assert collided
+    gap = math.hypot(sim.pose[0] - cx, sim.pose[1] - cy) - rad - world.robot_radius
+    # raster circle within res/√2 of the true one; stop within 1 mm of contact
+    assert -res / math.sqrt(2) - 1e-9 <= gap <= res / math.sqrt(2) + 1e-3
+    assert sim.pose[1] == pytest.approx(1.1, abs=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000))
+def test_random_driving_never_ends_inside_an_obstacle(builtin_worlds, seed: int) -> None:
+    world = builtin_worlds["lab"]
+    sim = Simulator(world, seed=seed)
+    sim.reset()
+    rng = np.random.default_rng(seed)
+    for _ in range(150):
+        v, w = rng.uniform(-0.3, 0.3), rng.uniform(-3.0, 3.0)
+        out = sim.step(v, w)
+        assert world.is_free_pose(out.true_pose[0], out.true_pose[1])
