@@ -92,7 +92,7 @@ class MatcherConfig(BaseModel):
     voxel_size: float = Field(0.1, gt=0, description="KISS-ICP voxel size, m (DESIGN: 0.4 ms)")
     min_range: float = Field(0.0, ge=0, description="returns closer than this are ignored, m")
     max_range: float = Field(30.0, gt=0, description="returns farther than this are ignored, m")
-    max_iterations: int = Field(30, ge=1, description="KISS-ICP iterations")
+    max_iterations: int = Field(50, ge=1, description="KISS-ICP iterations (in chunks of 5)")
     convergence: float = Field(1e-4, gt=0, description="KISS-ICP convergence criterion")
     max_correspondence: float = Field(
         0.5, gt=0, description="largest point distance accepted as a correspondence, m"

@@ -45,7 +45,13 @@ from pulslam.slam.backends import GridBackend, inverse_pose, propagate_covarianc
 from pulslam.slam.base import Estimate, register_backend
 from pulslam.slam.config import SlamConfig
 from pulslam.slam.loop_closure import LoopClosureDetector
-from pulslam.slam.matching import ScanMatcher, clean_points, make_matcher, transform_points
+from pulslam.slam.matching import (
+    LineTarget,
+    ScanMatcher,
+    clean_points,
+    combine_targets,
+    make_matcher,
+)
 from pulslam.slam.pose_graph import PoseGraph
 from pulslam.slam.uncertainty import graph_d_optimality, se2_adjoint
 from pulslam.types import FloatArray, Odometry, Pose, Scan, between, compose
@@ -59,6 +65,7 @@ class _Keyframe:
     points: FloatArray | None  # (M, 2) float64 robot-frame points, None = no usable scan
     scan: Scan | None  # kept for re-integrating the grid
     row: int  # trajectory row of this keyframe
+    target: LineTarget | None = None  # the matcher's prepared points, keyframe frame
 
 
 def _split_odometry_cov(cov: FloatArray) -> tuple[FloatArray, FloatArray] | None:
@@ -190,6 +197,7 @@ class GtsamBackend(GridBackend):
             if pts is not None:
                 self._keyframes[0].points = pts
                 self._keyframes[0].scan = scan
+                self._keyframes[0].target = self._matcher.prepare(pts)
                 self._has_scan[0] = True
         return est
 
@@ -295,18 +303,17 @@ class GtsamBackend(GridBackend):
                 return i
         return None
 
-    def _local_map(self, ref: int, count: int) -> FloatArray:
-        """Points of up to ``count`` keyframes with scans ending at ``ref``, in ``ref``'s frame."""
+    def _local_map(self, ref: int, count: int) -> LineTarget:
+        """Up to ``count`` keyframe scans ending at ``ref``, combined in ``ref``'s frame."""
         parts = []
         ref_pose = self._kf_poses[ref]
         i = ref
         while i >= 0 and len(parts) < count:
             kf = self._keyframes[i]
-            if kf.points is not None:
-                rel = between(ref_pose, self._kf_poses[i]) if i != ref else np.zeros(3)
-                parts.append(transform_points(rel, kf.points) if i != ref else kf.points)
+            if kf.target is not None:
+                parts.append((between(ref_pose, self._kf_poses[i]), kf.target))
             i -= 1
-        return np.vstack(parts)
+        return combine_targets(parts)
 
     def _odometry_since(self, ref: int) -> tuple[Pose, FloatArray]:
         """Odometry-composed motion and covariance from keyframe ``ref`` to now."""
@@ -375,8 +382,9 @@ class GtsamBackend(GridBackend):
         if degraded:
             self._degraded_keyframes += 1
 
-        self._keyframes.append(_Keyframe(points=points, scan=scan if points is not None else None,
-                                         row=self._n_rows))
+        self._keyframes.append(_Keyframe(
+            points=points, scan=scan if points is not None else None, row=self._n_rows,
+            target=self._matcher.prepare(points) if points is not None else None))
         self._kf_segments.append(self._segment_odometry)
         self._segment_odometry = []
         self._set_kf_pose(j, self._graph.estimate(j))
@@ -398,10 +406,11 @@ class GtsamBackend(GridBackend):
         k = ref - 1
         while count > 0 and k >= 0:
             kf = self._keyframes[k]
-            if kf.points is not None:
+            if kf.target is not None:
                 count -= 1
                 guess = between(self._kf_poses[k], pose)
-                result = self._matcher.match(points, kf.points, guess)
+                result = self._matcher.match(points, combine_targets([(np.zeros(3), kf.target)]),
+                                             guess)
                 corr = between(guess, result.delta)
                 if result.converged and math.hypot(corr[0], corr[1]) < 0.2:
                     self._graph.add_between(k, j, result.delta, result.covariance, kind="match")
@@ -489,16 +498,14 @@ class GtsamBackend(GridBackend):
         if moved > self.config.pose_graph.reintegrate_threshold:
             self._reintegrate()
 
-    def _candidate_map(self, c: int) -> FloatArray:
-        """Scans of keyframes ``c−1 … c+1`` (those with points) in ``c``'s frame."""
+    def _candidate_map(self, c: int) -> LineTarget:
+        """Scans of keyframes ``c−1 … c+1`` (those with points) combined in ``c``'s frame."""
         parts = []
         for k in range(max(0, c - 1), min(len(self._keyframes), c + 2)):
             kf = self._keyframes[k]
-            if kf.points is None:
-                continue
-            rel = between(self._kf_poses[c], self._kf_poses[k])
-            parts.append(transform_points(rel, kf.points))
-        return np.vstack(parts)
+            if kf.target is not None:
+                parts.append((between(self._kf_poses[c], self._kf_poses[k]), kf.target))
+        return combine_targets(parts)
 
     def _move_rows(self) -> None:
         n = self._n_rows

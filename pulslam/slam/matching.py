@@ -60,8 +60,17 @@ class MatchResult:
 class ScanMatcher(Protocol):
     """Registers a source point set to a target point set."""
 
-    def match(self, source: FloatArray, target: FloatArray, initial_guess: Pose) -> MatchResult:
-        """Pose of ``source``'s frame in ``target``'s frame, starting from ``initial_guess``."""
+    def prepare(self, points: FloatArray) -> LineTarget:
+        """Pre-process a target point set ``(M, 2)`` once (down-sampling, normals)."""
+        ...
+
+    def match(
+        self, source: FloatArray, target: FloatArray | LineTarget, initial_guess: Pose
+    ) -> MatchResult:
+        """Pose of ``source``'s frame in ``target``'s frame, starting from ``initial_guess``.
+
+        ``target`` is a point set ``(M, 2)`` or a :class:`LineTarget` prepared by the matcher.
+        """
         ...
 
 
@@ -102,12 +111,36 @@ class LineTarget:
     Attributes:
         points: ``(M, 2)`` target points (reference frame), only those with a reliable normal.
         normals: ``(M, 2)`` unit normals of the local line through each point.
-        tree: k-d tree over ``points``.
+        tree: k-d tree over ``points`` (``None`` when empty or not built yet).
+        all_points: ``(M', 2)`` every target point, with or without a normal (for ICP).
     """
 
     points: FloatArray
     normals: FloatArray
     tree: Any
+    all_points: FloatArray | None = None
+
+    def transformed(self, pose: Pose) -> LineTarget:
+        """The same target mapped by ``pose`` into its parent frame (no tree)."""
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        n = self.normals
+        normals = np.column_stack((c * n[:, 0] - s * n[:, 1], s * n[:, 0] + c * n[:, 1]))
+        allp = None if self.all_points is None else transform_points(pose, self.all_points)
+        return LineTarget(transform_points(pose, self.points), normals, None, allp)
+
+
+def combine_targets(parts: list[tuple[Pose, LineTarget]]) -> LineTarget:
+    """One :class:`LineTarget` (with its tree) from prepared parts, each at a relative pose.
+
+    Args:
+        parts: ``(pose of the part's frame in the combined frame, part)`` pairs.
+    """
+    moved = [t.transformed(p) for p, t in parts]
+    pts = np.vstack([t.points for t in moved]) if moved else np.zeros((0, 2))
+    normals = np.vstack([t.normals for t in moved]) if moved else np.zeros((0, 2))
+    allp = np.vstack([t.all_points if t.all_points is not None else t.points for t in moved]) \
+        if moved else np.zeros((0, 2))
+    return LineTarget(pts, normals, cKDTree(pts) if len(pts) else None, allp)
 
 
 def prepare_line_target(
@@ -140,7 +173,8 @@ def prepare_line_target(
     keep = (count >= 3) & flat & (lam_big > 0)
     normals = np.column_stack((-np.sin(phi), np.cos(phi)))
     pts = target[keep]
-    return LineTarget(points=pts, normals=normals[keep], tree=cKDTree(pts) if len(pts) else None)
+    return LineTarget(points=pts, normals=normals[keep], tree=cKDTree(pts) if len(pts) else None,
+                      all_points=target)
 
 
 @dataclass(frozen=True)
@@ -271,7 +305,8 @@ class KissIcpMatcher:
         voxel_size: KISS-ICP voxel size, m; the source is down-sampled at half of it.
         min_range, max_range: returns outside ``[min_range, max_range]`` (m, from the frame's
             origin) are ignored in both point sets.
-        max_iterations, convergence: KISS-ICP's iteration cap and convergence criterion.
+        max_iterations, convergence: KISS-ICP's total iteration cap (run in chunks of 5, stopped
+            when a chunk moves the pose by < 0.1 mm / 1e-4 rad) and convergence criterion.
         max_correspondence: largest correspondence distance, m (KISS-ICP and refinement).
         kernel: KISS-ICP's robust kernel scale, m.
         refine_iterations: point-to-line Gauss–Newton steps after KISS-ICP.
@@ -292,7 +327,7 @@ class KissIcpMatcher:
         voxel_size: float = 0.1,
         min_range: float = 0.0,
         max_range: float = 30.0,
-        max_iterations: int = 30,
+        max_iterations: int = 50,
         convergence: float = 1e-4,
         max_correspondence: float = 0.5,
         kernel: float = 0.1,
@@ -335,8 +370,10 @@ class KissIcpMatcher:
         self.range_sigma_fraction = range_sigma_fraction
         self.normal_neighbours = normal_neighbours
         self.normal_radius = normal_radius
+        self.max_iterations = max_iterations
+        self._chunk = min(5, max_iterations)
         self._registration = Registration(
-            max_num_iterations=max_iterations, convergence_criterion=convergence,
+            max_num_iterations=self._chunk, convergence_criterion=convergence,
             max_num_threads=1,
         )
 
@@ -363,36 +400,62 @@ class KissIcpMatcher:
         vmap = VoxelHashMap(voxel_size=self.voxel_size, max_distance=1e9,
                             max_points_per_voxel=20)
         vmap.add_points(tgt3)
-        mat = self._registration.align_points_to_map(
-            points=src3, voxel_map=vmap, initial_guess=pose_to_matrix(guess),
-            max_correspondance_distance=self.max_correspondence, kernel=self.kernel,
-        )
-        mat = np.asarray(mat, dtype=np.float64)
-        if not np.all(np.isfinite(mat)):
-            return None
+        # KISS-ICP runs to its iteration cap when its criterion is strict, so iterate in short
+        # chunks and stop once a chunk barely moves the pose (most matches: one or two).
+        mat = pose_to_matrix(guess)
+        done = 0
+        while done < self.max_iterations:
+            prev = mat
+            mat = np.asarray(self._registration.align_points_to_map(
+                points=src3, voxel_map=vmap, initial_guess=prev,
+                max_correspondance_distance=self.max_correspondence, kernel=self.kernel,
+            ), dtype=np.float64)
+            done += self._chunk
+            if not np.all(np.isfinite(mat)):
+                return None
+            step = np.linalg.solve(prev, mat)
+            if np.hypot(step[0, 3], step[1, 3]) < 1e-4 and abs(step[1, 0]) < 1e-4:
+                break
         # Out-of-plane motion means the 6-DoF solve left the plane: treat as diverged.
         if abs(mat[2, 3]) > 0.05 or abs(mat[2, 2]) < np.cos(np.radians(2.0)):
             return None
         return matrix_to_pose(mat)
 
-    def match(self, source: FloatArray, target: FloatArray, initial_guess: Pose) -> MatchResult:
-        """Register ``source`` (its frame) to ``target`` (reference frame); see module doc."""
+    def prepare(self, points: FloatArray) -> LineTarget:
+        """Down-sample a target point set ``(M, 2)`` and estimate its line normals.
+
+        Prepare each keyframe's scan once and combine prepared scans with
+        :func:`combine_targets`: matching against a :class:`LineTarget` skips this work.
+        """
+        tgt = self._downsample(clean_points(points, 0.0, np.inf))
+        if len(tgt) == 0:
+            return LineTarget(np.zeros((0, 2)), np.zeros((0, 2)), None, tgt)
+        return prepare_line_target(tgt, neighbours=self.normal_neighbours,
+                                   radius=self.normal_radius)
+
+    def match(
+        self, source: FloatArray, target: FloatArray | LineTarget, initial_guess: Pose
+    ) -> MatchResult:
+        """Register ``source`` (its frame) to ``target`` (reference frame); see module doc.
+
+        ``target`` is a point set ``(M, 2)`` or a prepared :class:`LineTarget`.
+        """
         guess = np.asarray(initial_guess, dtype=np.float64)
         if guess.shape != (3,) or not np.all(np.isfinite(guess)):
             raise InvalidArgumentError(f"initial_guess must be 3 finite numbers, got {guess!r}")
         src = clean_points(source, self.min_range, self.max_range)
-        tgt = clean_points(target, 0.0, np.inf)
+        prepared = target if isinstance(target, LineTarget) else self.prepare(target)
+        if prepared.tree is None and len(prepared.points):
+            prepared = combine_targets([(np.zeros(3), prepared)])
+        tgt = prepared.all_points if prepared.all_points is not None else prepared.points
         if len(src) < self.min_points or len(tgt) < self.min_points:
             return _failed(guess, "too_few_points", self.max_sigma)
-        tgt = self._downsample(tgt)
         aligned = self._kiss_align(src, tgt, guess)
         if aligned is None:
             return _failed(guess, "diverged", self.max_sigma)
-        return self._finish(src, tgt, aligned)
+        return self._finish(src, prepared, aligned)
 
-    def _finish(self, src: FloatArray, tgt: FloatArray, aligned: Pose) -> MatchResult:
-        line_target = prepare_line_target(tgt, neighbours=self.normal_neighbours,
-                                          radius=self.normal_radius)
+    def _finish(self, src: FloatArray, line_target: LineTarget, aligned: Pose) -> MatchResult:
         # Both scans see a wall with the range noise of the source point's range: √2 σ(r).
         rng = np.hypot(src[:, 0], src[:, 1])
         sigma = np.sqrt(2.0 * (self.range_sigma_floor**2
@@ -465,12 +528,21 @@ class Open3dMatcher:
             max_sigma=config.max_sigma, covariance_scale=config.covariance_scale,
         )
 
-    def match(self, source: FloatArray, target: FloatArray, initial_guess: Pose) -> MatchResult:
+    def prepare(self, points: FloatArray) -> LineTarget:
+        """Wrap a point set for :func:`combine_targets` (Open3D needs no normals)."""
+        pts = clean_points(points, 0.0, np.inf)
+        return LineTarget(pts, np.zeros((len(pts), 2)), None, pts)
+
+    def match(
+        self, source: FloatArray, target: FloatArray | LineTarget, initial_guess: Pose
+    ) -> MatchResult:
         """Register ``source`` to ``target`` with Open3D ICP; see the class doc."""
         import open3d as o3d
 
         guess = np.asarray(initial_guess, dtype=np.float64)
         src = clean_points(source, self.min_range, self.max_range)
+        if isinstance(target, LineTarget):
+            target = target.all_points if target.all_points is not None else target.points
         tgt = clean_points(target, 0.0, np.inf)
         if len(src) < self.min_points or len(tgt) < self.min_points:
             return _failed(guess, "too_few_points", self.max_sigma)

@@ -1,0 +1,141 @@
+"""Benchmark of the SLAM backends' ``update`` cost (and accuracy) in env4.
+
+Part 1 — a scripted drive (:class:`pulslam.slam.drive.ReactiveDriver`, simulator seed 0) of
+``--steps`` steps in env4 (360 beams, default config, keyframing on): mean and p99 time of one
+``update`` for ``gtsam`` and for ``odometry`` (whose cost is the occupancy-grid integration
+every backend shares), keyframes, loop closures and ATE RMSE.
+
+Part 2 — scaling with the graph size: the same drive continued until the graph holds
+``--long-keyframes`` keyframes, with keyframe thresholds lowered (2 cm / 0.05 rad) so that
+almost every step makes a keyframe — the worst case per step. Reported: the mean per-step
+cost while the graph had about 100 keyframes and about ``--long-keyframes`` keyframes.
+
+Times are CPU time of this process (``time.process_time``) and wall time
+(``time.perf_counter``); on a loaded machine the wall time is inflated, the CPU time much
+less. Prints a table and writes JSON (``--json``).
+
+Usage::
+
+    python benchmarks/bench_slam.py                        # 2,000 steps, 10,000 keyframes
+    python benchmarks/bench_slam.py --steps 500 --long-keyframes 1000   # quick look
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pulslam.atomic import write_json
+from pulslam.sims import SimStep, Simulator, load_world
+from pulslam.slam.base import make_backend
+from pulslam.slam.config import SlamConfig
+from pulslam.slam.drive import ReactiveDriver
+
+
+def drive(steps: int, seed: int = 0) -> tuple[SimStep, list[SimStep]]:
+    """The scripted env4 drive: reset step and ``steps`` simulator steps."""
+    sim = Simulator(load_world("env4"), seed=seed)
+    start = sim.reset()
+    driver = ReactiveDriver()
+    out, st = [], start
+    for _ in range(steps):
+        st = sim.step(*driver.command(st.scan))
+        out.append(st)
+    return start, out
+
+
+def time_backend(name: str, start: SimStep, steps: list[SimStep],
+                 config: SlamConfig | None = None) -> dict[str, Any]:
+    """Per-update CPU and wall times (ms) and accuracy of backend ``name`` on a drive."""
+    backend = make_backend(name, config)
+    backend.reset(start.true_pose)
+    cpu, wall, kf_count = [], [], []
+    est = None
+    for st in steps:
+        c0, w0 = time.process_time(), time.perf_counter()
+        est = backend.update(st.scan, st.odometry, true_pose=st.true_pose)
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - w0)
+        kf_count.append(est.keyframe_id + 1)
+    truth = np.array([start.true_pose] + [st.true_pose for st in steps])
+    traj = backend.trajectory()
+    ate = float(np.sqrt(np.mean(np.sum((traj[:, :2] - truth[:, :2]) ** 2, axis=1))))
+    c, w = np.array(cpu) * 1e3, np.array(wall) * 1e3
+    return {
+        "backend": name,
+        "steps": len(steps),
+        "cpu_mean_ms": float(c.mean()),
+        "cpu_p99_ms": float(np.percentile(c, 99)),
+        "wall_mean_ms": float(w.mean()),
+        "wall_p99_ms": float(np.percentile(w, 99)),
+        "keyframes": int(kf_count[-1]) if kf_count else 0,
+        "loop_closures": int(est.loop_closures) if est is not None else 0,
+        "ate_rmse_m": ate,
+        "_cpu": c,
+        "_kf": np.array(kf_count),
+    }
+
+
+def scaling(n_keyframes: int, seed: int = 0) -> dict[str, Any]:
+    """Per-step cost at ~100 and ~``n_keyframes`` keyframes (almost every step a keyframe)."""
+    cfg = SlamConfig()
+    cfg = cfg.model_copy(update={"pose_graph": cfg.pose_graph.model_copy(
+        update={"keyframe_distance": 0.02, "keyframe_rotation": 0.05})})
+    steps_needed = int(n_keyframes * 1.15) + 200
+    start, steps = drive(steps_needed, seed)
+    res = time_backend("gtsam", start, steps, cfg)
+    kf, cpu = res["_kf"], res["_cpu"]
+    lo = (kf >= 50) & (kf <= 150)
+    hi = (kf >= n_keyframes - 100) & (kf <= n_keyframes + 100)
+    if not np.any(hi):
+        hi = kf >= kf.max() - 200
+    return {
+        "keyframes_reached": int(kf.max()),
+        "steps": len(steps),
+        "cpu_ms_at_100": float(cpu[lo].mean()),
+        f"cpu_ms_at_{n_keyframes}": float(cpu[hi].mean()),
+        "ratio": float(cpu[hi].mean() / cpu[lo].mean()),
+        "loop_closures": res["loop_closures"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--long-keyframes", type=int, default=10_000)
+    parser.add_argument("--json", type=Path, default=Path("bench_slam.json"))
+    args = parser.parse_args()
+
+    start, steps = drive(args.steps)
+    rows = [time_backend(name, start, steps) for name in ("odometry", "gtsam")]
+    print(f"env4, {args.steps} steps, load average {os.getloadavg()[0]:.1f}")
+    print(f"{'backend':10s} {'cpu mean':>9s} {'cpu p99':>8s} {'wall mean':>10s} "
+          f"{'wall p99':>9s} {'kf':>5s} {'loops':>6s} {'ATE m':>7s}")
+    for r in rows:
+        print(f"{r['backend']:10s} {r['cpu_mean_ms']:9.3f} {r['cpu_p99_ms']:8.2f} "
+              f"{r['wall_mean_ms']:10.3f} {r['wall_p99_ms']:9.2f} {r['keyframes']:5d} "
+              f"{r['loop_closures']:6d} {r['ate_rmse_m']:7.4f}")
+    slam_only = rows[1]["cpu_mean_ms"] - rows[0]["cpu_mean_ms"]
+    print(f"gtsam cost beyond the shared grid integration: {slam_only:.3f} ms CPU per step")
+    scale = scaling(args.long_keyframes)
+    key_hi = f"cpu_ms_at_{args.long_keyframes}"
+    print(f"scaling: {scale['cpu_ms_at_100']:.3f} ms/step at 100 keyframes, "
+          f"{scale[key_hi]:.3f} ms/step at {args.long_keyframes} "
+          f"(ratio {scale['ratio']:.2f}; reached {scale['keyframes_reached']} keyframes)")
+    result = {
+        "load_average": os.getloadavg()[0],
+        "drive": [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows],
+        "gtsam_minus_grid_cpu_ms": slam_only,
+        "scaling": scale,
+    }
+    write_json(args.json, result)
+    print(f"wrote {args.json}")
+
+
+if __name__ == "__main__":
+    main()
