@@ -271,6 +271,7 @@ def image_world(
         resolution: metres per pixel.
         origin: world ``(x, y)`` of the lower-left corner of the image's bottom-left pixel.
         unknown_blocks: whether cells neither free nor occupied block rays and motion.
+            Either way unknown cells never count as free area.
     """
     if not (math.isfinite(resolution) and resolution > 0):
         raise WorldError(f"{path}: resolution {resolution!r} must be a positive number of "
@@ -284,7 +285,7 @@ def image_world(
     return make_world(
         name or path.stem, blocked, resolution, origin, description=description,
         start_poses=start_poses or None, t_max=t_max, area_env=area_env,
-        robot_radius=robot_radius, source=source or str(path),
+        robot_radius=robot_radius, source=source or str(path), free_cells=free,
     )
 
 

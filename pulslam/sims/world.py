@@ -230,6 +230,7 @@ def make_world(
     area_env: float | None = None,
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     source: str = "",
+    free_cells: NDArray[np.bool_] | None = None,
 ) -> World:
     """Build a :class:`World`, computing its free region, free area and default start.
 
@@ -241,6 +242,8 @@ def make_world(
         t_max: ``T_max`` (s); ``None`` → :data:`DEFAULT_T_MAX_PER_M2` · free area.
         area_env: ``A_env`` (m²); ``None`` → the free area.
         robot_radius: footprint radius (m) for the free region and start checks.
+        free_cells: ``(H, W) bool`` cells known to be free (a map's free pixels); when given,
+            cells that are neither blocked nor known free (unknown) never count as free area.
 
     Raises:
         WorldError: bad resolution, shape, origin, or a start pose inside an obstacle.
@@ -281,6 +284,12 @@ def make_world(
                 "in free space"
             )
     free = reachable_free_mask(occ, resolution, org, starts, robot_radius)
+    if free_cells is not None:
+        known = np.asarray(free_cells, dtype=bool)
+        if known.shape != occ.shape:
+            raise WorldError(f"{where}: free_cells shape {known.shape} differs from the "
+                             f"occupancy shape {occ.shape}")
+        free &= known
     free_area = float(free.sum()) * resolution * resolution
     if t_max is None:
         t_max = max(DEFAULT_T_MAX_PER_M2 * free_area, 1.0)

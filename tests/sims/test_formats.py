@@ -56,6 +56,7 @@ def test_ros_map_thresholds_and_negate(tmp_path: Path) -> None:
     gray[10:12, 10:12] = 100
     w1 = load_world(write_map(tmp_path, gray, unknown_blocks="false"))
     assert not w1.occupancy[np.flipud(gray == 100)].any()
+    assert not w1.free_mask[np.flipud(gray == 100)].any()  # passable, yet not free area
     w2 = load_world(write_map(tmp_path, gray, occupied_thresh=0.6, unknown_blocks="false"))
     assert w2.occupancy[np.flipud(gray == 100)].all()
     # negate: p = v/255, so white walls on black floor

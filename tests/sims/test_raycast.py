@@ -74,7 +74,7 @@ def test_ranges_match_analytic_walls(room, x: float, y: float, theta: float) -> 
               np.cos(angles), np.sin(angles), 10.0, out)
     world_angles = theta + angles
     dx, dy = np.cos(world_angles), np.sin(world_angles)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", over="ignore"):
         tx = np.where(dx > 0, (4.0 - x) / dx, np.where(dx < 0, -x / dx, np.inf))
         ty = np.where(dy > 0, (3.0 - y) / dy, np.where(dy < 0, -y / dy, np.inf))
     want = np.minimum(tx, ty)
