@@ -350,7 +350,7 @@ def load_world(
     text = str(name_or_path)
     is_name = isinstance(name_or_path, str) and "/" not in text and "." not in text
     path = Path(text)
-    if is_name and not path.exists():
+    if is_name and not path.is_file():  # a folder called "env1" must not shadow the world
         path = builtin_world_path(text)
     if not path.exists():
         raise WorldError(f"{path}: world file not found (give a built-in name: "

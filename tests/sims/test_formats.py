@@ -162,6 +162,14 @@ def test_huge_image_is_refused_before_decoding(tmp_path: Path) -> None:
             load_world(path, resolution=0.05)
 
 
+def test_a_folder_named_like_a_world_does_not_shadow_it(tmp_path: Path, monkeypatch) -> None:
+    (tmp_path / "env2").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert load_world("env2").name == "env2"
+    with pytest.raises(WorldError, match="is a folder"):
+        load_world("./env2")
+
+
 def test_missing_files_and_unknown_names(tmp_path: Path) -> None:
     with pytest.raises(UnknownNameError, match="env1"):
         load_world("no_such_world")
