@@ -68,7 +68,7 @@ def wander(world_name: str, steps: int, seed: int = 0) -> dict[str, float]:
     t0 = time.process_time()
     for _ in range(n_scan):
         simulate_scan(world.clearance, float(world.origin[0]), float(world.origin[1]),
-                      world.resolution, pose[0], pose[1], pose[2], lidar._cos, lidar._sin,
+                      world.resolution, pose[0], pose[1], pose[2], lidar.cos_beam, lidar.sin_beam,
                       lidar.range_min, lidar.range_max, 0, 0.0, 0.0, 0.0, 0.0, normals,
                       math.nan, buf)
     scan_s = (time.process_time() - t0) / n_scan

@@ -75,8 +75,10 @@ class Lidar:
             np.float64)
         angles.setflags(write=False)
         self.angles: FloatArray = angles
-        self._cos = np.cos(angles)
-        self._sin = np.sin(angles)
+        self.cos_beam: FloatArray = np.cos(angles)
+        """``(N,)`` cosine of each beam's angle (robot frame)."""
+        self.sin_beam: FloatArray = np.sin(angles)
+        """``(N,)`` sine of each beam's angle (robot frame)."""
         self.kind = NOISE_KINDS[noise]
         self.params = (float(near_sigma), float(near_range), float(fraction), float(sigma))
         self.below_min = float(below_min)
@@ -112,7 +114,8 @@ class Lidar:
         normals = rng.standard_normal(self.n_beams) if self.kind != 0 else self._normals
         near_sigma, near_range, fraction, sigma = self.params
         simulate_scan(safe, float(origin[0]), float(origin[1]), resolution,
-                      float(pose[0]), float(pose[1]), float(pose[2]), self._cos, self._sin,
+                      float(pose[0]), float(pose[1]), float(pose[2]), self.cos_beam,
+                      self.sin_beam,
                       self.range_min, self.range_max, self.kind, near_sigma, near_range,
                       fraction, sigma, normals, self.below_min, out)
         return self.apply_faults(out, rng)

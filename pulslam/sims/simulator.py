@@ -161,7 +161,8 @@ class Simulator:
         cov = np.empty((3, 3))
         pose = self._pose.copy()
         collided = K.sim_step(self._safe, self._params, pose, v, omega, keep, slipping,
-                              self._normals, row, lidar._cos, lidar._sin, ranges, delta, cov)
+                              self._normals, row, lidar.cos_beam, lidar.sin_beam, ranges,
+                              delta, cov)
         self._pose = pose
         self._steps += 1
         t = self._steps * self.dt
@@ -177,7 +178,7 @@ class Simulator:
         ranges = np.empty(lidar.n_beams)
         p = self._params
         simulate_scan(self._safe, p[K.P_ORIGIN_X], p[K.P_ORIGIN_Y], self._res,
-                      self._pose[0], self._pose[1], self._pose[2], lidar._cos, lidar._sin,
+                      self._pose[0], self._pose[1], self._pose[2], lidar.cos_beam, lidar.sin_beam,
                       lidar.range_min, lidar.range_max, lidar.kind, p[K.P_NEAR_SIGMA],
                       p[K.P_NEAR_RANGE], p[K.P_FRACTION], p[K.P_SIGMA],
                       self._normals[row, 3:], lidar.below_min, ranges)
