@@ -282,15 +282,22 @@ class GoalExplorer:
             replan = True
         if replan:
             outcome = self._decide(run, pose, t)
-            if outcome != "ok":
+            if outcome != "ok" and not (outcome == "wait" and self.path is not None):
                 return self._handle(outcome, t)
+            if outcome == "wait":
+                # No target survived this decision: keep following the last one (as the
+                # package keeps executing its move_base goal).
+                self._next_plan = t + self.planner.replan_period
         if self.path is None:
             return (0.0, 0.0)  # waiting for goals (RRT) until the next decision
         cmd = self.follower.command(pose)
         if cmd is None:
-            # Goal reached: remember it, choose the next one right away.
+            # Goal reached: remember it, the robot is available, choose the next goal now.
             if self.goal is not None:
                 self._reached.append(self.goal.copy())
+            self.goal = None
+            self.path = None
+            self.follower.clear()
             outcome = self._decide(run, pose, t)
             if outcome != "ok":
                 return self._handle(outcome, t)
@@ -322,11 +329,16 @@ class GoalExplorer:
             return False
         if self.goal is not None:
             self.blacklist.append(self.goal.copy())
-        self.goal = None
+        self._drop_goal()
         self.stalls += 1
         self._anchor = pose[:2].copy()
         self._anchor_time = t
         return True
+
+    def _drop_goal(self) -> None:
+        self.goal = None
+        self.path = None
+        self.follower.clear()
 
     def _handle(self, outcome: str, t: float) -> tuple[float, float] | None:
         if outcome == "finished":
@@ -412,7 +424,7 @@ class GoalExplorer:
                 elif t - self._last_progress > self.progress_timeout:
                     self.blacklist.append(xy)
                     self.blacklist.append(self.goal.copy())
-                    self.goal = None
+                    self._drop_goal()
                     continue
             else:
                 self._best_distance = dist
@@ -427,7 +439,9 @@ class GoalExplorer:
             self._next_plan = t + self.planner.replan_period
             self.on_goal_found(ctx)
             return "ok"
-        self.goal = None
-        self.path = None
-        self.follower.clear()
-        return "finished" if self.finished_when_empty(ctx) else "wait"
+        if self.finished_when_empty(ctx):
+            self.goal = None
+            self.path = None
+            self.follower.clear()
+            return "finished"
+        return "wait"

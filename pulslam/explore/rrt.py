@@ -17,7 +17,8 @@ Pipeline, as in the package (detectors → filter → assigner), on the SLAM map
   ``goal_search_radius`` of it.
 * **Assigner**: revenue = ``info_multiplier`` (3) · information gain − distance (Euclidean
   from the robot, as the package computes it); information gain is multiplied by
-  ``hysteresis_gain`` (2) for centroids within ``hysteresis_radius`` (3 m) of the robot. The
+  ``hysteresis_gain`` (2) for centroids within ``hysteresis_radius`` (3 m) of the robot and,
+  while the robot is busy with a target, of that target (the package's busy-robot rule). The
   robot is sent (A* path, pure pursuit) to the reachable cell nearest the best centroid;
   goals are blacklisted after 30 s without progress (see :class:`GoalExplorer`).
 * **End**: when no centroid survives the filter for ``finish_after`` seconds.
@@ -305,6 +306,8 @@ class RRTExplorer(GoalExplorer):
         self.detections: list[FloatArray] = []
         self.centroids = np.zeros((0, 2))
         self._empty_since: float | None = None
+        self.target: FloatArray | None = None
+        self._candidates: list[tuple[IntArray, FloatArray]] = []
         self._grown_until = 0.0
         self._iter_debt = 0.0
 
@@ -394,13 +397,24 @@ class RRTExplorer(GoalExplorer):
         return self.centroids, gain[keep], goals
 
     def choose_goals(self, ctx: PlanContext) -> list[tuple[IntArray, float]]:
-        """Filter the detections, then rank the centroids by revenue (best first)."""
+        """Filter the detections, then rank the centroids by revenue (best first).
+
+        As the package's assigner: gain × ``hysteresis_gain`` for centroids within
+        ``hysteresis_radius`` of the robot, and, while the robot is busy with a target, for
+        centroids within ``hysteresis_radius`` of that target (so it does not flip between
+        far targets of similar revenue).
+        """
         cfg = self.rrt_config
         cents, gain, goals = self._filter(ctx)
+        self._candidates = [(goals[i], cents[i]) for i in range(len(cents))]
         if len(cents) == 0:
             return []
         d = np.hypot(cents[:, 0] - ctx.pose[0], cents[:, 1] - ctx.pose[1])
-        g = np.where(d <= cfg.hysteresis_radius, gain * cfg.hysteresis_gain, gain)
+        boost = d <= cfg.hysteresis_radius
+        if self.goal is not None and self.target is not None:
+            near_target = np.hypot(*(cents - self.target).T) < cfg.hysteresis_radius
+            boost |= near_target
+        g = np.where(boost, gain * cfg.hysteresis_gain, gain)
         revenue = cfg.info_multiplier * g - d
         order = np.argsort(-revenue, kind="stable")
         return [
@@ -414,8 +428,13 @@ class RRTExplorer(GoalExplorer):
         return ctx.time - self._empty_since >= self.rrt_config.finish_after
 
     def on_goal_found(self, ctx: PlanContext) -> None:
-        """A goal survived: restart the finish timer."""
+        """A goal survived: restart the finish timer and remember the assigned centroid."""
         self._empty_since = None
+        if self.goal is not None:
+            for cell, centroid in self._candidates:
+                if np.allclose(ctx.costmap.cell_to_world(cell), self.goal):
+                    self.target = centroid.copy()
+                    break
 
 
 @register_explorer("rrt")
