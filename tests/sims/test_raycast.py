@@ -36,6 +36,11 @@ RANDOM_GRID = np.random.default_rng(3).random((40, 50)) < 0.04
 @settings(max_examples=150, deadline=None)
 @given(gx=st.floats(0.5, 49.5), gy=st.floats(0.5, 39.5), angle=st.floats(-math.pi, math.pi))
 def test_kernel_equals_exact_cell_entry(gx: float, gy: float, angle: float) -> None:
+    # generic positions: nudge off exact cell corners/edges, where touching a cell at a single
+    # point or along its edge is a tie that either convention may break
+    gx += 1e-7 * math.sqrt(2)
+    gy += 1e-7 * math.sqrt(3)
+    angle += 1e-9 * math.pi
     occ = RANDOM_GRID
     safe = clearance_field(occ)
     dx, dy = math.cos(angle), math.sin(angle)
