@@ -107,3 +107,32 @@ def test_mean_shift_and_information_gain() -> None:
     state[:, 29] = 100  # a wall in front: nothing visible behind it from x = 1.4 m
     gain = information_gain(state, 0.05, np.zeros(2), np.array([[1.375, 1.025]]), 0.5)
     assert gain[0] == 0.0
+
+
+def test_rrt_revenue_and_busy_robot_hysteresis() -> None:
+    from pulslam.explore.base import PlanContext
+    from pulslam.explore.planning import build_costmap, dijkstra_field
+
+    # A 10 m × 4 m known corridor (0.05 m cells) with unknown space behind both ends.
+    state = np.zeros((80, 200), dtype=np.int8)
+    state[0, :] = state[-1, :] = 100
+    state[1:-1, :10] = -1
+    state[1:-1, 190:] = -1
+    cm = build_costmap(state, 0.05, np.zeros(2), 0.185)
+    pose = np.array([6.0, 2.0, 0.0])
+    field = dijkstra_field(cm, cm.world_to_cell(pose[:2]))
+    ctx = PlanContext(state, cm, field, cm.world_to_cell(pose[:2]), pose, 0.0)
+    explorer = RRTExplorer(seed=0)
+    left, right = np.array([0.52, 2.0]), np.array([9.48, 2.0])
+    explorer.detections = [left, right]
+    goals = explorer.choose_goals(ctx)
+    assert len(goals) == 2
+    # Same information gain; the right end is nearer (3.5 m vs 5.5 m): it wins.
+    first = cm.cell_to_world(goals[0][0])
+    assert first[0] > 8.5
+    # Busy with a target at the left end, the left end's gain is doubled and wins.
+    explorer.detections = [left, right]
+    explorer.goal = np.array([0.9, 2.0])
+    explorer.target = left.copy()
+    goals = explorer.choose_goals(ctx)
+    assert cm.cell_to_world(goals[0][0])[0] < 1.5
