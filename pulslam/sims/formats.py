@@ -311,6 +311,45 @@ def load_ros_map(path: Path, data: dict[str, Any],
     )
 
 
+def save_ros_map(world: World, stem: str | Path) -> tuple[Path, Path]:
+    """Write ``world`` as a ROS map_server map ``stem.pgm`` + ``stem.yaml`` (atomically).
+
+    Blocked cells become black (0), all others white (254); the image's top row is the
+    raster's highest-y row, ``origin`` the lower-left corner, thresholds map_server's
+    defaults. The YAML also carries the world's ``name``, ``description``, ``starts`` and
+    ``t_max`` so :func:`load_world` restores them.
+
+    Returns:
+        ``(pgm_path, yaml_path)``.
+    """
+    import yaml
+
+    from pulslam.atomic import write_bytes, write_text
+
+    stem = Path(stem)
+    pgm = stem.with_name(stem.name + ".pgm")
+    meta_path = stem.with_name(stem.name + ".yaml")
+    pixels = np.where(world.occupancy, 0, 254).astype(np.uint8)
+    pixels = np.ascontiguousarray(np.flipud(pixels))
+    rows, cols = pixels.shape
+    header = f"P5\n# pulslam world {world.name}\n{cols} {rows}\n255\n".encode("ascii")
+    write_bytes(pgm, header + pixels.tobytes())
+    meta: dict[str, Any] = {
+        "image": pgm.name,
+        "resolution": float(world.resolution),
+        "origin": [float(world.origin[0]), float(world.origin[1]), 0.0],
+        "negate": 0,
+        "occupied_thresh": 0.65,
+        "free_thresh": 0.196,
+        "name": world.name,
+        "description": world.description,
+        "starts": [[float(v) for v in pose] for pose in world.start_poses],
+        "t_max": float(world.t_max),
+    }
+    write_text(meta_path, yaml.safe_dump(meta, sort_keys=False, allow_unicode=True))
+    return pgm, meta_path
+
+
 # ----------------------------------------------------------------------------- entry points
 def _builtin_dir() -> Path:
     return Path(str(resources.files(_BUILTIN_PACKAGE).joinpath(_BUILTIN_FOLDER)))

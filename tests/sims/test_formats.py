@@ -50,6 +50,24 @@ def test_ros_map_round_trip(tmp_path: Path) -> None:
     assert world.free_area < (28 * 38 - 15) * 0.01
 
 
+@pytest.mark.parametrize("name", ["env2", "tb3_house"])
+def test_save_ros_map_round_trip(tmp_path: Path, builtin_worlds, name: str) -> None:
+    from pulslam.sims.formats import save_ros_map
+
+    world = builtin_worlds[name]
+    pgm, meta = save_ros_map(world, tmp_path / name)
+    with Image.open(pgm) as im:
+        assert im.size == (world.shape[1], world.shape[0])
+    back = load_world(meta)
+    assert back.name == world.name and back.description == world.description
+    assert back.resolution == world.resolution
+    assert back.origin.tolist() == world.origin.tolist()
+    assert np.array_equal(back.occupancy, world.occupancy)
+    assert np.array_equal(back.start_poses, world.start_poses)
+    assert back.free_area == world.free_area
+    assert back.t_max == world.t_max
+
+
 def test_ros_map_thresholds_and_negate(tmp_path: Path) -> None:
     # probability p = (255 − v)/255: v = 100 → p ≈ 0.61 (unknown at 0.65, occupied at 0.6)
     gray = room_image()
