@@ -250,18 +250,6 @@ class GoalExplorer:
         return self.planner.robot_radius + self.planner.inflation_margin
 
     # ------------------------------------------------------------------------- helpers
-    def build_costmap(self, run: Any) -> tuple[NDArray[np.int8], Costmap]:
-        """The SLAM grid's state and its inflated costmap (re-read every decision)."""
-        grid = run.grid
-        state = grid.state()
-        p = self.planner
-        costmap = build_costmap(
-            state, grid.resolution, np.asarray(grid.origin), self.inflation_radius,
-            unknown_traversable=p.unknown_traversable, cost_weight=p.cost_weight,
-            cost_decay=p.cost_decay,
-        )
-        return state, costmap
-
     def is_blacklisted(self, xy: FloatArray) -> bool:
         """Whether world point ``xy`` lies within ``blacklist_radius`` of a blacklisted goal."""
         return any(np.hypot(*(xy - b)) <= self.blacklist_radius for b in self.blacklist)
