@@ -183,9 +183,15 @@ class LoopClosureConfig(BaseModel):
         9.21, gt=0, description="chi-square gate on x, y with the marginal covariance (99 %, 2 dof)"
     )
     min_separation: int = Field(
-        10, ge=1, description="candidates are at least this many keyframes older"
+        25, ge=1, description="candidates are at least this many keyframes older"
     )
     max_candidates: int = Field(1, ge=1, description="candidates verified per keyframe")
+    prefer: Literal["oldest", "nearest"] = Field(
+        "nearest", description="rank gated candidates oldest first or by Mahalanobis distance"
+    )
+    map_keyframes: int = Field(
+        1, ge=0, description="a candidate's map: its scan and this many neighbours on each side"
+    )
     every: int = Field(2, ge=1, description="search at every n-th keyframe")
     min_fitness: float = Field(0.4, ge=0, le=1, description="inlier fraction to accept a closure")
     max_rmse: float = Field(0.12, gt=0, description="inlier RMSE to accept a closure, m")

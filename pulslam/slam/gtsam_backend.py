@@ -499,9 +499,10 @@ class GtsamBackend(GridBackend):
             self._reintegrate()
 
     def _candidate_map(self, c: int) -> LineTarget:
-        """Scans of keyframes ``c−1 … c+1`` (those with points) combined in ``c``'s frame."""
+        """Scans of keyframes ``c−m … c+m`` (those with points) combined in ``c``'s frame."""
         parts = []
-        for k in range(max(0, c - 1), min(len(self._keyframes), c + 2)):
+        m = self.config.loop_closure.map_keyframes
+        for k in range(max(0, c - m), min(len(self._keyframes), c + m + 1)):
             kf = self._keyframes[k]
             if kf.target is not None:
                 parts.append((between(self._kf_poses[c], self._kf_poses[k]), kf.target))

@@ -9,7 +9,9 @@ current one, ``c``) that is near the current estimate in two senses:
   ``R``) and ``σ_o = search_radius / 3`` the spread of poses whose scans still overlap. A
   confident estimate thus searches about a scan's overlap radius, an uncertain one further.
 
-Candidates are ranked by that Mahalanobis distance. Verification matches the current scan to
+Candidates passing the gate are ranked by Mahalanobis distance (``prefer="nearest"``, the
+default: near closures are verified most reliably by noisy scans) or oldest first
+(``prefer="oldest"``: the longest loop). Verification matches the current scan to
 the candidate's local map starting from the predicted relative pose and accepts a closure
 when the match converged with fitness ≥ ``min_fitness``, RMSE ≤ ``max_rmse`` and the
 correction to the prediction is ≤ ``max_correction`` metres. Accepted closures enter the pose
@@ -75,6 +77,8 @@ class LoopClosureDetector:
     ) -> list[Candidate]:
         """Older keyframes near ``current_pose``, best first (at most ``max_candidates``).
 
+        "Best" is the oldest or the nearest in Mahalanobis distance (``config.prefer``).
+
         Args:
             current: index ``c`` of the current keyframe.
             current_pose: ``(3,)`` its world pose estimate.
@@ -105,7 +109,10 @@ class LoopClosureDetector:
         m2 = np.einsum("ni,ij,nj->n", dd, info, dd)
         ok = m2 <= cfg.mahalanobis_gate
         idx, m2 = idx[ok], m2[ok]
-        order = np.argsort(m2, kind="stable")[: cfg.max_candidates]
+        if cfg.prefer == "oldest":
+            order = np.arange(len(idx))[: cfg.max_candidates]  # idx is ascending
+        else:
+            order = np.argsort(m2, kind="stable")[: cfg.max_candidates]
         return [Candidate(int(idx[k]), float(dist[idx[k]]), float(m2[k])) for k in order]
 
     def verify(self, result: MatchResult, predicted: Pose) -> Verdict:

@@ -15,8 +15,10 @@ Outputs in the result folder (each written atomically):
   ``slam.grid.max_range``, or :data:`MAP_MAX_RANGE` when that is unset);
 * ``graph.g2o`` — the pose graph (keyframes and constraints; for backends without a graph,
   the odometry chain of all scans);
-* ``summary.json`` — ATE RMSE against the reference (anchored at the common first pose, and
-  after a best-fit SE(2) alignment), mean translation/rotation error of the relative pose of
+* ``summary.json`` — ATE RMSE against the reference (``ate_rmse_m``: after the least-squares
+  rigid alignment of Sturm et al. 2012, the TUM benchmark's definition;
+  ``ate_rmse_anchored_m``: without alignment, both trajectories starting at the reference's
+  first pose), mean translation/rotation error of the relative pose of
   consecutive keyframe pairs, for the SLAM estimate and for the noisy odometry alone (over
   the same pairs), closures, degraded updates and run time.
 """
@@ -203,12 +205,12 @@ def run_carmen_log(
         "odom_noise": list(odom_noise),
         "scans": len(lasers),
         "keyframes": len(kf_rows),
-        "ate_rmse_m": ate_rmse(trajectory, reference),
-        "ate_rmse_aligned_m": ate_rmse(trajectory, reference, align=True),
+        "ate_rmse_m": ate_rmse(trajectory, reference, align=True),
+        "ate_rmse_anchored_m": ate_rmse(trajectory, reference),
         "rel_trans_error_m": slam_t,
         "rel_rot_error_deg": math.degrees(slam_r),
-        "odometry_ate_rmse_m": ate_rmse(odometry_only, reference),
-        "odometry_ate_rmse_aligned_m": ate_rmse(odometry_only, reference, align=True),
+        "odometry_ate_rmse_m": ate_rmse(odometry_only, reference, align=True),
+        "odometry_ate_rmse_anchored_m": ate_rmse(odometry_only, reference),
         "odometry_rel_trans_error_m": odo_t,
         "odometry_rel_rot_error_deg": math.degrees(odo_r),
         "loop_closures": int(last.loop_closures) if last is not None else 0,

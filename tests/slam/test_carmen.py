@@ -135,6 +135,7 @@ def _check_outputs(out: Path, summary: dict, n_scans: int) -> None:
     assert graph.n_edges >= graph.n_vertices - 1
     on_disk = json.loads((out / "summary.json").read_text())
     assert on_disk["ate_rmse_m"] == pytest.approx(summary["ate_rmse_m"])
+    assert on_disk["ate_rmse_anchored_m"] >= on_disk["ate_rmse_m"] - 1e-9
 
 
 def test_offline_intel_first_150_scans(tmp_path: Path) -> None:
@@ -145,11 +146,10 @@ def test_offline_intel_first_150_scans(tmp_path: Path) -> None:
     _check_outputs(out, s, 150)
     assert s["rel_trans_error_m"] <= 0.025
     assert s["rel_trans_error_m"] < 0.6 * s["odometry_rel_trans_error_m"]
-    # The anchored ATE of this stretch is dominated by the heading error of the initial
-    # in-place spins (≈ 0.26 m); the shape is right (aligned ATE ≈ 0.08 m).
-    assert s["ate_rmse_m"] <= 0.3
-    assert s["ate_rmse_aligned_m"] <= 0.12
+    assert s["ate_rmse_m"] <= 0.2
     assert s["ate_rmse_m"] < 0.5 * s["odometry_ate_rmse_m"]
+    # Without alignment the heading error of the initial in-place spins dominates.
+    assert s["ate_rmse_anchored_m"] <= 0.6
     assert s["run_time_s"] > 0
 
 
