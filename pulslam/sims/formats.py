@@ -201,6 +201,36 @@ def load_world_yaml(path: Path, data: dict[str, Any],
 
 
 # ----------------------------------------------------------------------------- images
+def declared_image_size(path: Path) -> tuple[int, int] | None:
+    """``(width, height)`` declared by a PNG or PNM (PGM/PPM/PBM) header, read without
+    decoding anything; ``None`` for other formats or unreadable headers."""
+    with path.open("rb") as handle:
+        head = handle.read(512)
+    if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR" and len(head) >= 24:
+        return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    if len(head) >= 2 and head[:1] == b"P" and head[1:2] in b"123456":
+        # PNM: magic, then width and height as ASCII, separated by whitespace and comments
+        fields: list[int] = []
+        for line in head[2:].split(b"\n"):
+            for token in line.split(b"#", 1)[0].split():
+                if not token.isdigit():
+                    return None
+                fields.append(int(token))
+                if len(fields) == 2:
+                    return fields[0], fields[1]
+    return None
+
+
+def _too_big(path: Path, w: int, h: int) -> WorldError:
+    from PIL import Image
+
+    if w * h > 2 * Image.MAX_IMAGE_PIXELS:  # sizes PIL itself would refuse as a bomb
+        return WorldError(f"{path}: image of {w}×{h} pixels exceeds the pixel limit of "
+                          f"{MAX_IMAGE_PIXELS}")
+    return WorldError(f"{path}: image of {w}×{h} pixels exceeds the limit of "
+                      f"{MAX_IMAGE_PIXELS} pixels")
+
+
 def read_gray_image(path: Path) -> NDArray[np.float64]:
     """``(H, W) float64`` grey values 0–255 of an image file, top row first.
 
@@ -212,12 +242,14 @@ def read_gray_image(path: Path) -> NDArray[np.float64]:
 
     if not path.is_file():
         raise WorldError(f"{path}: image file not found")
+    declared = declared_image_size(path)
+    if declared is not None and declared[0] * declared[1] > MAX_IMAGE_PIXELS:
+        raise _too_big(path, *declared)
     try:
         with Image.open(path) as im:
             w, h = im.size
             if w * h > MAX_IMAGE_PIXELS:
-                raise WorldError(f"{path}: image of {w}×{h} pixels exceeds the limit of "
-                                 f"{MAX_IMAGE_PIXELS} pixels")
+                raise _too_big(path, w, h)
             if w < 2 or h < 2:
                 raise WorldError(f"{path}: image of {w}×{h} pixels is too small for a map")
             if im.mode in ("RGB", "RGBA", "P", "PA", "CMYK", "YCbCr", "LAB", "HSV"):

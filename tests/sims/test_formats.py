@@ -176,8 +176,12 @@ def test_huge_image_is_refused_before_decoding(tmp_path: Path) -> None:
     for side in (6_000, 100_000):  # 36 M and 10 G pixels declared, < 100 bytes on disk
         path = tmp_path / f"huge{side}.png"
         png_header_only(path, side, side)
-        with pytest.raises(WorldError, match=r"exceeds the .*limit"):
+        with pytest.raises(WorldError, match=rf"{side}×{side} pixels exceeds the .*limit"):
             load_world(path, resolution=0.05)
+        pgm = tmp_path / f"huge{side}.pgm"
+        pgm.write_bytes(f"P5\n# a comment\n{side} {side}\n255\n".encode() + bytes(8))
+        with pytest.raises(WorldError, match=rf"{side}×{side} pixels exceeds the .*limit"):
+            load_world(pgm, resolution=0.05)
 
 
 def test_a_folder_named_like_a_world_does_not_shadow_it(tmp_path: Path, monkeypatch) -> None:
