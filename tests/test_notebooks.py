@@ -110,8 +110,12 @@ def _check_03(r: dict[str, Any]) -> None:
 
 def _check_04(r: dict[str, Any]) -> None:
     assert r["scans"] >= 2
-    for key in ("ate_rmse_m", "odometry_ate_rmse_m", "ate_rmse_aligned_m"):
+    for key in ("ate_rmse_aligned_m", "ate_rmse_anchored_m", "odometry_ate_rmse_aligned_m",
+                "odometry_ate_rmse_anchored_m"):
         assert math.isfinite(r[key]) and r[key] >= 0.0
+    # a rigid fit can only lower the RMS error of the anchored trajectory
+    assert r["ate_rmse_aligned_m"] <= r["ate_rmse_anchored_m"] + 1e-9
+    assert r["odometry_reproduced"] is True  # drift_increments re-draws the runner's odometry
     assert r["keyframes"] >= 1
 
 
