@@ -10,15 +10,17 @@ is ever scanned, as in WFD.
 Goal choice (explore_lite ``frontier_search.cpp``): each cluster of at least
 ``min_frontier_size`` metres (cells × resolution) gets the cost
 ``potential_scale · distance · resolution − gain_scale · size · resolution``, with
-``potential_scale`` 1e-3 and ``gain_scale`` 1.0 (explore_lite's defaults). Unlike
+``potential_scale`` 3.0 (explore_lite's shipped ``explore.launch``; its README's default
+1e-3 lets the size term dominate and the robot ping-pong between the two largest frontiers,
+see ``docs/exploration.md``) and ``gain_scale`` 1.0. Unlike
 explore_lite's straight-line ``min_distance``, ``distance`` here is the path distance (metres,
 Dijkstra over the inflated costmap) from the robot to the frontier's goal cell: the reachable
 costmap cell closest to the cluster (within ``goal_search_radius``; among near-ties, the one
-nearest along paths). The
-cheapest cluster is the goal. A goal the robot does not get closer to (path distance) for
-``progress_timeout`` = 30 s is blacklisted, as is a goal reached while its frontier remains;
-frontiers with no reachable goal cell are skipped. Exploration is finished when no reachable,
-non-blacklisted frontier is left. Plans are refreshed at 1 Hz of simulated time and when
+nearest along paths). The cheapest cluster is the goal. A goal the robot does not get
+closer to (path distance) for ``progress_timeout`` = 30 s is blacklisted, as is a goal
+reached while its frontier remains; frontiers with no reachable goal cell are skipped
+(listed in ``unreachable``). Exploration is finished when no reachable, non-blacklisted
+frontier is left. Plans are refreshed at 1 Hz of simulated time and when
 the path becomes blocked (see :class:`pulslam.explore.base.GoalExplorer`).
 """
 
