@@ -2,7 +2,8 @@
 
 ``yaml.safe_load`` never runs code, but anchors and aliases can still expand a tiny file
 into a structure with billions of nodes once it is walked ("billion laughs"). This loader
-refuses files over a size limit and documents with more aliases than a limit.
+refuses files over a size limit, documents with more aliases than a limit and documents whose
+aliases expand to more nodes than a limit.
 """
 
 from __future__ import annotations
@@ -20,6 +21,11 @@ MAX_YAML_BYTES = 4 * 1024 * 1024
 
 MAX_YAML_ALIASES = 256
 """Most alias references accepted in one document (a config needs a handful at most)."""
+
+MAX_YAML_NODES = 1_000_000
+"""Most nodes a document may hold once its aliases are expanded. A few aliases nested in each
+other expand exponentially (30 levels of ``[*a, *a]`` is 2³⁰ nodes), and validating or
+printing such a value would never finish; a 4 MiB file without aliases holds fewer nodes."""
 
 
 class _LimitedSafeLoader(yaml.SafeLoader):
@@ -39,12 +45,46 @@ class _LimitedSafeLoader(yaml.SafeLoader):
         return super().compose_node(parent, index)
 
 
+def _expanded_nodes(data: Any) -> int:
+    """Nodes of ``data`` with shared (aliased) parts counted once per reference; a recursive
+    alias or more than :data:`MAX_YAML_NODES` raises :class:`ConfigError`. Linear time: the size
+    of each shared container is computed once."""
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+
+    def size(node: Any) -> int:
+        if not isinstance(node, dict | list):
+            return 1
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in active:
+            raise ConfigError("YAML has a recursive alias (an anchor used inside itself)")
+        active.add(key)
+        children = list(node.keys()) + list(node.values()) if isinstance(node, dict) else node
+        total = 1
+        for child in children:
+            total += size(child)
+            if total > MAX_YAML_NODES:
+                raise ConfigError(f"YAML aliases expand to more than {MAX_YAML_NODES} nodes "
+                                  "(anchor expansion refused)")
+        active.discard(key)
+        sizes[key] = total
+        return total
+
+    return size(data)
+
+
 def load_yaml_text(text: str, source: str = "<string>") -> Any:
     """Parse YAML text safely; errors name ``source``."""
     try:
-        return yaml.load(text, Loader=_LimitedSafeLoader)  # a SafeLoader subclass
+        data = yaml.load(text, Loader=_LimitedSafeLoader)  # a SafeLoader subclass
+        _expanded_nodes(data)
+        return data
     except ConfigError as err:
         raise ConfigError(f"{source}: {err}") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: YAML nested too deeply") from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""

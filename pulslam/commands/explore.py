@@ -46,13 +46,19 @@ def explore(
         make_explorer(method)
     cfg = load_config(config, tuple(set_ or ()))
     start_pose = parse_start(start)
+    from pulslam.sims import load_world
+    from pulslam.slam.base import backend_names, make_backend
+
+    loaded = load_world(world)  # a bad world or backend fails before --out is created
+    if backend not in backend_names():
+        make_backend(backend)
     out_dir = prepare_out_dir(out, "metrics.json", force)
-    summary = explore_episode(world, method, backend, seed, max_time, start_pose, cfg, out_dir)
+    summary = explore_episode(loaded, method, backend, seed, max_time, start_pose, cfg, out_dir)
     _print_summary(summary, out_dir)
 
 
 def explore_episode(
-    world: str,
+    world: Any,
     method: str,
     backend: str,
     seed: int,

@@ -29,6 +29,7 @@ graph as optimised; the χ² values stay the plain quadratic ones.
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import time
@@ -206,6 +207,16 @@ def _is_positive_definite(info: FloatArray) -> bool:
     return True
 
 
+def _read_text(path: Path) -> str:
+    """The file's text; :class:`DataFormatError` naming it if unreadable or not UTF-8."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise DataFormatError(f"{path}: not a UTF-8 text file (expected a g2o file)") from None
+    except OSError as err:
+        raise DataFormatError(f"{path}: cannot read g2o file: {err.strerror or err}") from None
+
+
 def read_g2o(path: str | os.PathLike[str], *, ignore_unknown: bool = False) -> PoseGraph2D:
     """Read a planar g2o file.
 
@@ -228,7 +239,7 @@ def read_g2o(path: str | os.PathLike[str], *, ignore_unknown: bool = False) -> P
     infos: list[FloatArray] = []
     fixed: list[tuple[int, int]] = []
     skipped: list[tuple[int, str]] = []
-    with path.open("r", encoding="utf-8") as handle:
+    with io.StringIO(_read_text(path)) as handle:
         for lineno, raw in enumerate(handle, start=1):
             line = raw.split("#", 1)[0].strip()
             if not line:

@@ -12,6 +12,7 @@ headings.
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 
@@ -83,6 +84,16 @@ def write_tum(
     return Path(path)
 
 
+def _read_text(path: Path) -> str:
+    """The file's text; :class:`DataFormatError` naming it if unreadable or not UTF-8."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise DataFormatError(f"{path}: not a UTF-8 text file (expected TUM poses)") from None
+    except OSError as err:
+        raise DataFormatError(f"{path}: cannot read TUM file: {err.strerror or err}") from None
+
+
 def read_tum(path: str | os.PathLike[str]) -> tuple[FloatArray, FloatArray]:
     """Read a TUM trajectory file.
 
@@ -96,7 +107,7 @@ def read_tum(path: str | os.PathLike[str]) -> tuple[FloatArray, FloatArray]:
     path = Path(path)
     stamps: list[float] = []
     rows: list[list[float]] = []
-    with path.open("r", encoding="utf-8") as handle:
+    with io.StringIO(_read_text(path)) as handle:
         for lineno, raw in enumerate(handle, start=1):
             line = raw.strip()
             if not line or line.startswith("#"):
