@@ -169,3 +169,33 @@ def test_offline_intel_full_log(tmp_path: Path) -> None:
     assert s["rel_trans_error_m"] <= 0.025
     assert s["odometry_rel_trans_error_m"] == pytest.approx(0.047, abs=0.003)
     assert s["odometry_ate_rmse_m"] > 2.0
+
+
+def test_cli_slam_log_on_a_short_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``pulslam slam --log`` end to end on the first 60 scans of the Intel log."""
+    from pulslam.cli import main
+
+    lines, scans = [], 0
+    with gzip.open(INTEL, "rt") as handle:
+        for line in handle:
+            if line.startswith("FLASER"):
+                scans += 1
+                if scans > 60:
+                    break
+            lines.append(line)
+    short = tmp_path / "short.log"
+    short.write_text("".join(lines))
+    out = tmp_path / "out"
+    main(["slam", "--log", str(short), "--out", str(out), "--seed", "3",
+          "--odom-noise", "0.05,0.01,0.05,0.5"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scans"] == 60 and summary["seed"] == 3 and summary["backend"] == "gtsam"
+    assert summary["rel_trans_error_m"] < summary["odometry_rel_trans_error_m"]
+    assert "ate_rmse_m" in capsys.readouterr().out
+    # A malformed line reaches the user as one error line naming the line number.
+    bad = tmp_path / "bad.log"
+    bad.write_text("".join(lines[:10]) + "FLASER 3 1 2\n")
+    with pytest.raises(SystemExit) as exc:
+        main(["slam", "--log", str(bad), "--out", str(tmp_path / "o2")])
+    assert exc.value.code == 2
+    assert ":11:" in capsys.readouterr().err
