@@ -9,38 +9,44 @@ index grows with y. Parts of a shape outside the raster are clipped.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pulslam.types import FloatArray
 
+_CHUNK_CELLS = 1 << 20
+"""Cells handled at once: a shape covering a huge raster is painted in row chunks, so the
+temporary coordinate arrays stay around 16 MB."""
 
-def _window(grid: NDArray[np.bool_], origin: FloatArray, res: float,
-            xmin: float, xmax: float, ymin: float, ymax: float
-            ) -> tuple[slice, slice, FloatArray, FloatArray] | None:
-    """Cell slices covering a bounding box and the centre coordinates (X, Y) of those cells."""
+
+def _windows(grid: NDArray[np.bool_], origin: FloatArray, res: float,
+             xmin: float, xmax: float, ymin: float, ymax: float
+             ) -> Iterator[tuple[slice, slice, FloatArray, FloatArray]]:
+    """Cell slices covering a bounding box (in row chunks) with their centre coordinates."""
     h, w = grid.shape
     c0 = max(math.floor((xmin - origin[0]) / res) - 1, 0)
     c1 = min(math.ceil((xmax - origin[0]) / res) + 1, w)
     r0 = max(math.floor((ymin - origin[1]) / res) - 1, 0)
     r1 = min(math.ceil((ymax - origin[1]) / res) + 1, h)
     if c0 >= c1 or r0 >= r1:
-        return None
+        return
     xs = origin[0] + (np.arange(c0, c1) + 0.5) * res
-    ys = origin[1] + (np.arange(r0, r1) + 0.5) * res
-    gx, gy = np.meshgrid(xs, ys)
-    return slice(r0, r1), slice(c0, c1), gx, gy
+    step = max(1, _CHUNK_CELLS // (c1 - c0))
+    for a in range(r0, r1, step):
+        b = min(a + step, r1)
+        ys = origin[1] + (np.arange(a, b) + 0.5) * res
+        gx, gy = np.meshgrid(xs, ys)
+        yield slice(a, b), slice(c0, c1), gx, gy
 
 
 def paint_circle(grid: NDArray[np.bool_], origin: FloatArray, res: float,
                  cx: float, cy: float, radius: float) -> None:
     """Occupy the disc of ``radius`` m centred at ``(cx, cy)``."""
-    win = _window(grid, origin, res, cx - radius, cx + radius, cy - radius, cy + radius)
-    if win is None:
-        return
-    rs, cs, gx, gy = win
-    grid[rs, cs] |= (gx - cx) ** 2 + (gy - cy) ** 2 <= radius * radius
+    for rs, cs, gx, gy in _windows(grid, origin, res, cx - radius, cx + radius,
+                                   cy - radius, cy + radius):
+        grid[rs, cs] |= (gx - cx) ** 2 + (gy - cy) ** 2 <= radius * radius
 
 
 def paint_box(grid: NDArray[np.bool_], origin: FloatArray, res: float,
@@ -48,14 +54,12 @@ def paint_box(grid: NDArray[np.bool_], origin: FloatArray, res: float,
     """Occupy a rectangle ``width × height`` m centred at ``(cx, cy)``, rotated by ``angle``
     rad (counter-clockwise; ``width`` lies along the rotated x axis)."""
     half = 0.5 * math.hypot(width, height)
-    win = _window(grid, origin, res, cx - half, cx + half, cy - half, cy + half)
-    if win is None:
-        return
-    rs, cs, gx, gy = win
     c, s = math.cos(angle), math.sin(angle)
-    u = c * (gx - cx) + s * (gy - cy)
-    v = -s * (gx - cx) + c * (gy - cy)
-    grid[rs, cs] |= (np.abs(u) <= 0.5 * width) & (np.abs(v) <= 0.5 * height)
+    for rs, cs, gx, gy in _windows(grid, origin, res, cx - half, cx + half, cy - half,
+                                   cy + half):
+        u = c * (gx - cx) + s * (gy - cy)
+        v = -s * (gx - cx) + c * (gy - cy)
+        grid[rs, cs] |= (np.abs(u) <= 0.5 * width) & (np.abs(v) <= 0.5 * height)
 
 
 def paint_segment(grid: NDArray[np.bool_], origin: FloatArray, res: float,
@@ -72,19 +76,16 @@ def paint_polygon(grid: NDArray[np.bool_], origin: FloatArray, res: float,
                   points: FloatArray) -> None:
     """Occupy a simple polygon with vertices ``points (K, 2)`` m (even–odd rule)."""
     pts = np.asarray(points, dtype=np.float64)
-    win = _window(grid, origin, res, pts[:, 0].min(), pts[:, 0].max(),
-                  pts[:, 1].min(), pts[:, 1].max())
-    if win is None:
-        return
-    rs, cs, gx, gy = win
-    inside = np.zeros(gx.shape, dtype=bool)
     n = len(pts)
-    for i in range(n):
-        x0, y0 = pts[i]
-        x1, y1 = pts[(i + 1) % n]
-        if y0 == y1:
-            continue
-        crosses = (y0 > gy) != (y1 > gy)
-        x_at = x0 + (gy - y0) * (x1 - x0) / (y1 - y0)
-        inside ^= crosses & (gx < x_at)
-    grid[rs, cs] |= inside
+    for rs, cs, gx, gy in _windows(grid, origin, res, pts[:, 0].min(), pts[:, 0].max(),
+                                   pts[:, 1].min(), pts[:, 1].max()):
+        inside = np.zeros(gx.shape, dtype=bool)
+        for i in range(n):
+            x0, y0 = pts[i]
+            x1, y1 = pts[(i + 1) % n]
+            if y0 == y1:
+                continue
+            crosses = (y0 > gy) != (y1 > gy)
+            x_at = x0 + (gy - y0) * (x1 - x0) / (y1 - y0)
+            inside ^= crosses & (gx < x_at)
+        grid[rs, cs] |= inside

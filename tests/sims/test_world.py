@@ -105,3 +105,19 @@ def test_shapes_rasterise_by_cell_centre() -> None:
     # cells whose centre ((c + 0.5)·res, (r + 0.5)·res) lies below the line x + y = 2.05
     rr, cc = np.mgrid[0:20, 0:20]
     assert np.array_equal(tri, (cc + rr + 1) * res < 2.05)
+
+
+def test_shapes_painted_in_row_chunks_equal_one_pass(monkeypatch) -> None:
+    import pulslam.sims.shapes as shapes
+
+    def paint_all() -> np.ndarray:
+        g = np.zeros((300, 200), dtype=bool)
+        shapes.paint_box(g, np.zeros(2), 0.05, 5.0, 7.0, 1e6, 2.0, 0.3)  # clipped to raster
+        shapes.paint_circle(g, np.zeros(2), 0.05, 3.0, 3.0, 2.0)
+        shapes.paint_polygon(g, np.zeros(2), 0.05, np.array([[6, 1], [9.5, 2], [7, 12]]))
+        return g
+
+    whole = paint_all()
+    monkeypatch.setattr(shapes, "_CHUNK_CELLS", 150)  # < one row: one row per chunk
+    assert np.array_equal(paint_all(), whole)
+    assert 0.2 < whole.mean() < 0.8
