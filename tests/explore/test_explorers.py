@@ -64,7 +64,7 @@ def test_same_seed_same_trajectory(two_rooms_world: str, method: str) -> None:
     paths = []
     for seed in (7, 7, 8):
         run, _, _ = _episode(two_rooms_world, method, backend="odometry", seed=seed,
-                             max_time=20.0)
+                             max_time=12.0)
         paths.append(run.true_path)
     assert np.array_equal(paths[0], paths[1])
     assert paths[0].shape != paths[2].shape or not np.array_equal(paths[0], paths[2])

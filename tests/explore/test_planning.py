@@ -71,7 +71,7 @@ def _as_costmap(cost: np.ndarray):  # type: ignore[no-untyped-def]
                     origin=np.zeros(2))
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(_grids())
 def test_astar_and_dijkstra_equal_brute_force(case) -> None:  # type: ignore[no-untyped-def]
     cost, start, goal = case

@@ -116,3 +116,20 @@ def test_missing_or_foreign_models_are_clear_errors(tmp_path: Path, run_dir: Pat
     (tmp_path / "other" / "config.yaml").write_text(yaml.safe_dump(cfg))
     with pytest.raises(CheckpointError, match="do not fit"):
         load_policy(tmp_path / "other")
+
+
+def test_the_shipped_full_policy_is_the_default() -> None:
+    from pulslam.explore.policy import POLICIES_DIR
+
+    folder = POLICIES_DIR / "full"
+    loaded = load_policy()
+    assert loaded.source == folder / "model.zip"
+    assert loaded.config.reward.kind == "pur" and loaded.config.lsd.enabled
+    assert loaded.config.env.n_beams == 24 and loaded.config.train.hidden == [64, 64]
+    readme = (folder / "README.md").read_text()
+    assert "pulslam train --world env1 --variant full" in readme
+    assert (folder / "episodes.csv").is_file() and (folder / "training.png").is_file()
+    rng = np.random.default_rng(1)
+    lidar = rng.uniform(0, 1, 24)
+    assert loaded.act(lidar, 0.5) in (0, 1, 2)
+    assert loaded.act(lidar, 0.5) == load_policy("full").act(lidar, 0.5)
