@@ -94,6 +94,9 @@ class MatcherConfig(BaseModel):
     max_range: float = Field(30.0, gt=0, description="returns farther than this are ignored, m")
     max_iterations: int = Field(50, ge=1, description="KISS-ICP iterations (in chunks of 5)")
     convergence: float = Field(1e-4, gt=0, description="KISS-ICP convergence criterion")
+    chunk_tolerance: float = Field(
+        1e-4, gt=0, description="stop KISS-ICP once 5 iterations move the pose less, m / rad"
+    )
     max_correspondence: float = Field(
         0.5, gt=0, description="largest point distance accepted as a correspondence, m"
     )

@@ -306,7 +306,8 @@ class KissIcpMatcher:
         min_range, max_range: returns outside ``[min_range, max_range]`` (m, from the frame's
             origin) are ignored in both point sets.
         max_iterations, convergence: KISS-ICP's total iteration cap (run in chunks of 5, stopped
-            when a chunk moves the pose by < 0.1 mm / 1e-4 rad) and convergence criterion.
+            when a chunk moves the pose by < ``chunk_tolerance`` m and rad) and its own
+            convergence criterion.
         max_correspondence: largest correspondence distance, m (KISS-ICP and refinement).
         kernel: KISS-ICP's robust kernel scale, m.
         refine_iterations: point-to-line Gauss–Newton steps after KISS-ICP.
@@ -344,6 +345,7 @@ class KissIcpMatcher:
         range_sigma_fraction: float = 0.01,
         normal_neighbours: int = 6,
         normal_radius: float = 0.3,
+        chunk_tolerance: float = 1e-4,
     ) -> None:
         from kiss_icp.registration import Registration
 
@@ -371,6 +373,7 @@ class KissIcpMatcher:
         self.normal_neighbours = normal_neighbours
         self.normal_radius = normal_radius
         self.max_iterations = max_iterations
+        self.chunk_tolerance = chunk_tolerance
         self._chunk = min(5, max_iterations)
         self._registration = Registration(
             max_num_iterations=self._chunk, convergence_criterion=convergence,
@@ -414,7 +417,8 @@ class KissIcpMatcher:
             if not np.all(np.isfinite(mat)):
                 return None
             step = np.linalg.solve(prev, mat)
-            if np.hypot(step[0, 3], step[1, 3]) < 1e-4 and abs(step[1, 0]) < 1e-4:
+            if np.hypot(step[0, 3], step[1, 3]) < self.chunk_tolerance and abs(step[1, 0]) < (
+                    self.chunk_tolerance):
                 break
         # Out-of-plane motion means the 6-DoF solve left the plane: treat as diverged.
         if abs(mat[2, 3]) > 0.05 or abs(mat[2, 2]) < np.cos(np.radians(2.0)):
