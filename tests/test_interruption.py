@@ -1,0 +1,223 @@
+"""Interruption without loss: SIGKILL during training, evaluation and atomic writes.
+
+* Training, SIGKILL (no chance to clean up): the newest checkpoint is complete and loadable,
+  at most one checkpoint interval of work is lost, and ``--resume`` continues from it.
+* Evaluation, SIGKILL right after an episode lands (and, worse, between an episode's arrays
+  and its CSV row): re-running the same command runs only the missing episodes.
+* ``pulslam.atomic``: a writer killed at random moments never leaves a half-written file.
+
+Already covered elsewhere (not repeated): Ctrl-C during ``pulslam train`` saves a checkpoint
+and exits 130 (``tests/test_train.py::test_ctrl_c_saves_a_checkpoint_and_exits_130``), resume
+continues from the saved timestep and drops CSV rows after it (``tests/test_train.py::
+test_resume_continues_from_the_saved_timestep``, ``…::test_resume_drops_episode_rows_after_
+the_checkpoint``), an evaluation folder with a row removed re-runs that row only
+(``tests/test_evaluate.py::test_rerun_skips_finished_episodes``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+GUARD_S = 240.0  # against a hang only; nothing asserts on wall-clock time
+
+
+def _wait_for(predicate, proc: subprocess.Popen[bytes], what: str) -> None:  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + GUARD_S
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        if proc.poll() is not None:
+            _, err = proc.communicate()
+            raise AssertionError(f"process ended (rc {proc.returncode}) before {what}: "
+                                 f"{err.decode(errors='replace')[-2000:]}")
+        time.sleep(0.05)
+    proc.kill()
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+# --------------------------------------------------------------------------------- training
+def _latest_timestep(out: Path) -> int:
+    try:
+        return int(json.loads((out / "checkpoints" / "latest.json").read_text())["timestep"])
+    except (OSError, ValueError, KeyError):
+        return -1
+
+
+def test_train_sigkill_loses_at_most_one_interval_and_resumes(tmp_path: Path) -> None:
+    from stable_baselines3 import PPO
+
+    from pulslam.train import train
+    from pulslam.training.checkpoints import latest_checkpoint
+    from pulslam.training.episodes import read_episodes
+
+    out = tmp_path / "run"
+    every = 64
+    cmd = [sys.executable, "-m", "pulslam.cli", "train", "--variant", "full", "--backend",
+           "oracle", "--n-envs", "1", "--timesteps", "1000000", "--seed", "4", "--no-progress",
+           "--set", "train.n_steps=64", "--set", "train.n_epochs=1",
+           "--set", "train.batch_size=32", "--set", f"train.checkpoint_every={every}",
+           "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        _wait_for(lambda: _latest_timestep(out) >= every, proc, "the first checkpoint")
+        seen = _latest_timestep(out)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == -signal.SIGKILL
+
+    model_path, meta = latest_checkpoint(out)  # latest.json parses and its zip exists
+    latest = meta["timestep"]
+    assert latest >= seen and latest % every == 0
+    assert PPO.load(model_path, device="cpu").num_timesteps == latest  # a complete zip
+    rows = read_episodes(out / "episodes.csv", strict=False)  # a torn last line is skipped
+    assert rows and max(r.timestep for r in rows) - latest <= every  # ≤ one interval lost
+
+    result = train(out, resume=True, timesteps=latest + every, progress_bar=False)
+    assert (result.start_timestep, result.timesteps) == (latest, latest + every)
+    assert not result.interrupted
+    assert PPO.load(out / "model.zip", device="cpu").num_timesteps == latest + every
+    resumed = read_episodes(out / "episodes.csv")  # strict: the torn line is gone
+    kept = [r for r in rows if r.timestep <= latest]
+    assert resumed[: len(kept)] == kept  # rows up to the checkpoint survive unchanged
+    assert all(r.timestep > latest for r in resumed[len(kept):])
+    assert [r.episode for r in resumed] == list(range(1, len(resumed) + 1))
+
+
+# ------------------------------------------------------------------------------- evaluation
+# A real `pulslam evaluate` in a subprocess that SIGKILLs itself right after the N-th call of
+# the function named in argv[1]: deterministic kill points instead of racing a timer.
+KILLER = textwrap.dedent("""
+    import os, signal, sys
+    import pulslam.evaluate as ev
+    name, after = sys.argv[1], int(sys.argv[2])
+    original = getattr(ev, name)
+    calls = [0]
+    def killing(*args, **kwargs):
+        original(*args, **kwargs)
+        calls[0] += 1
+        if calls[0] == after:
+            os.kill(os.getpid(), signal.SIGKILL)
+    setattr(ev, name, killing)
+    from pulslam.cli import main
+    main(sys.argv[3:])
+""")
+
+EVAL_ARGS = ["evaluate", "--worlds", "env1", "--methods", "frontier", "--trials", "3",
+             "--seed", "2", "--backend", "oracle", "--max-time", "6", "--jobs", "1"]
+
+
+def _eval_spec():  # type: ignore[no-untyped-def]
+    from pulslam.evaluate import EvalSpec
+
+    return EvalSpec(worlds=("env1",), methods=("frontier",), trials=3, seed=2,
+                    backend="oracle", max_time=6.0)
+
+
+@pytest.mark.parametrize(("kill_after", "landed"), [
+    pytest.param(("write_episodes", 1), [0], id="after-first-episode-row"),
+    pytest.param(("_save_arrays", 2), [0], id="between-arrays-and-row"),
+])
+def test_evaluate_sigkill_then_rerun_finishes_only_missing(
+    tmp_path: Path, kill_after: tuple[str, int], landed: list[int]
+) -> None:
+    from pulslam.evaluate import evaluate, read_episodes
+
+    out = tmp_path / "eval"
+    proc = subprocess.run([sys.executable, "-c", KILLER, kill_after[0], str(kill_after[1]),
+                           *EVAL_ARGS, "--out", str(out)], capture_output=True,
+                          timeout=GUARD_S)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr.decode(errors="replace")[-2000:]
+    before = read_episodes(out / "episodes.csv")  # rewritten atomically: never torn
+    assert [r["trial"] for r in before] == landed
+
+    ran: list[int] = []
+    rows = evaluate(_eval_spec(), out, jobs=1,  # same arguments: run.json accepted
+                    progress=lambda row, done, total: ran.append(row["trial"]))
+    assert ran == [t for t in range(3) if t not in landed]
+    assert [r["trial"] for r in rows] == [0, 1, 2]
+    assert rows[0] == before[0]  # the landed episode was not re-run (same wall_seconds)
+    assert all(r["termination_reason"] == "timeout" and r["steps"] == 30 for r in rows)
+    assert (out / "table.md").is_file()
+    ran.clear()
+    evaluate(_eval_spec(), out, jobs=1, progress=lambda row, d, t: ran.append(row["trial"]))
+    assert ran == []
+
+
+# ---------------------------------------------------------------------------- atomic writes
+WRITER = textwrap.dedent("""
+    import hashlib, os, sys
+    from pulslam.atomic import write_bytes, write_json
+    folder = sys.argv[1]
+    i = 0
+    print("ready", flush=True)
+    while True:
+        blob = i.to_bytes(8, "little") * (1 << 18)  # 2 MiB
+        write_bytes(os.path.join(folder, "blob.bin"), hashlib.sha256(blob).digest() + blob)
+        write_json(os.path.join(folder, "state.json"),
+                   {"i": i, "data": list(range(i, i + 100_000))})
+        i += 1
+""")
+
+
+def _check_complete(folder: Path) -> None:
+    blob = folder / "blob.bin"
+    if blob.exists():
+        data = blob.read_bytes()
+        assert len(data) == 32 + (1 << 21)
+        assert hashlib.sha256(data[32:]).digest() == data[:32]
+    state = folder / "state.json"
+    if state.exists():
+        obj = json.loads(state.read_text())
+        assert obj["data"] == list(range(obj["i"], obj["i"] + 100_000))
+
+
+def test_atomic_writes_survive_sigkill_at_random_moments(tmp_path: Path) -> None:
+    """Kill a writer of a 2 MiB file and a ~700 kB JSON at random moments, 12 times over the
+    same folder: every target is absent or complete. Leftover hidden ``.*.tmp`` files prove the
+    kills landed mid-write (they are the only trace a kill leaves)."""
+    rng = random.Random(10)
+    interrupted_writes = 0
+    for _ in range(12):
+        proc = subprocess.Popen([sys.executable, "-c", WRITER, str(tmp_path)],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        try:
+            assert proc.stdout is not None and proc.stdout.readline() == b"ready\n"
+            time.sleep(rng.uniform(0.02, 0.4))
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        _check_complete(tmp_path)
+        tmps = list(tmp_path.glob(".*.tmp"))
+        interrupted_writes += len(tmps)
+        for leftover in tmps:
+            leftover.unlink()
+    assert (tmp_path / "blob.bin").exists() and (tmp_path / "state.json").exists()
+    assert interrupted_writes >= 1
+
+
+def test_atomic_write_failure_keeps_the_old_file(tmp_path: Path) -> None:
+    from pulslam.atomic import atomic_open, write_json
+
+    target = tmp_path / "r.json"
+    write_json(target, {"ok": 1})
+    with pytest.raises(RuntimeError), atomic_open(target) as handle:
+        handle.write('{"half": ')
+        raise RuntimeError("the writer failed half-way")
+    assert json.loads(target.read_text()) == {"ok": 1}
+    assert os.listdir(tmp_path) == ["r.json"]  # the temporary file was removed
