@@ -2,9 +2,11 @@
 
 Each notebook runs top to bottom in a fresh ``python3`` kernel (the one of this interpreter's
 environment), from a copy in a temporary working folder so that nothing it writes lands in the
-repository, with ``MPLBACKEND=Agg``. Any error fails the test. Each notebook leaves a ``RESULTS``
-dict in its namespace; an injected final cell prints it as JSON and the test asserts a few of
-its values, so a notebook that runs but computes nonsense fails too.
+repository, with ``MPLBACKEND=Agg``; notebooks with an ``OUT`` parameter get a cell after their
+parameters cell pointing it into that folder (as papermill injects parameters). Any error
+fails the test. Each notebook leaves a ``RESULTS`` dict in its namespace; an injected final cell
+prints it as JSON and the test asserts a few of its values, so a notebook that runs but computes
+nonsense fails too.
 
 The committed notebooks carry no outputs (diffs stay reviewable) and start with a code cell
 tagged ``parameters``.
@@ -43,6 +45,9 @@ def execute(name: str, workdir: Path, monkeypatch: pytest.MonkeyPatch) -> dict[s
     copy = workdir / name
     shutil.copy(NOTEBOOK_DIR / name, copy)
     nb = nbformat.read(copy, as_version=4)
+    at = next(i for i, c in enumerate(nb.cells) if "parameters" in c.metadata.get("tags", []))
+    if "OUT = " in nb.cells[at].source:  # artefacts into pytest's tmp folder (papermill-style)
+        nb.cells.insert(at + 1, nbformat.v4.new_code_cell(f"OUT = {str(workdir / 'out')!r}"))
     nb.cells.append(nbformat.v4.new_code_cell(INJECTED))
     monkeypatch.setenv("MPLBACKEND", "Agg")
     client = nbclient.NotebookClient(
