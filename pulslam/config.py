@@ -77,6 +77,21 @@ class EnvConfig(BaseModel):
     success_coverage: float | None = Field(None, gt=0, le=1, description="off, as in the paper")
 
 
+class MetricsConfig(BaseModel):
+    """How episode metrics are measured (the paper does not define them exactly)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    completeness: Literal["observed", "free"] = Field(
+        "observed",
+        description=(
+            "map completeness = share of the world's true free cells the SLAM map has "
+            "observed ('observed', any state) or marks free ('free', stricter: the 5 cm "
+            "cells straddling a wall face count as missed)"
+        ),
+    )
+
+
 class TrainConfig(BaseModel):
     """PPO hyperparameters: Table 1 where it gives them, else stable-baselines3 defaults."""
 
@@ -113,6 +128,7 @@ class PulslamConfig(BaseModel):
     lsd: LSDConfig = LSDConfig()
     env: EnvConfig = EnvConfig()
     explore: ExploreConfig = ExploreConfig()
+    metrics: MetricsConfig = MetricsConfig()
     train: TrainConfig = TrainConfig()
 
 

@@ -89,6 +89,7 @@ EPISODE_COLUMNS = (
     "time_s",
     "path_m",
     "completeness",
+    "completeness_free",
     "coverage",
     "collisions",
     "termination_reason",
@@ -256,6 +257,7 @@ def run_trial(task: TrialTask) -> TrialOutcome:
         "time_s": float(m.time_s),
         "path_m": float(m.path_m),
         "completeness": float(m.completeness),
+        "completeness_free": float(m.completeness_free),
         "coverage": float(m.coverage),
         "collisions": int(m.collisions),
         "termination_reason": result.termination_reason,
@@ -302,7 +304,8 @@ def read_episodes(path: Path) -> list[dict[str, Any]]:
     if not path.is_file():
         return []
     ints = {"trial", "seed", "collisions", "steps"}
-    floats = {"time_s", "path_m", "completeness", "coverage", "wall_seconds", "ate_m"}
+    floats = {"time_s", "path_m", "completeness", "completeness_free", "coverage",
+              "wall_seconds", "ate_m"}
     rows = []
     with path.open(newline="") as handle:
         for raw in csv.DictReader(handle):

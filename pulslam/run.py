@@ -15,7 +15,7 @@ Per step (:class:`StepReport`):
 - ``d_opt`` ``f(Σ)``: the backend's D-optimality of the current pose covariance.
 
 Over the episode (:meth:`ExplorationRun.metrics`): simulated time, true path length,
-completeness (share of the world's free cells the SLAM map knows as free), ``c_t``,
+completeness (share of the world's free cells the SLAM map knows), ``c_t``,
 collisions, steps and the absolute trajectory error of the backend's (smoothed) trajectory.
 """
 
@@ -75,13 +75,16 @@ class EpisodeMetrics:
     Attributes:
         time_s: simulated time since reset, s.
         path_m: length of the true path, m.
-        completeness: share of the world's ground-truth free cells the SLAM map knows as free.
+        completeness: share of the world's ground-truth free cells the SLAM map knows
+            (:meth:`ExplorationRun.completeness` with ``config.metrics.completeness``).
         coverage: final ``c_t``.
         collisions: steps on which the simulator reported a collision.
         steps: steps since reset.
         ate_rmse: RMSE (m) of the position error of the backend's ``trajectory()`` against the
             true poses at the same updates (no alignment: the SLAM frame is anchored at the
             true start pose).
+        completeness_free: share of the world's free cells the SLAM map marks free (the
+            stricter measure, ``completeness("free")``).
     """
 
     time_s: float
@@ -91,6 +94,7 @@ class EpisodeMetrics:
     collisions: int
     steps: int
     ate_rmse: float
+    completeness_free: float
 
 
 def _check_command(name: str, value: float) -> float:
@@ -315,15 +319,31 @@ class ExplorationRun:
         return self._collisions
 
     # ------------------------------------------------------------------------------ metrics
-    def completeness(self) -> float:
-        """Share of the world's ground-truth free cells whose centre the SLAM map knows as free."""
+    def completeness(self, mode: str | None = None) -> float:
+        """Map completeness: share of the world's ground-truth free cells the SLAM map knows.
+
+        Args:
+            mode: ``"observed"`` — the cell containing the free cell's centre has been
+                observed (free or occupied); ``"free"`` — it is marked free. ``None`` uses
+                ``config.metrics.completeness`` (default ``"observed"``). ``"free"`` is capped
+                below 1 even for a perfect map because 5 cm cells straddling a wall face are
+                occupied (see ``docs/paper-choices.md``).
+        """
+        mode = self.config.metrics.completeness if mode is None else mode
         grid = self.backend.grid
+        if mode == "observed":
+            known = grid.observed_mask()
+        elif mode == "free":
+            known = grid.free_mask()
+        else:
+            raise InvalidArgumentError(
+                f"completeness mode {mode!r} is not one of 'observed', 'free'"
+            )
         rc = grid.world_to_cell(self._free_centres)
-        free = grid.free_mask()
-        h, w = free.shape
+        h, w = known.shape
         inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
-        known_free = free[rc[inside, 0], rc[inside, 1]]
-        return float(np.count_nonzero(known_free)) / float(self._free_centres.shape[0])
+        hits = known[rc[inside, 0], rc[inside, 1]]
+        return float(np.count_nonzero(hits)) / float(self._free_centres.shape[0])
 
     def ate_rmse(self) -> float:
         """RMSE (m) of ``backend.trajectory()`` positions against the true poses per update."""
@@ -342,6 +362,7 @@ class ExplorationRun:
             time_s=last.time,
             path_m=self._path,
             completeness=self.completeness(),
+            completeness_free=self.completeness("free"),
             coverage=last.coverage,
             collisions=self._collisions,
             steps=last.step,

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from pulslam.config import load_config
 from pulslam.errors import InvalidArgumentError, UnknownNameError
 from pulslam.run import ExplorationRun
 from pulslam.sims import World, make_world
@@ -75,15 +76,28 @@ def test_metrics() -> None:
     assert m.path_m == pytest.approx(0.4, rel=1e-9)
     assert m.collisions == 0
     assert m.ate_rmse == 0.0  # the oracle is the truth
-    # completeness by hand: world free cells whose centre falls in a SLAM cell known as free
-    free = run.grid.free_mask()
+    # completeness by hand: world free cells whose centre falls in a SLAM cell observed
+    # (default "observed") or marked free ("free")
     rows, cols = np.nonzero(run.world.free_mask)
     centres = run.world.cell_to_world(np.stack((rows, cols), axis=-1))
     rc = run.grid.world_to_cell(centres)
-    expected = np.count_nonzero(free[rc[:, 0], rc[:, 1]]) / len(rows)
-    assert m.completeness == pytest.approx(expected)
+    observed = run.grid.observed_mask()[rc[:, 0], rc[:, 1]]
+    free = run.grid.free_mask()[rc[:, 0], rc[:, 1]]
+    assert m.completeness == pytest.approx(np.count_nonzero(observed) / len(rows))
+    assert m.completeness_free == pytest.approx(np.count_nonzero(free) / len(rows))
+    assert run.completeness("free") == m.completeness_free
+    # free cells are observed cells, and wall-straddling cells are observed but not free
+    assert m.completeness_free < m.completeness
     # the left room is seen, the right room mostly not: about half complete
-    assert 0.3 < m.completeness < 0.75
+    assert 0.3 < m.completeness_free < m.completeness < 0.8
+    strict = ExplorationRun(two_rooms(), "oracle", seed=0,
+                            config=load_config(overrides=["metrics.completeness=free"]))
+    strict.reset()
+    for _ in range(10):
+        strict.step(0.2, 0.0)
+    assert strict.metrics().completeness == pytest.approx(m.completeness_free)
+    with pytest.raises(InvalidArgumentError, match="completeness mode"):
+        run.completeness("seen")
 
 
 def test_ate_of_dead_reckoning_is_positive() -> None:
