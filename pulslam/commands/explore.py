@@ -39,12 +39,11 @@ def explore(
 ) -> None:
     """Explore WORLD with the frontier or RRT baseline; write metrics.json and map.png."""
     from pulslam.config import load_config
-    from pulslam.explore.base import explorer_names, make_explorer
+    from pulslam.explore.base import make_explorer
 
-    if method not in explorer_names():
-        # Fail before loading the world or creating the output folder.
-        make_explorer(method)
     cfg = load_config(config, tuple(set_ or ()))
+    # An unknown method fails here, before the world is loaded or the folder created.
+    make_explorer(method, cfg, seed=seed)
     start_pose = parse_start(start)
     from pulslam.sims import load_world
     from pulslam.slam.base import backend_names, make_backend

@@ -62,11 +62,13 @@ ExplorerFactory = Callable[..., Explorer]
 # define them are imported; a constant mapping of names to factories, not run state.
 _EXPLORERS: dict[str, ExplorerFactory] = {}
 
-_BUILTIN_MODULES = (
-    "pulslam.explore.frontier",
-    "pulslam.explore.rrt",
-    "pulslam.explore.policy",
-)
+# Built-in names and the module registering each (imported on first use, so building a
+# frontier explorer does not import torch for the policy).
+_BUILTIN_MODULES = {
+    "frontier": "pulslam.explore.frontier",
+    "rrt": "pulslam.explore.rrt",
+    "policy": "pulslam.explore.policy",
+}
 
 
 def register_explorer(name: str) -> Callable[[ExplorerFactory], ExplorerFactory]:
@@ -87,10 +89,14 @@ def register_explorer(name: str) -> Callable[[ExplorerFactory], ExplorerFactory]
     return decorator
 
 
+def _import_builtin(module: str) -> None:
+    if importlib.util.find_spec(module) is not None:
+        importlib.import_module(module)
+
+
 def _ensure_builtin() -> None:
-    for module in _BUILTIN_MODULES:
-        if importlib.util.find_spec(module) is not None:
-            importlib.import_module(module)
+    for module in _BUILTIN_MODULES.values():
+        _import_builtin(module)
 
 
 def explorer_names() -> list[str]:
@@ -114,7 +120,10 @@ def make_explorer(
     Raises:
         UnknownNameError: ``name`` is not registered (the message lists the known names).
     """
-    _ensure_builtin()
+    if name not in _EXPLORERS and name in _BUILTIN_MODULES:
+        _import_builtin(_BUILTIN_MODULES[name])
+    if name not in _EXPLORERS:
+        _ensure_builtin()
     if name not in _EXPLORERS:
         known = ", ".join(sorted(_EXPLORERS)) or "(none)"
         raise UnknownNameError(f"unknown exploration method {name!r}; known methods: {known}")
