@@ -62,7 +62,13 @@ def fail(message: str, code: int = 2) -> None:
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the console script."""
     try:
-        app(args=argv, standalone_mode=False)
+        code = app(args=argv, standalone_mode=False)
+        # Without standalone mode typer *returns* the exit code of a typer.Exit, and turns
+        # Ctrl-C into a returned 130 instead of raising; commands themselves return None.
+        if code == 130:
+            raise KeyboardInterrupt
+        if isinstance(code, int) and code != 0:
+            raise SystemExit(code)
     except PulslamError as err:
         fail(str(err))
     except (Abort, KeyboardInterrupt):

@@ -98,22 +98,23 @@ def test_train_sigkill_loses_at_most_one_interval_and_resumes(tmp_path: Path) ->
 
 
 # ------------------------------------------------------------------------------- evaluation
-# A real `pulslam evaluate` in a subprocess that SIGKILLs itself right after the N-th call of
-# the function named in argv[1]: deterministic kill points instead of racing a timer.
+# A real `pulslam evaluate` in a subprocess that sends itself a signal (SIGKILL unless argv[3]
+# says otherwise) right after the N-th call of the function named in argv[1]: deterministic
+# kill points instead of racing a timer.
 KILLER = textwrap.dedent("""
     import os, signal, sys
     import pulslam.evaluate as ev
-    name, after = sys.argv[1], int(sys.argv[2])
+    name, after, sig = sys.argv[1], int(sys.argv[2]), getattr(signal, sys.argv[3])
     original = getattr(ev, name)
     calls = [0]
     def killing(*args, **kwargs):
         original(*args, **kwargs)
         calls[0] += 1
         if calls[0] == after:
-            os.kill(os.getpid(), signal.SIGKILL)
+            os.kill(os.getpid(), sig)
     setattr(ev, name, killing)
     from pulslam.cli import main
-    main(sys.argv[3:])
+    main(sys.argv[4:])
 """)
 
 EVAL_ARGS = ["evaluate", "--worlds", "env1", "--methods", "frontier", "--trials", "3",
@@ -138,7 +139,7 @@ def test_evaluate_sigkill_then_rerun_finishes_only_missing(
 
     out = tmp_path / "eval"
     proc = subprocess.run([sys.executable, "-c", KILLER, kill_after[0], str(kill_after[1]),
-                           *EVAL_ARGS, "--out", str(out)], capture_output=True,
+                           "SIGKILL", *EVAL_ARGS, "--out", str(out)], capture_output=True,
                           timeout=GUARD_S)
     assert proc.returncode == -signal.SIGKILL, proc.stderr.decode(errors="replace")[-2000:]
     before = read_episodes(out / "episodes.csv")  # rewritten atomically: never torn
@@ -155,6 +156,35 @@ def test_evaluate_sigkill_then_rerun_finishes_only_missing(
     ran.clear()
     evaluate(_eval_spec(), out, jobs=1, progress=lambda row, d, t: ran.append(row["trial"]))
     assert ran == []
+
+
+def test_evaluate_ctrl_c_exits_130_and_keeps_finished_episodes(tmp_path: Path) -> None:
+    """SIGINT (Ctrl-C) after the second episode: one line, exit 130, two rows kept."""
+    from pulslam.evaluate import read_episodes
+
+    out = tmp_path / "eval"
+    proc = subprocess.run([sys.executable, "-c", KILLER, "write_episodes", "2", "SIGINT",
+                           *EVAL_ARGS, "--out", str(out)], capture_output=True, text=True,
+                          timeout=GUARD_S)
+    assert proc.returncode == 130, proc.stderr[-2000:]
+    assert proc.stderr.strip().splitlines()[-1] == "pulslam: interrupted"
+    assert "Traceback" not in proc.stderr
+    assert [r["trial"] for r in read_episodes(out / "episodes.csv")] == [0, 1]
+
+
+def test_cli_ctrl_c_in_any_command_exits_130(monkeypatch: pytest.MonkeyPatch,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    import pulslam.sims
+    from pulslam.cli import main
+
+    def interrupted() -> list[str]:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pulslam.sims, "list_worlds", interrupted)
+    with pytest.raises(SystemExit) as info:
+        main(["worlds"])
+    assert info.value.code == 130
+    assert capsys.readouterr().err.strip() == "pulslam: interrupted"
 
 
 # ---------------------------------------------------------------------------- atomic writes
