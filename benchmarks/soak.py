@@ -110,6 +110,7 @@ def soak(steps: int, block: int, world: str, backend: str, seed: int,
                   f"{b['rss_mb']:>8.1f} {b['episodes_finished']:>8}", flush=True)
             t0, c0, e0 = time.perf_counter(), time.process_time(), episode
     env.close()
+    trend = _trend([b["cpu_steps_per_s"] for b in blocks[1:]], [b["end_step"] for b in blocks[1:]])
     warm = blocks[0]
     last = blocks[-1]
     steady = blocks[1:] if len(blocks) > 1 else blocks
@@ -135,7 +136,25 @@ def soak(steps: int, block: int, world: str, backend: str, seed: int,
         "steps_per_s_last": steady[-1]["steps_per_s"],
         "cpu_steps_per_s_first": steady[0]["cpu_steps_per_s"],
         "cpu_steps_per_s_last": steady[-1]["cpu_steps_per_s"],
+        "cpu_steps_per_s_trend": trend,
+        "max_episode_steps": max(episode_lengths, default=0),
         "blocks": blocks,
+    }
+
+
+def _trend(rates: list[float], at: list[int]) -> dict[str, float]:
+    """Decay check robust to a shared machine: process-CPU steps/s of the blocks after warm-up,
+    median of the first and of the last quarter, and the least-squares slope (% of the mean per
+    100,000 steps). Wall-clock rates swing with other processes' load."""
+    if len(rates) < 2:
+        return {}
+    q = max(1, len(rates) // 4)
+    slope = float(np.polyfit(np.asarray(at, dtype=float), np.asarray(rates), 1)[0])
+    mean = float(np.mean(rates))
+    return {
+        "median_first_quarter": float(np.median(rates[:q])),
+        "median_last_quarter": float(np.median(rates[-q:])),
+        "slope_percent_per_100k_steps": 100.0 * slope * 1e5 / mean,
     }
 
 
@@ -169,6 +188,11 @@ def main() -> None:
     print(f"steps/s first block after warm-up {result['steps_per_s_first']:.0f}, last "
           f"{result['steps_per_s_last']:.0f} (cpu {result['cpu_steps_per_s_first']:.0f} → "
           f"{result['cpu_steps_per_s_last']:.0f})")
+    trend = result["cpu_steps_per_s_trend"]
+    if trend:
+        print(f"cpu steps/s median first quarter {trend['median_first_quarter']:.0f}, last "
+              f"quarter {trend['median_last_quarter']:.0f}, slope "
+              f"{trend['slope_percent_per_100k_steps']:+.1f} % per 100k steps")
     write_json(args.json, result)
     print(f"wrote {args.json}")
 
