@@ -19,8 +19,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from pulslam.errors import InvalidArgumentError
 from pulslam.explore.base import Explorer
 
@@ -36,16 +34,12 @@ class EpisodeResult:
             own reason (``"stuck"``, ``"stagnation"``, …).
         wall_seconds: wall-clock duration of the loop.
         explorer_seconds: wall-clock time spent inside ``explorer.command``.
-        explored: share of the world's free cells whose SLAM-grid cell has been observed
-            (free *or* occupied): how much was explored, whatever the map quality;
-            ``metrics.completeness`` counts only cells mapped as free.
     """
 
     metrics: Any
     termination_reason: str
     wall_seconds: float
     explorer_seconds: float = 0.0
-    explored: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary: the metrics' fields plus the reason and timings."""
@@ -61,26 +55,8 @@ class EpisodeResult:
         data["termination_reason"] = self.termination_reason
         data["wall_seconds"] = self.wall_seconds
         data["explorer_seconds"] = self.explorer_seconds
-        data["explored"] = self.explored
         return data
 
-
-def explored_fraction(run: Any) -> float:
-    """Share of the world's ground-truth free cells whose SLAM-grid cell is observed.
-
-    An evaluation metric (it reads the world raster); explorers never call it.
-    """
-    world = run.world
-    rows, cols = np.nonzero(world.free_mask)
-    if len(rows) == 0:
-        return float("nan")
-    xy = world.cell_to_world(np.stack((rows, cols), axis=-1))
-    grid = run.grid
-    rc = grid.world_to_cell(xy)
-    h, w = grid.shape
-    inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
-    observed = grid.observed_mask()[rc[inside, 0], rc[inside, 1]]
-    return float(np.count_nonzero(observed)) / float(len(rows))
 
 
 def run_episode(
@@ -137,5 +113,4 @@ def run_episode(
         termination_reason=reason,
         wall_seconds=time.perf_counter() - t_wall,
         explorer_seconds=explorer_s,
-        explored=explored_fraction(run),
     )

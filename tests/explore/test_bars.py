@@ -1,10 +1,10 @@
 """The issue's bars on the real worlds with the gtsam backend (slow: minutes per episode).
 
 Run with ``pytest -m slow tests/explore/test_bars.py``. Each method must finish by itself,
-without a collision, within the common 1000 s cap, having observed ≥ 97 % of the world's
-free cells (``explored``). ``completeness`` (cells mapped *free*) is bounded by the 5 cm
-grid's wall cells (ceiling 98.6–99.2 % on env1–env4, see docs/exploration.md) and by SLAM
-blur; it is checked against a 95 % floor here and reported in the bar table.
+without a collision, within the common 1000 s cap, with map completeness ≥ 97 % (the run's
+metric: share of the world's free cells whose grid cell was observed). The stricter
+``completeness_free`` (cells mapped *free*) is bounded by the 5 cm grid's wall cells and the
+grid's log-odds (see docs/exploration.md); it is checked against a 95 % floor.
 """
 
 from __future__ import annotations
@@ -25,5 +25,5 @@ def test_method_explores_world_with_gtsam(world: str, method: str) -> None:
     result = run_episode(run, make_explorer(method, seed=0), max_time=1000.0)
     assert result.termination_reason == "finished"
     assert result.metrics.collisions == 0
-    assert result.explored >= 0.97
-    assert result.metrics.completeness >= 0.95
+    assert result.metrics.completeness >= 0.97
+    assert result.metrics.completeness_free >= 0.95

@@ -37,9 +37,10 @@ def test_explorer_finishes_two_rooms_without_collision(two_rooms_world: str, met
     run, _explorer, result = _episode(two_rooms_world, method)
     assert result.termination_reason == "finished"
     assert result.metrics.collisions == 0
-    # Both rooms mapped (the ceiling is < 1: wall-face cells of the 5 cm SLAM grid count as
-    # occupied over the 2 cm world raster's free cells).
-    assert result.metrics.completeness >= 0.9
+    # Both rooms mapped (observed share ≥ 97 %; cells mapped free ≥ 90 %: wall-face cells of
+    # the 5 cm SLAM grid count as occupied over the 2 cm world raster's free cells).
+    assert result.metrics.completeness >= 0.97
+    assert result.metrics.completeness_free >= 0.9
     assert np.max(run.true_path[:, 0]) > 2.9  # it went to the door
     assert result.metrics.time_s < 400.0
 
