@@ -276,6 +276,7 @@ API_CASES: list[tuple[str, Callable[[Path], Any], type[Exception], str]] = [
     ("override-into-a-value", _load_config(overrides=("lsd.alpha.x=1",)), ConfigError,
      "lsd.alpha"),
     ("override-empty-key", _load_config(overrides=("=3",)), ConfigError, "empty key"),
+    ("override-section-as-value", _load_config(overrides=("sim=3",)), ConfigError, "'sim'"),
     ("override-grid-clamps", _load_config(overrides=("slam.grid.l_min=-0.1",)), ConfigError,
      "l_min"),
     # --- env arguments
@@ -371,6 +372,8 @@ CLI_CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
     ("show-billion-laughs", lambda t: ["show", str(write(t / "lol.yaml", BILLION_LAUGHS)),
                                        "--out", str(t / "w.png")], "lol.yaml"),
     # explore
+    ("explore-nan-start", lambda t: ["explore", "--world", "env1", "--out", str(t / "o"),
+                                     "--start", "nan,0,0"], "--start"),
     ("explore-unknown-method", lambda t: ["explore", "--world", "env1", "--out", str(t / "o"),
                                           "--method", "dfs"], "dfs"),
     ("explore-bad-set", lambda t: ["explore", "--world", "env1", "--out", str(t / "o"),
@@ -513,6 +516,22 @@ def test_cli_subprocess_no_traceback(tmp_path: Path, case: str) -> None:
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("pulslam: error: "), proc.stderr
     assert match in lines[0]
+
+
+def test_carmen_gzip_bomb_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A gzip that inflates past the log limit is refused after reading limit + 1 bytes (the
+    limit, 1 GiB, is lowered here so the test inflates only 1 MiB)."""
+    import pulslam.slam.carmen as carmen
+
+    assert carmen.MAX_LOG_BYTES == 1 << 30
+    monkeypatch.setattr(carmen, "MAX_LOG_BYTES", 1 << 20)
+    bomb = write(tmp_path / "bomb.gz", gzip.compress(b"#" * (8 << 20), compresslevel=9))
+    assert bomb.stat().st_size < 64 << 10
+    with pytest.raises(DataFormatError, match=r"bomb\.gz: CARMEN log larger than the limit"):
+        carmen.read_carmen(bomb)
+    plain = write(tmp_path / "big.log", b"#" * ((1 << 20) + 10))
+    with pytest.raises(DataFormatError, match="larger than the limit"):
+        carmen.read_carmen(plain)
 
 
 def test_results_error_names_the_folder(tmp_path: Path) -> None:

@@ -34,6 +34,10 @@ import numpy as np
 from pulslam.errors import DataFormatError, InvalidArgumentError
 from pulslam.types import FloatArray, Pose, Scan
 
+MAX_LOG_BYTES = 1 << 30
+"""Largest (decompressed) CARMEN log accepted, 1 GiB: the public logs are tens of MB, and a
+small gzip "bomb" would otherwise be inflated into memory whole."""
+
 
 @dataclass(frozen=True)
 class CarmenLaser:
@@ -101,13 +105,17 @@ def _read_lines(path: Path) -> list[str]:
     if magic == b"\x1f\x8b":
         try:
             with gzip.open(path, "rb") as handle:
-                data = handle.read()
+                data = handle.read(MAX_LOG_BYTES + 1)
         except (EOFError, gzip.BadGzipFile, zlib.error) as err:
             raise DataFormatError(
                 f"{path}: gzip data is truncated or corrupt ({err}); re-download the log"
             ) from None
     else:
-        data = path.read_bytes()
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_LOG_BYTES + 1)
+    if len(data) > MAX_LOG_BYTES:
+        raise DataFormatError(f"{path}: CARMEN log larger than the limit of {MAX_LOG_BYTES} "
+                              "bytes (decompressed)")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
