@@ -137,3 +137,17 @@ def test_rrt_revenue_and_busy_robot_hysteresis() -> None:
     explorer.target = left.copy()
     goals = explorer.choose_goals(ctx)
     assert cm.cell_to_world(goals[0][0])[0] < 1.5
+
+
+def test_explorer_without_progress_is_ended_by_the_time_cap(two_rooms_world: str) -> None:
+    from pulslam.config import load_config
+
+    # An RRT that never gives up waiting for new frontier points stops making progress
+    # once the rooms are mapped; the common cap ends it.
+    cfg = load_config(None, ("explore.rrt.finish_after=100000",))
+    run = ExplorationRun(two_rooms_world, backend="oracle", seed=0, config=cfg)
+    run.reset(seed=0)
+    result = run_episode(run, make_explorer("rrt", cfg, seed=0), max_time=120.0)
+    assert result.termination_reason == "timeout"
+    assert result.metrics.time_s == pytest.approx(120.0)
+    assert result.metrics.collisions == 0
