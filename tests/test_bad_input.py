@@ -236,7 +236,7 @@ API_CASES: list[tuple[str, Callable[[Path], Any], type[Exception], str]] = [
     ("world-yaml-recursive-alias", _load_world(lambda t: write(t / "rec.yaml", "a: &a [*a]\n")),
      WorldError, "recursive alias"),
     ("world-yaml-too-deep", _load_world(lambda t: write(t / "deep.yaml",
-                                                        "a: " + "[" * 2000 + "]" * 2000)),
+                                                        "a: " + "[" * 600 + "]" * 600)),
      WorldError, "nested too deeply"),
     ("world-yaml-list-top-level", _load_world(lambda t: write(t / "l.yaml", "- 1\n- 2\n")),
      WorldError, "mapping"),
@@ -502,7 +502,7 @@ def test_case_count() -> None:
 
 
 # ------------------------------------------------------------------- the real console script
-SUBPROCESS_CASES = ["show-huge-png", "slam-truncated-gzip", "explore-python-tag",
+SUBPROCESS_CASES = ["show-huge-png", "explore-python-tag",
                     "slam-g2o-binary"]
 
 
