@@ -436,7 +436,7 @@ class GtsamBackend(GridBackend):
         else:
             self._graph.add_between(i, j, self._rel, cov + 1e-12 * np.eye(3), kind="odometry")
 
-    def _refresh_recent(self, j: int, back: int = 3) -> None:
+    def _refresh_recent(self, j: int, back: int = 1) -> None:
         for k in range(max(0, j - back), j):
             self._kf_poses[k] = self._graph.estimate(k)
 
@@ -476,7 +476,6 @@ class GtsamBackend(GridBackend):
             largest = max(largest, verdict.correction)
         if not accepted:
             return
-        self._graph.update()  # one more relinearisation pass for the large change
         pg = self.config.pose_graph
         # A closure that barely corrects the prediction moves only nearby poses: refreshing
         # the recent keyframes is enough (O(1)); larger corrections, and every

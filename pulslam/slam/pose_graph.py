@@ -98,6 +98,9 @@ class PoseGraph:
         self._params = gtsam.ISAM2Params()
         self._params.setRelinearizeThreshold(relinearize_threshold)
         self._params.relinearizeSkip = relinearize_skip
+        # Check relinearisation only where the update touched the Bayes tree: keeps an
+        # update's cost independent of the graph size.
+        self._params.enablePartialRelinearizationCheck = True
         self._isam = gtsam.ISAM2(self._params)
         self._graph = gtsam.NonlinearFactorGraph()  # committed factors
         self._initial = gtsam.Values()  # committed initial values
