@@ -175,6 +175,33 @@ class TrialTask:
     model: str | None
 
 
+def make_method_explorer(
+    method: str, config: Any = None, seed: int | None = None, model: str | None = None
+) -> Any:
+    """An explorer for an evaluation method (``frontier``, ``rrt``, ``pul``, ``dasl``) or any
+    registered explorer name (``policy`` …).
+
+    ``pul`` / ``dasl`` load ``model`` when given, else their shipped policy (``full`` /
+    ``baseline``).
+    """
+    from pulslam.explore.base import explorer_names, make_explorer
+
+    if method in METHODS:
+        name, shipped = METHODS[method]
+    elif method in explorer_names():
+        name, shipped = method, None
+    else:
+        known = sorted(set(METHODS) | set(explorer_names()))
+        raise UnknownNameError(
+            f"unknown exploration method {method!r}; known methods: {', '.join(known)}"
+        )
+    if name == "policy":
+        return make_explorer(name, config, seed=seed, model=model or shipped)
+    if model is not None:
+        raise InvalidArgumentError(f"--policy applies to policy methods, not {method!r}")
+    return make_explorer(name, config, seed=seed)
+
+
 def trial_seed(base_seed: int, world: str, trial: int) -> int:
     """Seed of one trial: a function of the base seed, the world's name and the trial only.
 
@@ -225,18 +252,13 @@ class TrialOutcome:
 def run_trial(task: TrialTask) -> TrialOutcome:
     """Run one episode (in any process) and return its row and arrays."""
     from pulslam.config import load_config
-    from pulslam.explore.base import make_explorer
     from pulslam.explore.runner import run_episode
     from pulslam.run import ExplorationRun
     from pulslam.sims import load_world
 
     config = load_config(task.config_path, task.overrides)
     world = load_world(task.world)
-    explorer_name, _ = METHODS[task.method]
-    kwargs: dict[str, Any] = {}
-    if explorer_name == "policy":
-        kwargs["model"] = task.model
-    explorer = make_explorer(explorer_name, config, seed=task.seed, **kwargs)
+    explorer = make_method_explorer(task.method, config, seed=task.seed, model=task.model)
     run = ExplorationRun(world, task.backend, config, seed=task.seed)
     first = run.reset(seed=task.seed, start=trial_start(world, task.trial))
     curve: list[tuple[float, float, float]] = [(first.time, 0.0, first.coverage)]
@@ -675,6 +697,7 @@ __all__ = [
     "default_jobs",
     "evaluate",
     "format_table_md",
+    "make_method_explorer",
     "make_tasks",
     "read_episodes",
     "representative_trial",

@@ -20,7 +20,13 @@ from pulslam.commands._common import parse_start, prepare_out_dir
 def explore(
     world: Annotated[str, typer.Option("--world", help="built-in world name or world file")],
     out: Annotated[Path, typer.Option("--out", help="output folder")],
-    method: Annotated[str, typer.Option("--method", help="frontier | rrt")] = "frontier",
+    method: Annotated[
+        str, typer.Option("--method", help="frontier | rrt | pul | dasl | policy")
+    ] = "frontier",
+    policy: Annotated[
+        str | None,
+        typer.Option(help="model of pul/dasl/policy: a shipped name, run folder or .zip"),
+    ] = None,
     backend: Annotated[str, typer.Option(help="SLAM backend: gtsam | odometry | oracle")] = (
         "gtsam"
     ),
@@ -37,13 +43,14 @@ def explore(
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="overwrite earlier results")] = False,
 ) -> None:
-    """Explore WORLD with the frontier or RRT baseline; write metrics.json and map.png."""
+    """Explore WORLD with one method (frontier, RRT or a trained policy); write metrics.json
+    and map.png."""
     from pulslam.config import load_config
-    from pulslam.explore.base import make_explorer
+    from pulslam.evaluate import make_method_explorer
 
     cfg = load_config(config, tuple(set_ or ()))
-    # An unknown method fails here, before the world is loaded or the folder created.
-    make_explorer(method, cfg, seed=seed)
+    # An unknown method or unreadable policy fails here, before the folder is created.
+    make_method_explorer(method, cfg, seed=seed, model=policy)
     start_pose = parse_start(start)
     from pulslam.sims import load_world
     from pulslam.slam.base import backend_names, make_backend
@@ -52,7 +59,9 @@ def explore(
     if backend not in backend_names():
         make_backend(backend)
     out_dir = prepare_out_dir(out, "metrics.json", force)
-    summary = explore_episode(loaded, method, backend, seed, max_time, start_pose, cfg, out_dir)
+    summary = explore_episode(
+        loaded, method, backend, seed, max_time, start_pose, cfg, out_dir, model=policy
+    )
     _print_summary(summary, out_dir)
 
 
@@ -65,17 +74,22 @@ def explore_episode(
     start: Any,
     config: Any,
     out_dir: Path,
+    model: str | None = None,
 ) -> dict[str, Any]:
-    """Run one episode and write ``metrics.json`` + ``map.png``; return the summary dict."""
+    """Run one episode and write ``metrics.json`` + ``map.png``; return the summary dict.
+
+    ``method`` is ``frontier``, ``rrt``, ``pul``, ``dasl`` or ``policy``; ``model`` selects the
+    policy of the RL methods (default: their shipped policy).
+    """
     import numpy as np
 
     from pulslam.atomic import write_json
-    from pulslam.explore.base import make_explorer
+    from pulslam.evaluate import make_method_explorer
     from pulslam.explore.runner import run_episode
     from pulslam.plots.maps import plot_exploration_map
     from pulslam.run import ExplorationRun
 
-    explorer = make_explorer(method, config, seed=seed)
+    explorer = make_method_explorer(method, config, seed=seed, model=model)
     run = ExplorationRun(world, backend=backend, config=config, seed=seed, start=start)
     run.reset(seed=seed)
     result = run_episode(run, explorer, max_time=max_time)
