@@ -184,6 +184,9 @@ def load_config(
         overrides: ``"section.field=value"`` strings; values are parsed as YAML scalars.
         base: a dict applied before the file (e.g. a variant's preset).
     """
+    if isinstance(overrides, str):
+        raise ConfigError(f"overrides must be a list of 'key=value' strings, got the string "
+                          f"{overrides!r}")
     data: dict[str, Any] = _deep_copy(base or {})
     source = "config"
     if path is not None:

@@ -17,7 +17,7 @@ from pulslam.config import PulslamConfig, load_config
 from pulslam.errors import InvalidArgumentError
 from pulslam.observation import BeamSampler, check_n_beams, check_sampling
 from pulslam.reward import check_reward_kind, reward_from_config
-from pulslam.run import ExplorationRun, StepReport
+from pulslam.run import ExplorationRun, StepReport, check_seed
 from pulslam.slam.base import SlamBackend
 from pulslam.stagnation import LSD
 from pulslam.types import FloatArray, Pose
@@ -150,9 +150,12 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         success_coverage: float | None = None,
         render_mode: str | None = None,
     ) -> None:
+        if config is not None and not isinstance(config, PulslamConfig):
+            raise InvalidArgumentError(f"config must be a PulslamConfig or None, got "
+                                       f"{type(config).__name__}")
         cfg = PulslamConfig() if config is None else config
         if overrides:
-            cfg = load_config(overrides=list(overrides), base=cfg.model_dump())
+            cfg = load_config(overrides=overrides, base=cfg.model_dump())
         if dt is not None:
             if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
                 raise InvalidArgumentError(f"dt must be a number of seconds > 0, got {dt!r}")
@@ -245,6 +248,8 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Start an episode; ``options={"start": (x, y, θ)}`` fixes the start pose."""
+        check_seed(seed)
+        seed = None if seed is None else int(seed)  # gymnasium refuses numpy integers
         super().reset(seed=seed)
         if seed is None and self._first_reset:
             seed = self._seed

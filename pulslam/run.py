@@ -97,6 +97,23 @@ class EpisodeMetrics:
     completeness_free: float
 
 
+def check_seed(seed: object, what: str = "seed") -> None:
+    """Raise :class:`InvalidArgumentError` unless ``seed`` is ``None`` or an integer ≥ 0."""
+    if seed is None:
+        return
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InvalidArgumentError(f"{what} must be an integer >= 0 or None, got {seed!r}")
+
+
+def _as_pose(value: object, what: str) -> FloatArray:
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidArgumentError(
+            f"{what} {value!r} must be three finite numbers (x, y, theta)"
+        ) from None
+
+
 def _check_command(name: str, value: float) -> float:
     value = float(value)
     if not math.isfinite(value):
@@ -151,8 +168,15 @@ class ExplorationRun:
         seed: int | None = None,
         start: Pose | None = None,
     ) -> None:
-        from pulslam.sims import Simulator, load_world
+        from pulslam.sims import Simulator, World, load_world
 
+        if config is not None and not isinstance(config, PulslamConfig):
+            raise InvalidArgumentError(f"config must be a PulslamConfig or None, got "
+                                       f"{type(config).__name__}")
+        if not isinstance(world, str | os.PathLike | World):
+            raise InvalidArgumentError(f"world must be a World, a built-in world name or a "
+                                       f"file path, got {world!r}")
+        check_seed(seed)
         self.config = PulslamConfig() if config is None else config
         self.world: World = (
             load_world(os.fspath(world)) if isinstance(world, str | os.PathLike) else world
@@ -162,13 +186,20 @@ class ExplorationRun:
             self.backend: SlamBackend = make_backend(backend, self.config.slam)
             self.backend_name = backend
         else:
+            missing = [m for m in ("reset", "update", "trajectory", "d_optimality")
+                       if not callable(getattr(backend, m, None))]
+            if missing:
+                raise InvalidArgumentError(
+                    f"backend must be a backend name or a SlamBackend object; "
+                    f"{type(backend).__name__} lacks {', '.join(missing)}"
+                )
             self.backend = backend
             self.backend_name = type(backend).__name__
         self.dt: float = float(self.sim.dt)
         # Backends built on GridBackend map the first scan at reset; the protocol's minimal
         # reset(pose) does not, and then the first step's Δc_t includes that scan.
         self._reset_takes_scan = "scan" in inspect.signature(self.backend.reset).parameters
-        self._start = None if start is None else np.asarray(start, dtype=np.float64)
+        self._start = None if start is None else _as_pose(start, "start pose")
         self._free_area = float(self.world.free_area)
         if not self._free_area > 0:
             raise InvalidArgumentError(
@@ -192,7 +223,8 @@ class ExplorationRun:
                 first reset uses the constructor's seed).
             start: start pose; ``None`` = the constructor's ``start`` or the simulator's choice.
         """
-        pose = self._start if start is None else np.asarray(start, dtype=np.float64)
+        check_seed(seed)
+        pose = self._start if start is None else _as_pose(start, "start pose")
         s = self.sim.reset(pose=pose, seed=seed)
         true_pose = np.asarray(s.true_pose, dtype=np.float64)
         if self._reset_takes_scan:
