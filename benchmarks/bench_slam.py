@@ -5,10 +5,15 @@ Part 1 — a scripted drive (:class:`pulslam.slam.drive.ReactiveDriver`, simulat
 ``update`` for ``gtsam`` and for ``odometry`` (whose cost is the occupancy-grid integration
 every backend shares), keyframes, loop closures and ATE RMSE.
 
-Part 2 — scaling with the graph size: the same drive continued until the graph holds
-``--long-keyframes`` keyframes, with keyframe thresholds lowered (2 cm / 0.05 rad) so that
-almost every step makes a keyframe — the worst case per step. Reported: the mean per-step
-cost while the graph had about 100 keyframes and about ``--long-keyframes`` keyframes.
+Part 2 — scaling with the length of the drive: the same drive continued for ``--long-steps``
+steps (default 65,000: the travel that would make about 10,000 keyframes without keyframe
+re-use) with the default config; reported: the mean per-step cost while the graph had about
+100 keyframes and over the last 2,000 steps. Keyframe re-use keeps the graph to the explored
+area, so the cost should stay flat.
+
+Part 3 — stress: re-use off and keyframe thresholds lowered (2 cm / 0.05 rad, about one
+keyframe per step) until the graph really holds ``--stress-keyframes`` nodes; cost at 100 vs
+that many keyframes (iSAM2 cost grows with the loop-closure mesh of a revisited area).
 
 Times are CPU time of this process (``time.process_time``) and wall time
 (``time.perf_counter``); on a loaded machine the wall time is inflated, the CPU time much
@@ -16,8 +21,8 @@ less. Prints a table and writes JSON (``--json``).
 
 Usage::
 
-    python benchmarks/bench_slam.py                        # 2,000 steps, 10,000 keyframes
-    python benchmarks/bench_slam.py --steps 500 --long-keyframes 1000   # quick look
+    python benchmarks/bench_slam.py                       # as reported in docs/slam.md
+    python benchmarks/bench_slam.py --steps 500 --long-steps 5000 --stress-keyframes 0
 """
 
 from __future__ import annotations
@@ -81,25 +86,44 @@ def time_backend(name: str, start: SimStep, steps: list[SimStep],
     }
 
 
-def scaling(n_keyframes: int, seed: int = 0) -> dict[str, Any]:
-    """Per-step cost at ~100 and ~``n_keyframes`` keyframes (almost every step a keyframe)."""
-    cfg = SlamConfig()
-    cfg = cfg.model_copy(update={"pose_graph": cfg.pose_graph.model_copy(
-        update={"keyframe_distance": 0.02, "keyframe_rotation": 0.05})})
-    steps_needed = int(n_keyframes * 1.15) + 200
-    start, steps = drive(steps_needed, seed)
-    res = time_backend("gtsam", start, steps, cfg)
+def _window_means(res: dict[str, Any], n_big: int) -> tuple[float, float]:
     kf, cpu = res["_kf"], res["_cpu"]
     lo = (kf >= 50) & (kf <= 150)
-    hi = (kf >= n_keyframes - 100) & (kf <= n_keyframes + 100)
-    if not np.any(hi):
-        hi = kf >= kf.max() - 200
+    hi = (kf >= n_big - 100) & (kf <= n_big + 100)
+    return float(cpu[lo].mean()), float(cpu[hi].mean()) if np.any(hi) else float("nan")
+
+
+def long_drive(steps: int, seed: int = 0) -> dict[str, Any]:
+    """Default config over a long drive: cost near 100 keyframes vs the last 2,000 steps."""
+    start, drive_steps = drive(steps, seed)
+    res = time_backend("gtsam", start, drive_steps)
+    kf, cpu = res["_kf"], res["_cpu"]
+    lo = (kf >= 50) & (kf <= 150)
     return {
-        "keyframes_reached": int(kf.max()),
-        "steps": len(steps),
-        "cpu_ms_at_100": float(cpu[lo].mean()),
-        f"cpu_ms_at_{n_keyframes}": float(cpu[hi].mean()),
-        "ratio": float(cpu[hi].mean() / cpu[lo].mean()),
+        "steps": steps,
+        "keyframes": int(kf.max()),
+        "cpu_ms_at_100_keyframes": float(cpu[lo].mean()),
+        "cpu_ms_last_2000_steps": float(cpu[-2000:].mean()),
+        "ratio": float(cpu[-2000:].mean() / cpu[lo].mean()),
+        "loop_closures": res["loop_closures"],
+        "ate_rmse_m": res["ate_rmse_m"],
+    }
+
+
+def stress(n_keyframes: int, seed: int = 0) -> dict[str, Any]:
+    """Keyframe re-use off, thresholds 2 cm / 0.05 rad: ``n_keyframes`` real graph nodes."""
+    cfg = SlamConfig()
+    cfg = cfg.model_copy(update={"pose_graph": cfg.pose_graph.model_copy(
+        update={"keyframe_distance": 0.02, "keyframe_rotation": 0.05,
+                "reuse_keyframes": False})})
+    start, steps = drive(int(n_keyframes * 1.02) + 150, seed)
+    res = time_backend("gtsam", start, steps, cfg)
+    at_100, at_n = _window_means(res, n_keyframes)
+    return {
+        "keyframes_reached": int(res["_kf"].max()),
+        "cpu_ms_at_100": at_100,
+        f"cpu_ms_at_{n_keyframes}": at_n,
+        "ratio": at_n / at_100,
         "loop_closures": res["loop_closures"],
     }
 
@@ -107,7 +131,10 @@ def scaling(n_keyframes: int, seed: int = 0) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=2000)
-    parser.add_argument("--long-keyframes", type=int, default=10_000)
+    parser.add_argument("--long-steps", type=int, default=65_000,
+                        help="long drive (≈ 10,000 keyframes' worth of travel without re-use)")
+    parser.add_argument("--stress-keyframes", type=int, default=3000,
+                        help="graph nodes of the re-use-off stress run (0 = skip)")
     parser.add_argument("--json", type=Path, default=Path("bench_slam.json"))
     args = parser.parse_args()
 
@@ -122,16 +149,24 @@ def main() -> None:
               f"{r['loop_closures']:6d} {r['ate_rmse_m']:7.4f}")
     slam_only = rows[1]["cpu_mean_ms"] - rows[0]["cpu_mean_ms"]
     print(f"gtsam cost beyond the shared grid integration: {slam_only:.3f} ms CPU per step")
-    scale = scaling(args.long_keyframes)
-    key_hi = f"cpu_ms_at_{args.long_keyframes}"
-    print(f"scaling: {scale['cpu_ms_at_100']:.3f} ms/step at 100 keyframes, "
-          f"{scale[key_hi]:.3f} ms/step at {args.long_keyframes} "
-          f"(ratio {scale['ratio']:.2f}; reached {scale['keyframes_reached']} keyframes)")
+    long = long_drive(args.long_steps)
+    print(f"long drive ({args.long_steps} steps, default config, {long['keyframes']} keyframes"
+          f" after re-use): {long['cpu_ms_at_100_keyframes']:.3f} ms/step near 100 keyframes, "
+          f"{long['cpu_ms_last_2000_steps']:.3f} ms/step over the last 2,000 steps "
+          f"(ratio {long['ratio']:.2f}; ATE {long['ate_rmse_m']:.3f} m)")
+    stressed = None
+    if args.stress_keyframes:
+        stressed = stress(args.stress_keyframes)
+        key = f"cpu_ms_at_{args.stress_keyframes}"
+        print(f"stress (re-use off, a keyframe per step): {stressed['cpu_ms_at_100']:.3f} "
+              f"ms/step at 100 keyframes, {stressed[key]:.3f} at {args.stress_keyframes} "
+              f"(ratio {stressed['ratio']:.2f})")
     result = {
         "load_average": os.getloadavg()[0],
         "drive": [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows],
         "gtsam_minus_grid_cpu_ms": slam_only,
-        "scaling": scale,
+        "long_drive": long,
+        "stress": stressed,
     }
     write_json(args.json, result)
     print(f"wrote {args.json}")

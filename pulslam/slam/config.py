@@ -170,6 +170,16 @@ class PoseGraphConfig(BaseModel):
     full_refresh_every: int = Field(
         100, ge=1, description="keyframes between full refreshes after small closures"
     )
+    reuse_keyframes: bool = Field(
+        True, description="back at an old keyframe, re-anchor on it instead of adding a node"
+    )
+    reuse_distance: float = Field(0.15, gt=0, description="re-use an old keyframe this near, m")
+    reuse_rotation: float = Field(
+        0.3, gt=0, description="re-use an old keyframe this close in heading, rad"
+    )
+    reuse_max_correction: float = Field(
+        0.05, gt=0, description="re-use only when the match corrects the prediction less, m"
+    )
     reintegrate_threshold: float = Field(
         0.05, gt=0, description="re-integrate the grid when a closure moves a keyframe this far, m"
     )

@@ -148,6 +148,8 @@ class GtsamBackend(GridBackend):
         self._has_scan = np.zeros(256, dtype=bool)
         self._last_full_refresh = 0
         self._stale = False  # keyframe poses / trajectory rows lag iSAM2 after small closures
+        self._anchor = 0  # keyframe that ``rel`` starts from (the newest, or a re-used one)
+        self._linked: set[tuple[int, int]] = set()  # keyframe pairs joined by a re-use factor
 
     # ------------------------------------------------------------------ properties
     @property
@@ -265,7 +267,7 @@ class GtsamBackend(GridBackend):
         self._segment_odometry.append((delta, q))
 
         n_kf = len(self._keyframes)
-        last = self._keyframes[-1]
+        last = self._keyframes[self._anchor]
         moved = math.hypot(self._rel[0], self._rel[1]) >= self.config.pose_graph.keyframe_distance
         turned = abs(self._rel[2]) >= self.config.pose_graph.keyframe_rotation
         points = None
@@ -273,6 +275,8 @@ class GtsamBackend(GridBackend):
             points = self._scan_points(scan)
         make_kf = moved or turned or (last.points is None and points is not None)
         extras: dict[str, float] = {}
+        if make_kf and points is not None and self._try_reuse(points):
+            make_kf = False
         if make_kf:
             kf_status, kf_degraded, extras = self._add_keyframe(scan, points)
             if kf_degraded:
@@ -283,7 +287,7 @@ class GtsamBackend(GridBackend):
             self._record_row(n_kf, np.zeros(3))
             kf_id = n_kf
         else:
-            kf_id = n_kf - 1
+            kf_id = self._anchor
             pose = compose(self._kf_poses[kf_id], self._rel)
             ad = se2_adjoint(inverse_pose(self._rel))
             cov = ad @ self._kf_cov @ ad.T + self._rel_cov
@@ -298,10 +302,8 @@ class GtsamBackend(GridBackend):
         )
 
     def _reference(self) -> int | None:
-        for i in range(len(self._keyframes) - 1, -1, -1):
-            if self._keyframes[i].points is not None:
-                return i
-        return None
+        """The keyframe to match against: the anchor, if it has a scan."""
+        return self._anchor if self._keyframes[self._anchor].points is not None else None
 
     def _local_map(self, ref: int, count: int) -> LineTarget:
         """Up to ``count`` keyframe scans ending at ``ref``, combined in ``ref``'s frame."""
@@ -315,22 +317,68 @@ class GtsamBackend(GridBackend):
             i -= 1
         return combine_targets(parts)
 
-    def _odometry_since(self, ref: int) -> tuple[Pose, FloatArray]:
-        """Odometry-composed motion and covariance from keyframe ``ref`` to now."""
-        segments = [*self._kf_segments[ref + 1:], self._segment_odometry]
-        rel, cov = np.zeros(3), np.zeros((3, 3))
-        for seg in segments:
-            for delta, q in seg:
-                cov = propagate_covariance(cov, delta, q)
-                rel = compose(rel, delta)
-        return rel, cov
+    def _try_reuse(self, points: FloatArray) -> bool:
+        """Re-anchor on an old keyframe where the robot is back instead of adding a node.
+
+        An old keyframe (≥ ``min_separation`` keyframes older than the newest) within
+        ``reuse_distance`` / ``reuse_rotation`` of the predicted pose whose map the scan
+        matches (loop-closure verification, and a correction of the prediction below
+        ``reuse_max_correction``) becomes the anchor: ``rel`` restarts from the
+        match. The first time two keyframes are joined this way a robust factor links them
+        (the anchor's odometry composed with the inverse match). The graph then grows with
+        the explored area, not with time.
+        """
+        pg = self.config.pose_graph
+        if not pg.reuse_keyframes:
+            return False
+        last = len(self._keyframes) - 1 - self.config.loop_closure.min_separation
+        if last < 0:
+            return False
+        i = self._anchor
+        pred = compose(self._kf_poses[i], self._rel)
+        d = self._kf_poses[: last + 1] - pred
+        dist = np.hypot(d[:, 0], d[:, 1])
+        dth = np.abs(np.angle(np.exp(1j * d[:, 2])))
+        ok = (dist <= pg.reuse_distance) & (dth <= pg.reuse_rotation) & self._has_scan[: last + 1]
+        if not np.any(ok):
+            return False
+        c = int(np.flatnonzero(ok)[np.argmin(dist[ok])])
+        guess = between(self._kf_poses[c], pred)
+        result = self._matcher.match(points, self._candidate_map(c), guess)
+        verdict = self._detector.verify(result, guess)
+        if not verdict.accepted or verdict.correction > pg.reuse_max_correction:
+            return False
+        if c != i and (min(i, c), max(i, c)) not in self._linked:
+            m_inv = inverse_pose(result.delta)
+            meas = compose(self._rel, m_inv)
+            ad = se2_adjoint(result.delta)
+            cov = ad @ (self._rel_cov + result.covariance) @ ad.T
+            cov = 0.5 * (cov + cov.T) + 1e-12 * np.eye(3)
+            lc = self.config.loop_closure
+            self._graph.add_between(i, c, meas, cov, kind="loop", robust=lc.robust_kernel,
+                                    kernel_width=lc.kernel_width)
+            try:
+                self._graph.update()
+            except SlamError:
+                return False
+            self._linked.add((min(i, c), max(i, c)))
+            self._loops += 1
+            self._stale = True
+            self._kf_poses[c] = self._graph.estimate(c)
+        self._anchor = c
+        self._rel = result.delta.copy()
+        self._rel_cov = result.covariance.copy()
+        self._rel_unknown = np.zeros(3, dtype=bool)
+        self._segment_odometry = []
+        self._kf_cov = self._graph.marginal_covariance(c)
+        return True
 
     def _add_keyframe(
         self, scan: Scan, points: FloatArray | None
     ) -> tuple[str, bool, dict[str, float]]:
         pg = self.config.pose_graph
         j = len(self._keyframes)
-        i = j - 1
+        i = self._anchor
         prev_pose = self._kf_poses[i]
         guess_pose = compose(prev_pose, self._rel)
         status, degraded = "ok", False
@@ -340,10 +388,7 @@ class GtsamBackend(GridBackend):
         if points is None:
             status, degraded = "scan_invalid", True
         elif ref is not None:
-            if ref == i:
-                pred, pred_cov = self._rel.copy(), self._rel_cov
-            else:
-                pred, pred_cov = self._odometry_since(ref)
+            pred, pred_cov = self._rel.copy(), self._rel_cov  # ref is the anchor i
             target = self._local_map(ref, pg.submap_keyframes)
             result = self._matcher.match(points, target, pred)
             extras["match_fitness"] = result.fitness
@@ -389,7 +434,8 @@ class GtsamBackend(GridBackend):
         self._segment_odometry = []
         self._set_kf_pose(j, self._graph.estimate(j))
         self._has_scan[j] = points is not None
-        self._refresh_recent(j)
+        self._kf_poses[i] = self._graph.estimate(i)
+        self._anchor = j
         self._kf_cov = self._graph.marginal_covariance(j)
         self._rel = np.zeros(3)
         self._rel_cov = np.zeros((3, 3))
