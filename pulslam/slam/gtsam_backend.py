@@ -137,8 +137,6 @@ class GtsamBackend(GridBackend):
         self._rel = np.zeros(3)
         self._rel_cov = np.zeros((3, 3))
         self._rel_unknown = np.zeros(3, dtype=bool)
-        self._segment_odometry: list[tuple[Pose, FloatArray]] = []  # since the last keyframe
-        self._kf_segments: list[list[tuple[Pose, FloatArray]]] = []  # odometry into each kf
         self._row_kf = np.zeros(1024, dtype=np.int64)
         self._row_rel = np.zeros((1024, 3))
         self._n_rows = 0
@@ -211,7 +209,6 @@ class GtsamBackend(GridBackend):
         self._graph.add_prior(0, pose, prior)
         self._graph.update()
         self._keyframes.append(_Keyframe(points=None, scan=None, row=0))
-        self._kf_segments.append([])
         self._kf_poses[0] = pose
         self._kf_cov = self._graph.marginal_covariance(0)
         self._record_row(0, np.zeros(3))
@@ -264,7 +261,6 @@ class GtsamBackend(GridBackend):
         self._rel_cov = propagate_covariance(self._rel_cov, delta, q)
         self._rel_unknown |= unknown
         self._rel = compose(self._rel, delta)
-        self._segment_odometry.append((delta, q))
 
         n_kf = len(self._keyframes)
         last = self._keyframes[self._anchor]
@@ -369,7 +365,6 @@ class GtsamBackend(GridBackend):
         self._rel = result.delta.copy()
         self._rel_cov = result.covariance.copy()
         self._rel_unknown = np.zeros(3, dtype=bool)
-        self._segment_odometry = []
         self._kf_cov = self._graph.marginal_covariance(c)
         return True
 
@@ -430,8 +425,6 @@ class GtsamBackend(GridBackend):
         self._keyframes.append(_Keyframe(
             points=points, scan=scan if points is not None else None, row=self._n_rows,
             target=self._matcher.prepare(points) if points is not None else None))
-        self._kf_segments.append(self._segment_odometry)
-        self._segment_odometry = []
         self._set_kf_pose(j, self._graph.estimate(j))
         self._has_scan[j] = points is not None
         self._kf_poses[i] = self._graph.estimate(i)

@@ -199,3 +199,31 @@ def test_invalid_odometry_and_indeterminant_system(
     assert not final[-1].degraded
     assert len(b.trajectory()) == 1 + 80
     assert ests[-1].keyframe_id >= 0
+
+
+def _shuttle(laps: int) -> tuple[SimStep, list[SimStep]]:
+    """Back and forth over the same 1.2 m in env4: 30 steps ahead, a 180° turn, repeat."""
+    sim = Simulator(load_world("env4"), seed=4)
+    start = sim.reset()
+    out = []
+    for _ in range(laps):
+        out += [sim.step(0.2, 0.0) for _ in range(30)]
+        out += [sim.step(0.0, 0.8) for _ in range(20)]
+    assert not any(st.collided for st in out)
+    return start, out
+
+
+def test_keyframe_reuse_bounds_the_graph_on_revisits() -> None:
+    start, steps = _shuttle(12)
+    on = GtsamBackend()
+    ate_on = _ate(on, start, steps)
+    cfg = SlamConfig()
+    cfg = cfg.model_copy(update={"pose_graph": cfg.pose_graph.model_copy(
+        update={"reuse_keyframes": False})})
+    off = GtsamBackend(cfg)
+    ate_off = _ate(off, start, steps)
+    assert on.n_keyframes < 0.8 * off.n_keyframes
+    assert ate_on <= 0.03 and ate_off <= 0.03
+    rows = on.keyframe_rows()
+    assert np.all(np.diff(rows) > 0)
+    np.testing.assert_allclose(on.trajectory()[rows], on.keyframe_poses(), atol=1e-9)
