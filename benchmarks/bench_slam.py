@@ -66,7 +66,7 @@ def time_backend(name: str, start: SimStep, steps: list[SimStep],
         est = backend.update(st.scan, st.odometry, true_pose=st.true_pose)
         cpu.append(time.process_time() - c0)
         wall.append(time.perf_counter() - w0)
-        kf_count.append(est.keyframe_id + 1)
+        kf_count.append(getattr(backend, "n_keyframes", est.keyframe_id + 1))
     truth = np.array([start.true_pose] + [st.true_pose for st in steps])
     traj = backend.trajectory()
     ate = float(np.sqrt(np.mean(np.sum((traj[:, :2] - truth[:, :2]) ** 2, axis=1))))
