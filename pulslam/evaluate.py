@@ -399,12 +399,30 @@ def _execute(
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         # "spawn": workers import a clean interpreter (no forked numba/torch thread state).
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
+                                 initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
             futures = [pool.submit(run_trial, t) for t in tasks]
             for future in as_completed(futures):
                 on_done(future.result())
     else:
         raise InvalidArgumentError(f"--executor {executor!r}: use 'process' or 'ray'")
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Worker initializer: exit when the evaluating process is gone (SIGKILL, OOM kill).
+
+    Without it an orphaned worker finishes its episode, then blocks forever writing the result
+    into the queue of the dead parent (every worker holds the queue's read end too).
+    """
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def _execute_ray(

@@ -102,7 +102,7 @@ def test_train_sigkill_loses_at_most_one_interval_and_resumes(tmp_path: Path) ->
 # says otherwise) right after the N-th call of the function named in argv[1]: deterministic
 # kill points instead of racing a timer.
 KILLER = textwrap.dedent("""
-    import os, signal, sys
+    import multiprocessing, os, signal, sys
     import pulslam.evaluate as ev
     name, after, sig = sys.argv[1], int(sys.argv[2]), getattr(signal, sys.argv[3])
     original = getattr(ev, name)
@@ -111,6 +111,9 @@ KILLER = textwrap.dedent("""
         original(*args, **kwargs)
         calls[0] += 1
         if calls[0] == after:
+            if os.environ.get("CHILD_PIDS"):  # worker processes, for the orphan test
+                with open(os.environ["CHILD_PIDS"], "w") as f:
+                    f.write(" ".join(str(p.pid) for p in multiprocessing.active_children()))
             os.kill(os.getpid(), sig)
     setattr(ev, name, killing)
     from pulslam.cli import main
@@ -156,6 +159,41 @@ def test_evaluate_sigkill_then_rerun_finishes_only_missing(
     ran.clear()
     evaluate(_eval_spec(), out, jobs=1, progress=lambda row, d, t: ran.append(row["trial"]))
     assert ran == []
+
+
+def _gone(pid: int) -> bool:
+    """The process has exited (a zombie counts: nothing reaps orphans in some containers)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+def test_evaluate_workers_exit_when_the_parent_is_killed(tmp_path: Path) -> None:
+    """SIGKILL of `pulslam evaluate --jobs 2`: its worker processes exit by themselves instead
+    of blocking forever on the dead parent's result queue."""
+    out, pids_file = tmp_path / "eval", tmp_path / "pids"
+    args = list(EVAL_ARGS)
+    args[args.index("--jobs") + 1] = "2"
+    args[args.index("--trials") + 1] = "6"
+    with (tmp_path / "stderr").open("wb") as err:  # a file: orphans must not hold our pipes
+        proc = subprocess.run([sys.executable, "-c", KILLER, "write_episodes", "1", "SIGKILL",
+                               *args, "--out", str(out)], stdout=subprocess.DEVNULL,
+                              stderr=err, timeout=GUARD_S,
+                              env=dict(os.environ, CHILD_PIDS=str(pids_file)))
+    assert proc.returncode == -signal.SIGKILL, (tmp_path / "stderr").read_text()[-2000:]
+    workers = [int(p) for p in pids_file.read_text().split()]
+    assert len(workers) == 2
+    deadline = time.monotonic() + 60.0  # the watcher polls every second; guard only
+    while time.monotonic() < deadline and not all(_gone(p) for p in workers):
+        time.sleep(0.2)
+    alive = [p for p in workers if not _gone(p)]
+    for pid in alive:  # do not leave them behind if the assertion fails
+        os.kill(pid, signal.SIGKILL)
+    assert alive == []
 
 
 def test_evaluate_ctrl_c_exits_130_and_keeps_finished_episodes(tmp_path: Path) -> None:
