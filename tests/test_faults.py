@@ -180,3 +180,22 @@ def test_explorer_episode_under_every_fault(method: str) -> None:
     assert result.termination_reason in EPISODE_REASONS
     assert np.all(np.isfinite(run.backend.trajectory()))
     assert 0.0 <= result.metrics.completeness <= 1.0
+
+
+def test_soak_benchmark_fast_variant() -> None:
+    """``benchmarks/soak.py`` on 1,500 steps (the full 200,000 is run by hand): no exception,
+    episodes counted by named reason, one row per block, bounded memory."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "soak.py"
+    spec = importlib.util.spec_from_file_location("soak", path)
+    assert spec is not None and spec.loader is not None
+    soak = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(soak)
+    result = soak.soak(1500, 500, "env1", "gtsam", 0, 0.2, ["lsd.alpha=0.9995"])
+    assert result["exceptions"] == 0
+    assert [b["end_step"] for b in result["blocks"]] == [500, 1000, 1500]
+    assert result["episodes"] == sum(result["episodes_by_reason"].values()) >= 1
+    assert set(result["episodes_by_reason"]) <= ENV_REASONS | {"time_limit"}
+    assert result["rss_growth_mb"] < 50.0
