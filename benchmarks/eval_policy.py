@@ -6,7 +6,7 @@ episode, LSD's map-update stagnation is the policy's own stop, ``--max-time`` ca
 prints per-world means. Used for the numbers in ``pulslam/policies/*/README.md``.
 
     python benchmarks/eval_policy.py [--model full] [--worlds env1,env2,env3,env4]
-        [--seeds 10] [--backend gtsam] [--max-time 1000] [--json FILE]
+        [--seeds 10] [--backend gtsam] [--max-time 1000] [--sample] [--json FILE]
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from pulslam.run import ExplorationRun
 
 
 def evaluate(model: str, worlds: list[str], seeds: int, backend: str, max_time: float,
-             stop_on: tuple[str, ...]) -> list[dict[str, Any]]:
+             stop_on: tuple[str, ...], sample: bool = False) -> list[dict[str, Any]]:
     """One episode per (world, seed); returns the per-episode summaries."""
     policy = load_policy(model)
     episodes: list[dict[str, Any]] = []
@@ -35,7 +35,7 @@ def evaluate(model: str, worlds: list[str], seeds: int, backend: str, max_time: 
         for seed in range(seeds):
             run = ExplorationRun(world, backend, load_config(), seed=seed)
             run.reset(seed=seed)
-            explorer = PolicyExplorer(policy, stop_on=stop_on)
+            explorer = PolicyExplorer(policy, stop_on=stop_on, sample=sample, seed=seed)
             result = run_episode(run, explorer, max_time=max_time)
             row = dict(result.to_dict(), world=world, seed=seed)
             episodes.append(row)
@@ -50,12 +50,16 @@ def main() -> None:
     parser.add_argument("--backend", default="gtsam")
     parser.add_argument("--max-time", type=float, default=1000.0)
     parser.add_argument("--stop-on", default="map_stagnation")
+    parser.add_argument("--sample", action="store_true",
+                        help="sample actions (seeded) instead of the greedy action")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
     worlds = [w for w in args.worlds.split(",") if w]
     stop_on = tuple(s for s in args.stop_on.split(",") if s)
-    episodes = evaluate(args.model, worlds, args.seeds, args.backend, args.max_time, stop_on)
-    table = Table(title=f"policy {args.model} ({args.backend}, {args.seeds} seeds, greedy)")
+    episodes = evaluate(args.model, worlds, args.seeds, args.backend, args.max_time, stop_on,
+                        args.sample)
+    mode = "sampled" if args.sample else "greedy"
+    table = Table(title=f"policy {args.model} ({args.backend}, {args.seeds} seeds, {mode})")
     for col in ("world", "completeness", "min", "time s", "path m", "collision rate",
                 "reasons"):
         table.add_column(col, justify="right")

@@ -1,12 +1,14 @@
-"""``policy``: the trained PUL-SLAM agent as an explorer (deterministic, greedy actions).
+"""``policy``: the trained PUL-SLAM agent as an explorer (greedy or seeded-sampled actions).
 
 Each step the explorer builds the observation exactly as :class:`pulslam.env.ExplorationEnv`
 does — ``ŝ_t`` from the run's latest scan (:func:`pulslam.observation.sample_beams` with the
 policy's ``n_beams`` / ``beam_sampling``) and the coverage ``c_t`` — takes the most probable of
-the three actions and returns its ``(v, ω)`` (``env.forward_speed`` / ``env.turn_rate`` of the
-policy's config). It ends the episode (``None``, ``termination_reason = "map_stagnation"``)
-when LSD's map update stagnation detector (eq. 11–12) fires: the automatic termination of the
-RL methods. Collisions and the time cap are the episode loop's business.
+the three actions (or, with ``sample=True``, samples one with a seeded generator, as the
+agent acted during training) and returns its ``(v, ω)`` (``env.forward_speed`` /
+``env.turn_rate`` of the policy's config). It ends the episode (``None``,
+``termination_reason = "map_stagnation"``) when LSD's map update stagnation detector
+(eq. 11–12) fires: the automatic termination of the RL methods. Collisions and the time cap
+are the episode loop's business.
 
 Models are read **weights only**: the network is rebuilt from the policy's ``config.yaml`` (the
 paper's architecture, :mod:`pulslam.policy_net`) and the tensors of ``policy.pth`` inside the
@@ -62,6 +64,18 @@ class LoadedPolicy:
         }
         action, _ = self.policy.predict(obs, deterministic=True)
         return int(np.asarray(action).reshape(-1)[0])
+
+    def probabilities(self, lidar: np.ndarray, coverage: float) -> np.ndarray:
+        """``(3,) float64`` action probabilities of the policy head for one observation."""
+        import torch
+
+        obs = {
+            "lidar": torch.as_tensor(np.asarray(lidar, dtype=np.float32).reshape(1, -1)),
+            "coverage": torch.tensor([[coverage]], dtype=torch.float32),
+        }
+        with torch.no_grad():
+            probs = self.policy.get_distribution(obs).distribution.probs
+        return probs.numpy().astype(np.float64).reshape(-1)
 
 
 def resolve_model(model: str | Path | None) -> Path:
@@ -153,13 +167,24 @@ class PolicyExplorer:
         policy: a :class:`LoadedPolicy` (see :func:`load_policy`).
         stop_on: LSD detectors that end the episode: ``"map_stagnation"`` (default, eq.
             11–12) and/or ``"lidar_static"`` (eq. 6–10).
+        sample: ``False`` (default): the most probable action, so the same observation always
+            gives the same action. ``True``: sample from the policy's action distribution, as
+            during training, with a NumPy generator seeded by ``seed`` (reproducible: equal
+            seeds give equal rollouts).
+        seed: seed of the sampling generator (``sample=True`` only).
 
     Attributes:
         termination_reason: set when :meth:`command` returns ``None``.
         actions: the actions taken this episode (0 forward, 1 left, 2 right).
     """
 
-    def __init__(self, policy: LoadedPolicy, stop_on: tuple[str, ...] = ("map_stagnation",)):
+    def __init__(
+        self,
+        policy: LoadedPolicy,
+        stop_on: tuple[str, ...] = ("map_stagnation",),
+        sample: bool = False,
+        seed: int | None = None,
+    ) -> None:
         unknown = [s for s in stop_on if s not in STOP_REASONS]
         if unknown:
             raise InvalidArgumentError(
@@ -167,6 +192,8 @@ class PolicyExplorer:
             )
         self.policy = policy
         self.stop_on = tuple(stop_on)
+        self.sample = bool(sample)
+        self._rng = np.random.default_rng(seed)
         env = policy.config.env
         self.commands = (
             (env.forward_speed, 0.0),
@@ -200,7 +227,7 @@ class PolicyExplorer:
                             float(scan.range_max))
 
     def command(self, run: Any) -> tuple[float, float] | None:
-        """``(v, ω)`` of the policy's greedy action, or ``None`` when LSD declares stagnation."""
+        """``(v, ω)`` of the policy's action, or ``None`` when LSD declares stagnation."""
         lidar = self._lidar(run)
         report = run.last
         if self._last_v is not None and int(report.step) != self._last_step:
@@ -213,7 +240,11 @@ class PolicyExplorer:
             if "lidar_static" in self.stop_on and self._lsd.lidar.update(lidar):
                 self.termination_reason = "lidar_static"
                 return None
-        action = self.policy.act(lidar, float(report.coverage))
+        if self.sample:
+            probs = self.policy.probabilities(lidar, float(report.coverage))
+            action = int(self._rng.choice(len(probs), p=probs / probs.sum()))
+        else:
+            action = self.policy.act(lidar, float(report.coverage))
         self.actions.append(action)
         v, omega = self.commands[action]
         self._last_v = float(v)
@@ -227,9 +258,10 @@ def make_policy_explorer(
     seed: int | None = None,
     model: str | Path | None = None,
     stop_on: tuple[str, ...] = ("map_stagnation",),
+    sample: bool = False,
 ) -> PolicyExplorer:
     """Factory of ``--method policy``: ``model`` = shipped name, run folder or zip (default
-    the shipped ``full`` policy). ``config`` and ``seed`` are unused: the policy acts with its
-    training config, deterministically."""
-    del config, seed
-    return PolicyExplorer(load_policy(model), stop_on=tuple(stop_on))
+    the shipped ``full`` policy); greedy actions unless ``sample`` (then seeded by ``seed``).
+    ``config`` is unused: the policy acts with its own training config."""
+    del config
+    return PolicyExplorer(load_policy(model), stop_on=tuple(stop_on), sample=sample, seed=seed)

@@ -81,6 +81,23 @@ def test_seeded_rollouts_are_equal(run_dir: Path) -> None:
     assert summary_a["termination_reason"] == summary_b["termination_reason"]
 
 
+def test_sampled_actions_are_reproducible_per_seed(run_dir: Path) -> None:
+    def rollout(seed: int) -> list[int]:
+        run = ExplorationRun("env1", "oracle", load_config(), seed=4)
+        run.reset(seed=4)
+        explorer = make_explorer("policy", model=run_dir, sample=True, seed=seed)
+        run_episode(run, explorer, max_time=10.0)
+        return list(explorer.actions)
+
+    a, b, c = rollout(1), rollout(1), rollout(2)
+    assert a == b
+    assert a != c  # a 128-step policy is close to uniform: 3^50 sequences
+    loaded = load_policy(run_dir)
+    probs = loaded.probabilities(np.full(24, 0.5), 0.3)
+    assert probs.shape == (3,) and probs.sum() == pytest.approx(1.0)
+    assert int(np.argmax(probs)) == loaded.act(np.full(24, 0.5), 0.3)
+
+
 def test_map_stagnation_ends_the_episode(tmp_path: Path, run_dir: Path) -> None:
     folder = tmp_path / "policy"
     folder.mkdir()
