@@ -66,6 +66,8 @@ def write_with(path: str | os.PathLike[str], writer: Callable[[Path], None]) -> 
     os.close(fd)
     try:
         writer(Path(tmp))
+        with open(tmp, "rb") as handle:  # on disk before the rename, as in atomic_open
+            os.fsync(handle.fileno())
         os.replace(tmp, target)
     except BaseException:
         if os.path.exists(tmp):

@@ -226,15 +226,22 @@ def test_cli_ctrl_c_in_any_command_exits_130(monkeypatch: pytest.MonkeyPatch,
 
 
 # ---------------------------------------------------------------------------- atomic writes
+# Writes a 2 MiB file in 64 flushed chunks (so most of the time is spent inside an open
+# target, where a kill hurts), then a JSON; forever, until killed.
 WRITER = textwrap.dedent("""
-    import hashlib, os, sys
-    from pulslam.atomic import write_bytes, write_json
+    import hashlib, os, sys, time
+    from pulslam.atomic import atomic_open, write_json
     folder = sys.argv[1]
     i = 0
     print("ready", flush=True)
     while True:
         blob = i.to_bytes(8, "little") * (1 << 18)  # 2 MiB
-        write_bytes(os.path.join(folder, "blob.bin"), hashlib.sha256(blob).digest() + blob)
+        with atomic_open(os.path.join(folder, "blob.bin"), "wb") as f:
+            f.write(hashlib.sha256(blob).digest())
+            for k in range(0, len(blob), 1 << 15):
+                f.write(blob[k:k + (1 << 15)])
+                f.flush()
+                time.sleep(0.001)
         write_json(os.path.join(folder, "state.json"),
                    {"i": i, "data": list(range(i, i + 100_000))})
         i += 1
@@ -264,7 +271,7 @@ def test_atomic_writes_survive_sigkill_at_random_moments(tmp_path: Path) -> None
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         try:
             assert proc.stdout is not None and proc.stdout.readline() == b"ready\n"
-            time.sleep(rng.uniform(0.02, 0.4))
+            time.sleep(rng.uniform(0.02, 0.6))
             proc.send_signal(signal.SIGKILL)
             proc.wait(timeout=60)
         finally:
