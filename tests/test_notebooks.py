@@ -88,7 +88,7 @@ def _check_01(r: dict[str, Any]) -> None:
     assert r["steps"] > 0
     assert r["criteria_ordered"] is True  # D ≤ A ≤ E on every step
     # dead reckoning transports Σ by the adjoint (det 1) and adds Q: D-opt cannot fall
-    assert r["d_opt_never_fell_between_keyframes"] is True
+    assert r["d_opt_never_fell_between_anchor_changes"] is True
     assert 19.0 < r["tanh_x_sat"] < 19.1  # float64 tanh rounds to 1.0 from x ≈ 19.06
     for fraction in r["eta1_saturated_fraction"].values():
         assert 0.0 <= fraction <= 1.0
