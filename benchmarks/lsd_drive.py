@@ -8,7 +8,7 @@ paper's defaults (α = 0.98, Ω = 10, T = 20 s, β = 0.05, 24 uniform beams) and
 alternatives it prints the first detection step, detections per 100 steps and the share of
 steps with ``F(t) = 1``, plus the distribution of the consecutive-scan cosine similarity.
 
-    python benchmarks/lsd_drive.py [--backend oracle] [--json lsd_drive.json]
+    python benchmarks/lsd_drive.py [--backend oracle] [--json benchmarks/results/lsd_drive.json]
 """
 
 from __future__ import annotations
@@ -135,7 +135,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--backend", default="oracle")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--json", default="lsd_drive.json")
+    parser.add_argument("--json", default="benchmarks/results/lsd_drive.json")
     args = parser.parse_args()
     rec = drive(args.backend, args.seed)
     deltas = rec["deltas"]
