@@ -492,8 +492,11 @@ def test_cli_refuses_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[str
 
 def test_cli_writes_nothing_for_refused_input(tmp_path: Path,
                                               capsys: pytest.CaptureFixture[str]) -> None:
-    """A refused explore / train / evaluate leaves no output folder behind."""
+    """A refused explore / train / evaluate / slam leaves no output folder behind."""
     for argv in (["explore", "--world", "env9", "--out", str(tmp_path / "x")],
+                 ["slam", "--log", str(tmp_path / "missing.log.gz"), "--out", str(tmp_path / "s")],
+                 ["slam", "--g2o", str(tmp_path / "missing.g2o"), "--out", str(tmp_path / "g")],
+                 ["slam", "--bag", str(tmp_path / "missing.bag"), "--out", str(tmp_path / "b")],
                  ["train", "--out", str(tmp_path / "t"), "--variant", "full", "--world",
                   "env9", "--backend", "oracle"],
                  ["evaluate", "--out", str(tmp_path / "e"), "--worlds", "env9", "--methods",

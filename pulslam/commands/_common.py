@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -43,3 +45,17 @@ def prepare_out_dir(out: Path, marker: str, force: bool) -> Path:
         )
     out.mkdir(parents=True, exist_ok=True)
     return out
+
+
+@contextmanager
+def output_folder(out: Path, marker: str, force: bool) -> Iterator[Path]:
+    """:func:`prepare_out_dir`, and remove the folder again if the command fails before
+    writing anything into it (a refused input leaves no empty folder behind)."""
+    existed = out.exists()
+    folder = prepare_out_dir(out, marker, force)
+    try:
+        yield folder
+    except BaseException:
+        if not existed and folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
+        raise

@@ -9,7 +9,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from pulslam.commands._common import parse_floats, prepare_out_dir
+from pulslam.commands._common import output_folder, parse_floats
 from pulslam.errors import InvalidArgumentError
 
 
@@ -50,43 +50,50 @@ def slam(
     sources = [s for s in (log, bag, g2o) if s is not None]
     if len(sources) != 1:
         raise InvalidArgumentError("give exactly one of --log, --bag, --g2o")
-    out_dir = prepare_out_dir(out, "summary.json", force)
-    summary: dict[str, Any]
-    if g2o is not None:
-        import sys
-        import warnings
-
-        from pulslam.interop.g2o import G2oWarning, optimize_g2o_file
-
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", G2oWarning)
-            summary = optimize_g2o_file(
-                g2o, out_dir, method=method, robust=robust, ignore_unknown=ignore_unknown
-            )
-        for warning in caught:
-            if issubclass(warning.category, G2oWarning):
-                print(f"pulslam: warning: {warning.message}", file=sys.stderr)
-            else:
-                warnings.warn_explicit(warning.message, warning.category, warning.filename,
-                                       warning.lineno)
-    else:
-        cfg = load_config(config, tuple(set_ or ()))
-        if log is not None:
+    # Parse everything that can be refused before the output folder exists.
+    trans_frac, trans_abs, rot_frac, rot_abs = parse_floats(odom_noise, 4, "--odom-noise")
+    noise = (trans_frac, trans_abs, rot_frac, rot_abs)
+    cfg = load_config(config, tuple(set_ or ()))
+    with output_folder(out, "summary.json", force) as out_dir:
+        if g2o is not None:
+            summary = _optimise_g2o(g2o, out_dir, method, robust, ignore_unknown)
+        elif log is not None:
             from pulslam.slam.offline import run_carmen_log
 
-            noise = parse_floats(odom_noise, 4, "--odom-noise")
             summary = run_carmen_log(
-                log, out_dir, backend=backend, config=cfg, seed=seed, odom_noise=tuple(noise)
+                log, out_dir, backend=backend, config=cfg, seed=seed, odom_noise=noise
             )
         else:
             from pulslam.interop.rosbag import run_bag_slam
 
-            assert bag is not None
             summary = run_bag_slam(
-                bag, out_dir, backend=backend, config=cfg, scan_topic=scan_topic,
+                Path(str(bag)), out_dir, backend=backend, config=cfg, scan_topic=scan_topic,
                 odom_topic=odom_topic, max_dt=max_dt,
             )
     _print_summary(summary, out_dir)
+
+
+def _optimise_g2o(
+    g2o: Path, out_dir: Path, method: str, robust: str | None, ignore_unknown: bool
+) -> dict[str, Any]:
+    """``--g2o``: optimise the graph; skipped-line warnings become one stderr line each."""
+    import sys
+    import warnings
+
+    from pulslam.interop.g2o import G2oWarning, optimize_g2o_file
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", G2oWarning)
+        summary = optimize_g2o_file(
+            g2o, out_dir, method=method, robust=robust, ignore_unknown=ignore_unknown
+        )
+    for warning in caught:
+        if issubclass(warning.category, G2oWarning):
+            print(f"pulslam: warning: {warning.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                                   warning.lineno)
+    return summary
 
 
 def _print_summary(summary: dict[str, Any], out_dir: Path) -> None:
