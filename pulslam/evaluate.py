@@ -628,11 +628,18 @@ def write_report(out: Path, spec: EvalSpec, rows: Sequence[dict[str, Any]]) -> N
 
 
 def _best(summaries: Sequence[Summary], world: str) -> dict[str, str]:
+    """The method with the best mean of each column in ``world``.
+
+    Time and path length are only compared among methods that never collided in that world:
+    an episode cut short by a crash is fast and short, not good. Completeness compares all.
+    """
     sel = [s for s in summaries if s.world == world]
     best: dict[str, str] = {}
+    safe = [s for s in sel if s.collisions == 0]
+    if safe:
+        best["time"] = min(safe, key=lambda s: s.time_mean).method
+        best["path"] = min(safe, key=lambda s: s.path_mean).method
     if sel:
-        best["time"] = min(sel, key=lambda s: s.time_mean).method
-        best["path"] = min(sel, key=lambda s: s.path_mean).method
         best["completeness"] = max(sel, key=lambda s: s.completeness_mean).method
     return best
 
@@ -644,7 +651,8 @@ def format_table_md(summaries: Sequence[Summary], spec: EvalSpec) -> str:
     """
     lines = [
         f"Evaluation: {spec.trials} trial(s) per world × method, backend `{spec.backend}`, "
-        f"time cap {spec.max_time:g} s, seed {spec.seed}. Mean ± std over trials; best in bold.",
+        f"time cap {spec.max_time:g} s, seed {spec.seed}. Mean ± std over trials; best in bold "
+        "(time and path only among methods without collisions).",
         "Paper columns: the published Table 2 values in the paper's own Gazebo worlds, for "
         "reference only (not the same worlds).",
         "",

@@ -176,3 +176,17 @@ def test_ray_executor_writes_the_same_table(
     rows = evaluate(TINY, tmp_path / "ray", jobs=2, executor="ray")
     assert _without_wall(rows) == _without_wall(rows1)
     assert (tmp_path / "ray" / "table.csv").read_text() == (out1 / "table.csv").read_text()
+
+
+def test_table_bolds_time_and_path_only_among_collision_free_methods() -> None:
+    from pulslam.evaluate import Summary, format_table_md
+
+    spec = EvalSpec(worlds=("env2",), methods=("frontier", "pul"), trials=2)
+    fast_crash = Summary("env2", "pul", 2, 30.0, 0.0, 6.0, 0.0, 55.0, 0.0, 2, 0)
+    slow_safe = Summary("env2", "frontier", 2, 220.0, 5.0, 38.0, 1.0, 99.7, 0.1, 0, 2)
+    md = format_table_md([slow_safe, fast_crash], spec)
+    rows = {line.split(" | ")[1]: line for line in md.splitlines() if line.startswith("| env2")}
+    assert "**220.00 ± 5.00**" in rows["Frontier"] and "**38.00 ± 1.00**" in rows["Frontier"]
+    assert "**99.70 ± 0.10**" in rows["Frontier"]
+    assert "**" not in rows["Ours (PUL)"]
+    assert "| 322.14 | 50.19 | 99.30 |" in rows["Frontier"]  # the paper's values alongside
