@@ -67,7 +67,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--backends", default=",".join(backend_names()))
-    parser.add_argument("--json", default="bench_env.json")
+    parser.add_argument("--json", default="benchmarks/results/bench_env.json")
     parser.add_argument("--no-lsd", action="store_true", help="disable LSD termination")
     args = parser.parse_args()
     rows = [bench(args.world, b, args.steps, args.seed, not args.no_lsd)
