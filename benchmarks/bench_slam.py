@@ -36,22 +36,15 @@ from typing import Any
 import numpy as np
 
 from pulslam.atomic import write_json
-from pulslam.sims import SimStep, Simulator, load_world
+from pulslam.sims import SimStep
 from pulslam.slam.base import make_backend
 from pulslam.slam.config import SlamConfig
-from pulslam.slam.drive import ReactiveDriver
+from pulslam.slam.drive import scripted_drive
 
 
 def drive(steps: int, seed: int = 0) -> tuple[SimStep, list[SimStep]]:
     """The scripted env4 drive: reset step and ``steps`` simulator steps."""
-    sim = Simulator(load_world("env4"), seed=seed)
-    start = sim.reset()
-    driver = ReactiveDriver()
-    out, st = [], start
-    for _ in range(steps):
-        st = sim.step(*driver.command(st.scan))
-        out.append(st)
-    return start, out
+    return scripted_drive("env4", steps, seed)
 
 
 def time_backend(name: str, start: SimStep, steps: list[SimStep],

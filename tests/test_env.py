@@ -8,6 +8,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from _worlds import box_world, two_rooms
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
@@ -15,24 +16,7 @@ from pulslam.config import LSDConfig, PulslamConfig
 from pulslam.env import ENV_ID, ExplorationEnv
 from pulslam.errors import ConfigError, InvalidArgumentError, UnknownNameError
 from pulslam.reward import dasl_reward, pur_reward
-from pulslam.sims import World, make_world
 from pulslam.slam.base import backend_names
-
-
-def box_world(start: tuple[float, float, float] = (0.75, 0.75, 0.0)) -> World:
-    """1.5 m square room (5 cm cells, one-cell walls; inner faces at 0.05 and 1.45 m)."""
-    occ = np.zeros((30, 30), dtype=bool)
-    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
-    return make_world("box", occ, 0.05, (0.0, 0.0), start_poses=[list(start)])
-
-
-def two_rooms() -> World:
-    """4 m × 2 m, split by a wall at x = 2 m with a door at y ∈ [0.8, 1.2] m."""
-    occ = np.zeros((40, 80), dtype=bool)
-    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
-    occ[:, 40] = True
-    occ[16:24, 40] = False
-    return make_world("two_rooms", occ, 0.05, (0.0, 0.0), start_poses=[[0.5, 1.0, 0.0]])
 
 
 @pytest.mark.parametrize("backend", backend_names())

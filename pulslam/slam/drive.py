@@ -8,6 +8,8 @@ reproducible from the simulator's seed.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from pulslam.types import Scan
@@ -47,3 +49,22 @@ class ReactiveDriver:
         steer = float(np.clip(self.steer_gain * (lm - rm), -0.4, 0.4))
         slow = min(1.0, (f - self.clearance) / 0.5 + 0.4)
         return self.speed * slow, steer
+
+
+def scripted_drive(world: str = "env4", steps: int = 2000, seed: int = 0) -> tuple[Any, list[Any]]:
+    """Drive a :class:`~pulslam.sims.Simulator` in ``world`` with a :class:`ReactiveDriver`.
+
+    Returns:
+        ``(start, steps)``: the reset :class:`~pulslam.sims.SimStep` and the ``steps``
+        simulator steps that followed (the SLAM tests' and benchmarks' common drive).
+    """
+    from pulslam.sims import Simulator, load_world
+
+    sim = Simulator(load_world(world), seed=seed)
+    start = sim.reset()
+    driver = ReactiveDriver()
+    out, st = [], start
+    for _ in range(steps):
+        st = sim.step(*driver.command(st.scan))
+        out.append(st)
+    return start, out

@@ -10,21 +10,15 @@ import pytest
 from pulslam.sims import SimStep, Simulator, load_world
 from pulslam.slam.base import SlamBackend, check_backend, make_backend
 from pulslam.slam.config import SlamConfig
-from pulslam.slam.drive import ReactiveDriver
+from pulslam.slam.drive import ReactiveDriver, scripted_drive
 from pulslam.slam.gtsam_backend import GtsamBackend
 from pulslam.slam.uncertainty import d_optimality
 from pulslam.types import Odometry, Scan
 
 
 def _drive(steps: int, seed: int = 0) -> tuple[SimStep, list[SimStep]]:
-    sim = Simulator(load_world("env4"), seed=seed)
-    start = sim.reset()
-    driver = ReactiveDriver()
-    out, st = [], start
-    for _ in range(steps):
-        st = sim.step(*driver.command(st.scan))
-        out.append(st)
-    return start, out
+    """The scripted env4 drive: reset step and ``steps`` simulator steps."""
+    return scripted_drive("env4", steps, seed)
 
 
 def _ate(backend: SlamBackend, start: SimStep, steps: list[SimStep]) -> float:
