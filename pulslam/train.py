@@ -378,8 +378,17 @@ def train(
     run_info = dict(settings.as_json(), **provenance)
     if not resume:
         write_json(run_dir / RUN_FILE, dict(run_info, created=now_utc()))
-        write_text(run_dir / CONFIG_FILE,
-                   yaml.safe_dump(settings.config.model_dump(mode="json"), sort_keys=False))
+    else:
+        # Record the resume (and a raised budget) in run.json; keep what the run started with.
+        saved = read_json(run_dir / RUN_FILE)
+        resumes = [*saved.get("resumes", []),
+                   {"timestep": start_timestep, "time": now_utc(),
+                    "total_timesteps": settings.config.train.total_timesteps,
+                    "git_revision": provenance["git_revision"]}]
+        saved["config"] = run_info["config"]
+        write_json(run_dir / RUN_FILE, dict(saved, resumes=resumes))
+    write_text(run_dir / CONFIG_FILE,
+               yaml.safe_dump(settings.config.model_dump(mode="json"), sort_keys=False))
 
     writer = EpisodeWriter(run_dir / EPISODES_FILE)
     writer.start(resume_timestep=start_timestep if resume else None)

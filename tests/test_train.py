@@ -107,6 +107,10 @@ def test_resume_continues_from_the_saved_timestep(tmp_path: Path, trained_run: P
     assert after[: len(before)] == before
     assert [r.episode for r in after] == list(range(1, len(after) + 1))
     assert all(r.timestep > 128 for r in after[len(before):])
+    run = json.loads((out / "run.json").read_text())
+    assert run["config"]["train"]["total_timesteps"] == 256
+    assert [r["timestep"] for r in run["resumes"]] == [128]
+    assert "total_timesteps: 256" in (out / "config.yaml").read_text()
     # The resumed run keeps logging to the same TensorBoard run folder.
     assert [p.name for p in (out / "tb").iterdir()] == ["PPO_1"]
 
