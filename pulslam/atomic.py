@@ -30,6 +30,7 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO[An
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
+        _chmod_like_open(tmp)
         os.replace(tmp, target)
     except BaseException:
         if os.path.exists(tmp):
@@ -68,11 +69,23 @@ def write_with(path: str | os.PathLike[str], writer: Callable[[Path], None]) -> 
         writer(Path(tmp))
         with open(tmp, "rb") as handle:  # on disk before the rename, as in atomic_open
             os.fsync(handle.fileno())
+        _chmod_like_open(tmp)
         os.replace(tmp, target)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def _chmod_like_open(path: str) -> None:
+    """Give the temporary file the mode ``open()`` would have (0666 less the umask).
+
+    ``mkstemp`` creates files readable by their owner only; results and shipped models must
+    be readable like any other file the user writes.
+    """
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
 
 
 def _json_default(obj: Any) -> Any:

@@ -296,3 +296,20 @@ def test_atomic_write_failure_keeps_the_old_file(tmp_path: Path) -> None:
         raise RuntimeError("the writer failed half-way")
     assert json.loads(target.read_text()) == {"ok": 1}
     assert os.listdir(tmp_path) == ["r.json"]  # the temporary file was removed
+
+
+def test_atomic_files_get_the_usual_permissions(tmp_path: Path) -> None:
+    """mkstemp's 0600 must not leak into results: files get 0666 less the umask, like open()."""
+    import stat
+
+    from pulslam.atomic import write_json, write_text, write_with
+
+    old = os.umask(0o022)
+    try:
+        write_text(tmp_path / "a.txt", "x")
+        write_json(tmp_path / "b.json", {"a": 1})
+        write_with(tmp_path / "c.bin", lambda p: p.write_bytes(b"y"))
+    finally:
+        os.umask(old)
+    for name in ("a.txt", "b.json", "c.bin"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o644, name
