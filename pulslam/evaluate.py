@@ -151,6 +151,10 @@ class EvalSpec:
             if key not in ("pul", "dasl"):
                 raise InvalidArgumentError(f"policy override for {key!r}: only pul and dasl")
 
+    def model_for(self, method: str) -> str | None:
+        """The policy model of ``method``: its override, its shipped policy, or ``None``."""
+        return self.policy_paths.get(method) or METHODS[method][1]
+
     def to_json(self) -> dict[str, Any]:
         """The spec as JSON (``run.json``)."""
         data = asdict(self)
@@ -223,7 +227,7 @@ def make_tasks(spec: EvalSpec) -> list[TrialTask]:
     tasks = []
     for world in spec.worlds:
         for method in spec.methods:
-            model = spec.policy_paths.get(method) or METHODS[method][1]
+            model = spec.model_for(method)
             for trial in range(spec.trials):
                 tasks.append(
                     TrialTask(
@@ -519,7 +523,7 @@ def _check_inputs(spec: EvalSpec) -> None:
     for world in spec.worlds:
         load_world(world)
     for method in spec.methods:
-        model = spec.policy_paths.get(method) or METHODS[method][1]
+        model = spec.model_for(method)
         if model is not None:
             load_policy(model)
 
