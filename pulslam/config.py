@@ -38,6 +38,13 @@ class RewardConfig(BaseModel):
         description="a terminating step gets terminal_reward even if Δc_t > 0 (False: eq. 1's "
         "cases read literally top to bottom)",
     )
+    penalised_terminations: list[Literal["collision", "lidar_static", "map_stagnation"]] = Field(
+        default_factory=lambda: ["collision", "lidar_static"],
+        description="termination reasons that take eq. 1's −100 branch; the others end the "
+        "episode with the ordinary reward of the step (default: map stagnation, the "
+        "automatic end of exploration, is not punished like a crash; add 'map_stagnation' "
+        "for the literal reading 'every done is −100')",
+    )
 
 
 class LSDConfig(BaseModel):
@@ -56,6 +63,12 @@ class LSDConfig(BaseModel):
         "now",
         description="‖v‖ > 0 of eq. 12: the command at t is non-zero ('now', literal) or on "
         "every step of the window ('window')",
+    )
+    rate: Literal["window", "step"] = Field(
+        "window",
+        description="ĉ_τ of eq. 12: the mean expansion rate over the last T seconds "
+        "('window': the map grew by less than ε·T in T seconds) or the per-step rate ċ_τ of "
+        "eq. 11 ('step': every single step of the window below ε)",
     )
     scan: Literal["observation", "full"] = Field(
         "observation",

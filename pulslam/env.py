@@ -78,9 +78,12 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         P_t = −0.1 · d_t  if Δc_t / d_t < 0.001 and d_t > 0.001, else 0
 
     with ``Δc_t`` the new map area (m²), ``d_t`` the distance moved according to the SLAM
-    estimate (m), ``f(Σ)`` the D-optimality of the pose covariance and ``η = 1``. A terminating
-    step (collision or LSD) gets −100. ``reward="dasl"`` is the DA-SLAM baseline: the same
-    without ``P_t``. Every term is in ``info`` (see :mod:`pulslam.reward`).
+    estimate (m), ``f(Σ)`` the D-optimality of the pose covariance and ``η = 1``. A step that
+    ends the episode by a reason in ``reward.penalised_terminations`` (default: collision and
+    LSD's lidar static anomaly) gets −100; LSD's map stagnation, the automatic end of an
+    exploration, ends the episode with the step's ordinary reward (add ``"map_stagnation"``
+    to that list for the literal "every done is −100"). ``reward="dasl"`` is the DA-SLAM
+    baseline: the same without ``P_t``. Every term is in ``info`` (see :mod:`pulslam.reward`).
 
     ## Starting State
 
@@ -89,12 +92,13 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
 
     ## Episode End
 
-    Terminated (the −100 branch of eq. 1) when
+    Terminated when
 
-    1. the robot collides (``info["termination_reason"] == "collision"``),
+    1. the robot collides (``info["termination_reason"] == "collision"``; −100),
     2. LSD detects stagnation (``lsd=True``): ``"lidar_static"`` (eq. 6–10: ``Ω`` consecutive
-       scans with cosine similarity > ``α``) or ``"map_stagnation"`` (eq. 11–12: the map grew
-       slower than ``ε = β·A_env/T_max`` for ``T`` seconds while commanded to move);
+       scans with cosine similarity > ``α``; −100) or ``"map_stagnation"`` (eq. 11–12: over
+       the last ``T`` seconds the map grew slower than ``ε = β·A_env/T_max`` on average while
+       commanded to move; not penalised by default, see Rewards);
 
     terminated without penalty when ``success_coverage`` is set and ``c_t`` reaches it
     (``"success"``; off by default, as in the paper). Truncated only by the ``TimeLimit``
@@ -208,6 +212,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         )
         self._lidar: FloatArray = np.ones(self.n_beams)
         self._reason: str | None = None
+        self._penalised = frozenset(cfg.reward.penalised_terminations)
 
     # ---------------------------------------------------------------------------- helpers
     def _lidar_vector(self, report: StepReport) -> FloatArray:
@@ -290,13 +295,13 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
                                      self.dt, v)
         if report.collided:
             reason = COLLISION
-        failed = reason is not None
-        if (not failed and self.success_coverage is not None
+        if (reason is None and self.success_coverage is not None
                 and report.coverage >= self.success_coverage):
             reason = SUCCESS
         self._reason = reason
+        penalised = reason is not None and reason in self._penalised
         terms = reward_from_config(self.reward_kind, report.delta_area, report.distance,
-                                   report.d_opt, failed, self.config.reward)
+                                   report.d_opt, penalised, self.config.reward)
         self._lidar = lidar
         info = self._info(report)
         info.update(

@@ -21,10 +21,14 @@ Choices where the paper is silent (``docs/paper-choices.md``):
 - The first frame after a reset has no predecessor: ``I = 0``, ``C = 0``.
 - If exactly one of the two scans has zero norm, ``cos = 0``; if both do, ``cos = 1``
   (identical). Normalised scans are never all zero in practice (``inf`` → 1).
-- Eq. 12's ``ĉ_τ`` is read as the expansion rate ``ċ_τ`` of eq. 11.
-- ``T`` is in seconds of simulated time (Table 1 gives "20" without a unit). ``ċ`` is constant
-  over each step's interval, so the condition holds once the consecutive stagnant steps cover
-  ``T`` seconds: with ``Δt = 0.2 s`` and ``T = 20 s`` it fires on the 100th stagnant step.
+- Eq. 12's ``ĉ_τ`` (a different symbol from eq. 11's ``ċ_t``) is read as the mean expansion
+  rate over the window ``T`` (``rate="window"``, default): the detector fires once the map grew
+  by less than ``ε·T`` in the last ``T`` seconds. ``rate="step"`` compares every step's
+  ``ċ_τ`` with ``ε`` instead (see :class:`MapUpdateStagnationDetector` for why that almost
+  never fires on 5 cm cells).
+- ``T`` is in seconds of simulated time (Table 1 gives "20" without a unit). The condition can
+  hold only once the window covers ``T`` seconds: with ``Δt = 0.2 s`` and ``T = 20 s`` not
+  before the 100th step (of the episode, or of the stagnant run under ``rate="step"``).
 - ``‖v‖ > 0`` is the *commanded* linear speed at step ``t`` (``motion="now"``, the equation read
   literally). ``motion="window"`` instead requires a non-zero command on every step of the
   window (a step with zero command restarts it).
@@ -33,6 +37,7 @@ Choices where the paper is silent (``docs/paper-choices.md``):
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -50,6 +55,7 @@ MAP_STAGNATION = "map_stagnation"
 """Reason returned by :meth:`LSD.update` when the map stagnation state ``S(t)`` is 1."""
 
 MotionRule = Literal["now", "window"]
+RateRule = Literal["window", "step"]
 
 
 def check_alpha(alpha: float) -> float:
@@ -163,26 +169,51 @@ class MapUpdateStagnationDetector:
         window: ``T``, seconds of simulated time the rate must stay below ``ε`` (Table 1: 20).
         motion: ``"now"`` (eq. 12 literally: the command at ``t`` is non-zero) or ``"window"``
             (non-zero on every step of the window).
+        rate: what ``ĉ_τ < ε`` tests. ``"window"`` (default): the mean expansion rate over the
+            last ``T`` seconds, i.e. the map grew by less than ``ε·T`` m² in ``T`` seconds.
+            ``"step"``: the per-step rate ``ċ_τ = Δc_τ/Δt`` of eq. 11 on every step of the
+            window. With 5 cm cells and ``Δt = 0.2 s`` a single new cell is a rate of
+            0.0125 m²/s, above env1's ``ε`` of 0.012 m²/s, so under ``"step"`` the few cells
+            that sensor noise keeps adding to a finished map restart the window and the
+            detector almost never fires; the mean rate is the "time-cumulative" reading.
 
     Attributes:
-        stagnant_time: seconds the current run of stagnant steps covers.
-        rate: ``ċ_t`` of the last update, m²/s.
+        stagnant_time: seconds of the current stagnant run (``"step"``) or, for ``"window"``,
+            seconds the window covers so far (``T`` once full) while it is below ``ε``, else 0.
+        rate: the rate compared with ``ε`` at the last update, m²/s (``ċ_t`` for
+            ``"step"``; the window's mean, over the time covered so far, for ``"window"``).
     """
 
-    def __init__(self, epsilon: float, window: float = 20.0, motion: MotionRule = "now") -> None:
+    def __init__(
+        self,
+        epsilon: float,
+        window: float = 20.0,
+        motion: MotionRule = "now",
+        rate: RateRule = "window",
+    ) -> None:
         self.epsilon = _check_positive("epsilon", epsilon, "minimum exploration rate ε, m²/s")
         self.window = _check_positive("window", window, "stagnation window T, s")
         if motion not in ("now", "window"):
             raise InvalidArgumentError(f"motion must be 'now' or 'window', got {motion!r}")
+        if rate not in ("window", "step"):
+            raise InvalidArgumentError(f"rate must be 'window' or 'step', got {rate!r}")
         self.motion: MotionRule = motion
+        self.rate_rule: RateRule = rate
         self._tolerance = 1e-9 * max(1.0, self.window)
         self.stagnant_time = 0.0
         self.rate = math.nan
+        # window mode: (dt, Δc) of the steps covering the last T seconds, and their sums
+        self._steps: deque[tuple[float, float]] = deque()
+        self._covered = 0.0
+        self._area = 0.0
 
     def reset(self) -> None:
         """Restart the window."""
         self.stagnant_time = 0.0
         self.rate = math.nan
+        self._steps.clear()
+        self._covered = 0.0
+        self._area = 0.0
 
     def update(self, delta_area: float, dt: float, commanded_speed: float) -> bool:
         """Consume one step and return ``S(t)``.
@@ -197,12 +228,32 @@ class MapUpdateStagnationDetector:
         if math.isnan(delta_area):
             raise InvalidArgumentError("delta_area must be a number, got nan")
         moving = abs(float(commanded_speed)) > 0.0
-        self.rate = delta_area / dt
-        if self.rate < self.epsilon and (moving or self.motion == "now"):
-            self.stagnant_time += dt
-        else:
-            self.stagnant_time = 0.0
-        return moving and self.stagnant_time >= self.window - self._tolerance
+        if self.rate_rule == "step":
+            self.rate = delta_area / dt
+            if self.rate < self.epsilon and (moving or self.motion == "now"):
+                self.stagnant_time += dt
+            else:
+                self.stagnant_time = 0.0
+            return moving and self.stagnant_time >= self.window - self._tolerance
+        return self._update_window(delta_area, dt, moving)
+
+    def _update_window(self, delta_area: float, dt: float, moving: bool) -> bool:
+        if not moving and self.motion == "window":  # a pause restarts the window
+            self.reset()
+            self.rate = delta_area / dt
+            return False
+        self._steps.append((dt, delta_area))
+        self._covered += dt
+        self._area += delta_area
+        # keep the fewest newest steps that still cover T seconds
+        while self._steps and self._covered - self._steps[0][0] >= self.window - self._tolerance:
+            old_dt, old_area = self._steps.popleft()
+            self._covered -= old_dt
+            self._area -= old_area
+        self.rate = self._area / self._covered
+        below = self.rate < self.epsilon
+        self.stagnant_time = self._covered if below else 0.0
+        return moving and below and self._covered >= self.window - self._tolerance
 
 
 class LSD:
@@ -212,6 +263,7 @@ class LSD:
         alpha, omega: the lidar detector's ``α`` and ``Ω``.
         window, epsilon: the map detector's ``T`` (s) and ``ε`` (m²/s).
         motion: the map detector's motion rule (``"now"`` | ``"window"``).
+        rate: the map detector's rate rule (``"window"`` | ``"step"``).
     """
 
     def __init__(
@@ -221,15 +273,16 @@ class LSD:
         window: float = 20.0,
         epsilon: float = 1e-3,
         motion: MotionRule = "now",
+        rate: RateRule = "window",
     ) -> None:
         self.lidar = LidarStaticDetector(alpha, omega)
-        self.map = MapUpdateStagnationDetector(epsilon, window, motion)
+        self.map = MapUpdateStagnationDetector(epsilon, window, motion, rate)
 
     @classmethod
     def from_config(cls, cfg: LSDConfig, world: World) -> LSD:
         """Build from an ``LSDConfig`` and a world's ``A_env`` / ``T_max`` (for ``ε``)."""
         eps = epsilon(world.area_env, world.t_max, cfg.beta)
-        return cls(cfg.alpha, cfg.omega, cfg.window, eps, cfg.motion)
+        return cls(cfg.alpha, cfg.omega, cfg.window, eps, cfg.motion, cfg.rate)
 
     def reset(self) -> None:
         """Reset both detectors (call at every episode start)."""

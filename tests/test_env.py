@@ -100,17 +100,34 @@ def test_lidar_static_with_paper_defaults_fires_after_omega_steps() -> None:
     assert info["lsd_counter"] == 10 and info["lsd_similarity"] > 0.98
 
 
-def test_map_stagnation_on_circling() -> None:
+def _circle_until_done(penalise: bool) -> tuple[float, dict]:
     # circling left (radius 0.5 m) in the left room: after one lap nothing new is seen
-    env = ExplorationEnv(two_rooms(), backend="oracle", seed=0,
-                         overrides=["lsd.window=1.0", "lsd.alpha=0.999999"])
+    overrides = ["lsd.window=1.0", "lsd.alpha=0.999999"]
+    if penalise:
+        overrides.append("reward.penalised_terminations=[collision,lidar_static,map_stagnation]")
+    env = ExplorationEnv(two_rooms(), backend="oracle", seed=0, overrides=overrides)
     env.reset(options={"start": (1.0, 0.6, 0.0)})
     for _ in range(300):
         _, r, term, _, info = env.step(1)
         if term:
             break
-    assert info["termination_reason"] == "map_stagnation" and r == -100.0
+    assert info["termination_reason"] == "map_stagnation"
     assert info["lsd_stagnant_time"] == pytest.approx(1.0)
+    return r, info
+
+
+def test_map_stagnation_on_circling_ends_without_the_crash_penalty() -> None:
+    r, info = _circle_until_done(penalise=False)
+    # the step's ordinary reward: the idle or progress branch of eq. 1 (with eq. 2's P_t)
+    assert info["reward_branch"] in ("idle", "progress")
+    base = 0.001 if info["reward_branch"] == "idle" else 1.0 + info["reward_uncertainty"]
+    assert r == pytest.approx(base + info["path_penalty"])
+    assert r > -1.0
+
+
+def test_map_stagnation_penalised_when_listed() -> None:
+    r, info = _circle_until_done(penalise=True)
+    assert r == -100.0 and info["reward_branch"] == "terminal"
 
 
 def test_lsd_off_and_success_coverage() -> None:

@@ -124,17 +124,20 @@ def _run_map(det: MapUpdateStagnationDetector, deltas: list[float], speeds: list
     return [det.update(d, dt, v) for d, v in zip(deltas, speeds, strict=True)]
 
 
-def test_map_stagnant_while_moving_fires_after_window() -> None:
-    # ε = 0.01 m²/s, T = 20 s, Δt = 0.2 s: the 100th consecutive stagnant step covers T
-    det = MapUpdateStagnationDetector(epsilon=0.01, window=20.0)
+@pytest.mark.parametrize("rate", ["window", "step"])
+def test_map_stagnant_while_moving_fires_after_window(rate: str) -> None:
+    # ε = 0.01 m²/s, T = 20 s, Δt = 0.2 s: the 100th stagnant step completes the window
+    det = MapUpdateStagnationDetector(epsilon=0.01, window=20.0, rate=rate)  # type: ignore[arg-type]
     flags = _run_map(det, [0.0] * 101, [0.2] * 101)
     assert flags.index(True) == 99
     assert all(flags[99:])
-    assert det.stagnant_time == pytest.approx(101 * 0.2)
+    # step: the stagnant run so far; window: the seconds the (full) window covers
+    expected = 101 * 0.2 if rate == "step" else 20.0
+    assert det.stagnant_time == pytest.approx(expected)
 
 
-def test_map_rate_at_epsilon_is_not_stagnant() -> None:
-    det = MapUpdateStagnationDetector(epsilon=0.01, window=1.0)
+def test_map_step_rate_at_epsilon_is_not_stagnant() -> None:
+    det = MapUpdateStagnationDetector(epsilon=0.01, window=1.0, rate="step")
     # Δc / Δt = 0.002 / 0.2 = 0.01 = ε: not < ε
     assert not any(_run_map(det, [0.002] * 20, [0.2] * 20))
     assert det.rate == pytest.approx(0.01)
@@ -142,32 +145,58 @@ def test_map_rate_at_epsilon_is_not_stagnant() -> None:
     assert flags == [False, False, False, False, True]
 
 
+def test_map_window_rate_is_the_mean_over_t() -> None:
+    # T = 1 s = 5 steps of 0.2 s, ε = 0.01 m²/s: the map must grow by < ε·T = 0.01 m² in 1 s
+    det = MapUpdateStagnationDetector(epsilon=0.01, window=1.0)
+    assert not any(_run_map(det, [0.0021] * 20, [0.2] * 20))  # 0.0105 m² per second
+    assert det.rate == pytest.approx(0.0021 / 0.2)
+    det.reset()
+    assert _run_map(det, [0.0019] * 5, [0.2] * 5) == [False] * 4 + [True]
+    assert det.rate == pytest.approx(0.0019 / 0.2)
+
+
 def test_map_stagnant_while_standing_never_fires() -> None:
-    for motion in ("now", "window"):
-        det = MapUpdateStagnationDetector(epsilon=0.01, window=2.0, motion=motion)  # type: ignore[arg-type]
-        assert not any(_run_map(det, [0.0] * 500, [0.0] * 500))
+    for rate in ("window", "step"):
+        for motion in ("now", "window"):
+            det = MapUpdateStagnationDetector(epsilon=0.01, window=2.0, motion=motion,  # type: ignore[arg-type]
+                                              rate=rate)  # type: ignore[arg-type]
+            assert not any(_run_map(det, [0.0] * 500, [0.0] * 500))
 
 
-def test_map_one_productive_step_resets_window() -> None:
-    det = MapUpdateStagnationDetector(epsilon=0.01, window=20.0)
+def test_map_one_productive_step_resets_the_step_rule_only() -> None:
+    # 0.05 m² in one step is 0.25 m²/s (> ε) but only 0.0025 m²/s over T = 20 s (< ε)
     deltas = [0.0] * 99 + [0.05] + [0.0] * 100
-    flags = _run_map(det, deltas, [0.2] * 200)
-    assert not any(flags[:199])
-    assert flags[199]
+    step = _run_map(MapUpdateStagnationDetector(0.01, 20.0, rate="step"), deltas, [0.2] * 200)
+    assert not any(step[:199])
+    assert step[199]
+    window = _run_map(MapUpdateStagnationDetector(0.01, 20.0), deltas, [0.2] * 200)
+    assert window.index(True) == 99
+    assert all(window[99:])
 
 
-def test_map_motion_rule_now_vs_window() -> None:
+def test_map_window_waits_until_a_big_gain_leaves_the_window() -> None:
+    # 0.3 m² (> ε·T = 0.2 m²) at step 50 keeps the window productive until step 150,
+    # when the window (steps 51–150) no longer holds it
+    deltas = [0.0] * 50 + [0.3] + [0.0] * 149
+    flags = _run_map(MapUpdateStagnationDetector(0.01, 20.0), deltas, [0.2] * 200)
+    assert flags.index(True) == 150
+    assert all(flags[150:])
+
+
+@pytest.mark.parametrize("rate", ["window", "step"])
+def test_map_motion_rule_now_vs_window(rate: str) -> None:
     # 50 stagnant steps standing still, then stagnant steps moving
     deltas = [0.0] * 150
     speeds = [0.0] * 50 + [0.2] * 100
-    now = _run_map(MapUpdateStagnationDetector(0.01, 20.0, "now"), deltas, speeds)
-    window = _run_map(MapUpdateStagnationDetector(0.01, 20.0, "window"), deltas, speeds)
+    now = _run_map(MapUpdateStagnationDetector(0.01, 20.0, "now", rate), deltas, speeds)  # type: ignore[arg-type]
+    window = _run_map(MapUpdateStagnationDetector(0.01, 20.0, "window", rate), deltas, speeds)  # type: ignore[arg-type]
     assert now.index(True) == 99  # eq. 12 literally: only the command at t matters
     assert window.index(True) == 149  # 100 moving stagnant steps needed
 
 
-def test_map_window_in_seconds_with_other_dt() -> None:
-    det = MapUpdateStagnationDetector(epsilon=0.01, window=1.0)
+@pytest.mark.parametrize("rate", ["window", "step"])
+def test_map_window_in_seconds_with_other_dt(rate: str) -> None:
+    det = MapUpdateStagnationDetector(epsilon=0.01, window=1.0, rate=rate)  # type: ignore[arg-type]
     assert _run_map(det, [0.0] * 10, [0.2] * 10, dt=0.1).index(True) == 9
 
 
@@ -179,6 +208,7 @@ def test_map_window_in_seconds_with_other_dt() -> None:
         (lambda: MapUpdateStagnationDetector(0.01).update(0.0, 0.0, 0.2), "dt"),
         (lambda: MapUpdateStagnationDetector(0.01).update(0.0, -0.2, 0.2), "dt"),
         (lambda: MapUpdateStagnationDetector(0.01, motion="always"), "motion"),  # type: ignore[arg-type]
+        (lambda: MapUpdateStagnationDetector(0.01, rate="mean"), "rate"),  # type: ignore[arg-type]
     ],
 )
 def test_map_bad_arguments(call, name: str) -> None:  # type: ignore[no-untyped-def]
@@ -217,3 +247,5 @@ def test_lsd_from_config_uses_world_area_and_t_max() -> None:
     assert lsd.map.epsilon == pytest.approx(0.1 * world.area_env / world.t_max)
     assert (lsd.lidar.alpha, lsd.lidar.omega, lsd.map.window, lsd.map.motion) == (
         0.9, 3, 5.0, "window")
+    assert LSD.from_config(LSDConfig(), world).map.rate_rule == "window"
+    assert LSD.from_config(LSDConfig(rate="step"), world).map.rate_rule == "step"
