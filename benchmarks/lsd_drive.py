@@ -15,13 +15,14 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import Any
 
 import numpy as np
 
 from pulslam.atomic import write_json
 from pulslam.observation import sample_beams
 from pulslam.run import ExplorationRun
-from pulslam.stagnation import LSD, epsilon
+from pulslam.stagnation import LSD, RateRule, epsilon
 
 WAYPOINTS = [
     (2.6, 1.45), (4.3, 1.45), (5.5, 1.9), (8.3, 1.9), (8.8, 3.3), (8.8, 4.4), (8.0, 5.3),
@@ -92,10 +93,10 @@ def stuck(backend: str, seed: int = 0, steps: int = 300) -> dict[str, np.ndarray
 
 
 def replay(rec: dict[str, np.ndarray], alpha: float, omega: int, n_beams: int, window: float,
-           beta: float, full: bool = False) -> dict[str, float]:
+           beta: float, full: bool = False, rate: RateRule = "window") -> dict[str, Any]:
     """Run LSD over a recorded drive; reset it after each detection."""
     eps = epsilon(float(rec["area_env"]), float(rec["t_max"]), beta)
-    lsd = LSD(alpha, omega, window, eps)
+    lsd = LSD(alpha, omega, window, eps, rate=rate)
     dt = float(rec["dt"])
     n = 360 if full else n_beams
 
@@ -118,7 +119,7 @@ def replay(rec: dict[str, np.ndarray], alpha: float, omega: int, n_beams: int, w
     s = np.asarray([x for x in sims if not math.isnan(x)])
     return {
         "alpha": alpha, "omega": omega, "n_beams": n, "window_s": window, "beta": beta,
-        "epsilon": eps,
+        "epsilon": eps, "rate": rate,
         "steps": steps,
         "detections": len(reasons),
         "lidar_static": sum(r == "lidar_static" for _, r in reasons),
@@ -154,6 +155,9 @@ def main() -> None:
         (0.98, 10, 360, 20.0, 0.05, True),
         (0.98, 50, 24, 20.0, 0.05, False),
         (0.9999, 10, 24, 20.0, 0.05, False),
+        (0.98, 10, 24, 20.0, 0.05, False, "step"),  # session 1's per-step map rule
+        (0.9995, 10, 24, 20.0, 0.05, False, "step"),
+        (0.9999, 10, 24, 20.0, 0.05, False, "step"),  # lidar detector blind: map rule alone
     ]
     rows = [replay(rec, *s) for s in settings]
     stuck_rec = stuck(args.backend, args.seed)
@@ -171,12 +175,13 @@ def main() -> None:
     })
 
 
-def _table(rows: list[dict[str, float]]) -> None:
-    print(f"{'alpha':>7} {'Ω':>3} {'N':>4} {'T s':>4} {'ε m²/s':>8} {'det':>4} {'lidar':>5} "
+def _table(rows: list[dict[str, Any]]) -> None:
+    print(f"{'alpha':>7} {'Ω':>3} {'N':>4} {'T s':>4} {'rate':>6} {'ε m²/s':>8} {'det':>4} "
+          f"{'lidar':>5} "
           f"{'map':>4} {'first':>5} {'/100st':>6} {'cos>α':>6} {'cos p5':>7} {'cos med':>7}")
     for r in rows:
         print(f"{r['alpha']:>7} {r['omega']:>3} {r['n_beams']:>4} {r['window_s']:>4.0f} "
-              f"{r['epsilon']:>8.4f} {r['detections']:>4} {r['lidar_static']:>5} "
+              f"{r['rate']:>6} {r['epsilon']:>8.4f} {r['detections']:>4} {r['lidar_static']:>5} "
               f"{r['map_stagnation']:>4} {r['first_detection_step']:>5} "
               f"{r['detections_per_100_steps']:>6.1f} {r['share_steps_cos_gt_alpha']:>6.2f} "
               f"{r['cos_p5']:>7.4f} {r['cos_median']:>7.4f}")
