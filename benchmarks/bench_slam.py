@@ -11,9 +11,10 @@ re-use) with the default config; reported: the mean per-step cost while the grap
 100 keyframes and over the last 2,000 steps. Keyframe re-use keeps the graph to the explored
 area, so the cost should stay flat.
 
-Part 3 — stress: re-use off and keyframe thresholds lowered (2 cm / 0.05 rad, about one
-keyframe per step) until the graph really holds ``--stress-keyframes`` nodes; cost at 100 vs
-that many keyframes (iSAM2 cost grows with the loop-closure mesh of a revisited area).
+Part 3 — the same drive with keyframe re-use off (default keyframe thresholds, about one
+keyframe per 6.6 steps) until the graph really holds ``--stress-keyframes`` (10,000) nodes:
+mean per-step cost while the graph had 100, 1,000, 3,000 … keyframes (± 100). Every
+keyframe is a node, so iSAM2 works on the dense loop-closure mesh of a revisited area.
 
 Times are CPU time of this process (``time.process_time``) and wall time
 (``time.perf_counter``); on a loaded machine the wall time is inflated, the CPU time much
@@ -21,7 +22,7 @@ less. Prints a table and writes JSON (``--json``).
 
 Usage::
 
-    python benchmarks/bench_slam.py                       # as reported in docs/slam.md
+    python benchmarks/bench_slam.py --json benchmarks/results/bench_slam.json  # docs/slam.md
     python benchmarks/bench_slam.py --steps 500 --long-steps 5000 --stress-keyframes 0
 """
 
@@ -104,20 +105,30 @@ def long_drive(steps: int, seed: int = 0) -> dict[str, Any]:
 
 
 def stress(n_keyframes: int, seed: int = 0) -> dict[str, Any]:
-    """Keyframe re-use off, thresholds 2 cm / 0.05 rad: ``n_keyframes`` real graph nodes."""
+    """Keyframe re-use off, default thresholds: drive until ``n_keyframes`` graph nodes."""
     cfg = SlamConfig()
     cfg = cfg.model_copy(update={"pose_graph": cfg.pose_graph.model_copy(
-        update={"keyframe_distance": 0.02, "keyframe_rotation": 0.05,
-                "reuse_keyframes": False})})
-    start, steps = drive(int(n_keyframes * 1.02) + 150, seed)
+        update={"reuse_keyframes": False})})
+    # About 6.6 steps per keyframe in env4; a margin so the last window is complete.
+    start, steps = drive(int(n_keyframes * 7.0) + 1000, seed)
     res = time_backend("gtsam", start, steps, cfg)
-    at_100, at_n = _window_means(res, n_keyframes)
+    kf, cpu = res["_kf"], res["_cpu"]
+    windows = {}
+    for n in sorted({100, 1000, 3000, n_keyframes} | set(range(0, n_keyframes + 1, 2000))):
+        sel = (kf >= n - 100) & (kf <= n + 100)
+        if n >= 100 and np.any(sel):
+            windows[str(n)] = float(cpu[sel].mean())
+    at_100 = windows.get("100", float("nan"))
+    at_n = windows.get(str(n_keyframes), float("nan"))
     return {
-        "keyframes_reached": int(res["_kf"].max()),
+        "steps": len(steps),
+        "keyframes_reached": int(kf.max()),
+        "cpu_ms_per_step_at_keyframes": windows,
         "cpu_ms_at_100": at_100,
         f"cpu_ms_at_{n_keyframes}": at_n,
         "ratio": at_n / at_100,
         "loop_closures": res["loop_closures"],
+        "ate_rmse_m": res["ate_rmse_m"],
     }
 
 
@@ -126,9 +137,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--long-steps", type=int, default=65_000,
                         help="long drive (≈ 10,000 keyframes' worth of travel without re-use)")
-    parser.add_argument("--stress-keyframes", type=int, default=3000,
-                        help="graph nodes of the re-use-off stress run (0 = skip)")
-    parser.add_argument("--json", type=Path, default=Path("bench_slam.json"))
+    parser.add_argument("--stress-keyframes", type=int, default=10_000,
+                        help="graph nodes of the re-use-off run (0 = skip)")
+    parser.add_argument("--json", type=Path, default=Path("benchmarks/results/bench_slam.json"))
     args = parser.parse_args()
 
     start, steps = drive(args.steps)
@@ -151,9 +162,10 @@ def main() -> None:
     if args.stress_keyframes:
         stressed = stress(args.stress_keyframes)
         key = f"cpu_ms_at_{args.stress_keyframes}"
-        print(f"stress (re-use off, a keyframe per step): {stressed['cpu_ms_at_100']:.3f} "
-              f"ms/step at 100 keyframes, {stressed[key]:.3f} at {args.stress_keyframes} "
-              f"(ratio {stressed['ratio']:.2f})")
+        print(f"re-use off ({stressed['keyframes_reached']} keyframes, {stressed['steps']} "
+              f"steps): {stressed['cpu_ms_at_100']:.3f} ms/step at 100 keyframes, "
+              f"{stressed[key]:.3f} at {args.stress_keyframes} (ratio {stressed['ratio']:.2f});"
+              f" per window {stressed['cpu_ms_per_step_at_keyframes']}")
     result = {
         "load_average": os.getloadavg()[0],
         "drive": [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows],
