@@ -88,6 +88,15 @@ class EnvConfig(BaseModel):
     turn_rate: float = Field(0.4, gt=0, description="rad/s of the turn actions")
     max_episode_steps: int = Field(5000, ge=1, description="TimeLimit (Table 1)")
     success_coverage: float | None = Field(None, gt=0, le=1, description="off, as in the paper")
+    start: Literal["world", "random"] = Field(
+        "world",
+        description="start pose of each reset: the world's start pose ('world', the paper) or "
+        "a uniformly random free pose and heading ('random', domain randomisation for "
+        "training), seeded by reset(seed=)",
+    )
+    random_start_clearance: float = Field(
+        0.4, gt=0, description="'random' starts keep at least this many metres from obstacles"
+    )
 
 
 class MetricsConfig(BaseModel):

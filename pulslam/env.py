@@ -18,6 +18,7 @@ from pulslam.errors import InvalidArgumentError
 from pulslam.observation import BeamSampler, check_n_beams, check_sampling
 from pulslam.reward import check_reward_kind, reward_from_config
 from pulslam.run import ExplorationRun, StepReport, check_seed
+from pulslam.sims.world import random_free_pose
 from pulslam.slam.base import SlamBackend
 from pulslam.stagnation import LSD
 from pulslam.types import FloatArray, Pose
@@ -88,7 +89,10 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
     ## Starting State
 
     The robot starts at one of the world's start poses (the simulator's choice, seeded by
-    ``reset(seed=)``) or at ``start``; the SLAM map holds the first scan.
+    ``reset(seed=)``) or at ``start``; with ``env.start = "random"`` (off by default, as in
+    the paper) at a uniformly random free pose and heading at least
+    ``env.random_start_clearance`` (0.4 m) from obstacles, drawn from the env's ``np_random``
+    (seeded by ``reset(seed=)``). The SLAM map holds the first scan.
 
     ## Episode End
 
@@ -193,6 +197,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self.world = self.run.world
         self.dt = self.run.dt
         self._seed = seed
+        self._fixed_start = start
         self._first_reset = True
         self.lsd = LSD.from_config(cfg.lsd, self.world)
         lidar_cfg = cfg.sim.lidar
@@ -255,11 +260,14 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         """Start an episode; ``options={"start": (x, y, θ)}`` fixes the start pose."""
         check_seed(seed)
         seed = None if seed is None else int(seed)  # gymnasium refuses numpy integers
-        super().reset(seed=seed)
         if seed is None and self._first_reset:
             seed = self._seed
+        super().reset(seed=seed)  # seeds np_random (random starts) on the first reset too
         self._first_reset = False
         start = None if options is None else options.get("start")
+        if start is None and self._fixed_start is None and self.config.env.start == "random":
+            start = random_free_pose(self.world, self.config.env.random_start_clearance,
+                                     self.np_random)
         report = self.run.reset(seed=seed, start=start)
         self.lsd.reset()
         self._reason = None

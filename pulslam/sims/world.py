@@ -21,9 +21,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from pulslam.errors import WorldError
+from pulslam.errors import InvalidArgumentError, WorldError
 from pulslam.sims.raycast import clearance_field, footprint_blocked
-from pulslam.types import FloatArray, wrap_angle
+from pulslam.types import FloatArray, Pose, wrap_angle
 
 DEFAULT_ROBOT_RADIUS = 0.105
 """Footprint radius (m) used for the free region when a world does not say otherwise."""
@@ -312,3 +312,28 @@ def make_world(
     )
     result.__dict__["clearance"] = world.clearance
     return result
+
+
+def random_free_pose(world: World, clearance: float, rng: np.random.Generator) -> Pose:
+    """A uniformly random start pose ``(x, y, θ)`` inside the world's free region.
+
+    The position is the centre of a uniformly drawn cell of ``world.free_mask`` that keeps at
+    least ``clearance`` metres from every obstacle; the heading is uniform in ``[−π, π)``.
+
+    Raises:
+        InvalidArgumentError: if ``clearance`` is not positive or no free cell keeps it.
+    """
+    if not (math.isfinite(clearance) and clearance > 0):
+        raise InvalidArgumentError(f"clearance must be a number of metres > 0, got {clearance!r}")
+    ok = world.free_mask & (world.clearance * world.resolution >= clearance)
+    rows, cols = np.nonzero(ok)
+    if rows.size == 0:
+        raise InvalidArgumentError(
+            f"world {world.name!r} has no free cell {clearance:g} m from every obstacle; "
+            "lower env.random_start_clearance"
+        )
+    k = int(rng.integers(rows.size))
+    x, y = world.cell_to_world(np.array([rows[k], cols[k]]))
+    theta = float(rng.uniform(-math.pi, math.pi))
+    return np.array([float(x), float(y), theta])
+
