@@ -259,3 +259,21 @@ def test_lsd_on_full_scan_option() -> None:
     assert info["lsd_similarity"] == pytest.approx(
         cosine_similarity(obs1["lidar"].astype(np.float64), obs0["lidar"].astype(np.float64)),
         abs=1e-6)
+
+
+def test_random_start_is_free_seeded_and_overridable() -> None:
+    world = two_rooms()
+    env = ExplorationEnv(world, backend="oracle", overrides=["env.start=random"])
+    first = [env.reset(seed=s)[1]["true_pose"] for s in (1, 2, 1)]
+    np.testing.assert_array_equal(first[0], first[2])
+    assert not np.array_equal(first[0], first[1])
+    for pose in first:
+        assert world.is_free_pose(float(pose[0]), float(pose[1]), 0.4)
+    # later resets without a seed continue the seeded stream: reproducible per constructor seed
+    a = ExplorationEnv(world, backend="oracle", seed=7, overrides=["env.start=random"])
+    b = ExplorationEnv(world, backend="oracle", seed=7, overrides=["env.start=random"])
+    for _ in range(3):
+        np.testing.assert_array_equal(a.reset()[1]["true_pose"], b.reset()[1]["true_pose"])
+    # an explicit start wins
+    _, info = env.reset(seed=1, options={"start": (0.5, 1.0, 0.0)})
+    np.testing.assert_allclose(info["true_pose"], (0.5, 1.0, 0.0))

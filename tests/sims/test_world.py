@@ -121,3 +121,24 @@ def test_shapes_painted_in_row_chunks_equal_one_pass(monkeypatch) -> None:
     monkeypatch.setattr(shapes, "_CHUNK_CELLS", 150)  # < one row: one row per chunk
     assert np.array_equal(paint_all(), whole)
     assert 0.2 < whole.mean() < 0.8
+
+
+def test_random_free_pose_keeps_clearance_and_is_seeded() -> None:
+    from pulslam.errors import InvalidArgumentError
+    from pulslam.sims.world import random_free_pose
+
+    occ = np.zeros((40, 40), dtype=bool)  # 2 m × 2 m at 5 cm, one-cell walls
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    world = make_world("box", occ, 0.05, (0.0, 0.0), start_poses=[[1.0, 1.0, 0.0]])
+    poses = [random_free_pose(world, 0.4, np.random.default_rng(s)) for s in range(50)]
+    for x, y, theta in poses:
+        # inner faces at 0.05 and 1.95 m: 0.4 m clearance leaves centres in [0.45, 1.55]
+        assert 0.45 - 1e-9 <= x <= 1.55 + 1e-9 and 0.45 - 1e-9 <= y <= 1.55 + 1e-9
+        assert -np.pi <= theta < np.pi
+    assert len({(round(p[0], 3), round(p[1], 3)) for p in poses}) > 20
+    again = random_free_pose(world, 0.4, np.random.default_rng(3))
+    np.testing.assert_array_equal(again, poses[3])
+    with pytest.raises(InvalidArgumentError, match="random_start_clearance"):
+        random_free_pose(world, 1.2, np.random.default_rng(0))
+    with pytest.raises(InvalidArgumentError, match="clearance"):
+        random_free_pose(world, 0.0, np.random.default_rng(0))
