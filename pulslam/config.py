@@ -137,6 +137,13 @@ class TrainConfig(BaseModel):
         10_000, ge=1, description="env steps between checkpoints (taken at rollout boundaries)"
     )
     keep_checkpoints: int = Field(3, ge=1, description="most recent checkpoints kept on disk")
+    eval_every: int = Field(
+        10_000, ge=0,
+        description="env steps between greedy evaluations in the training world (taken at "
+        "rollout boundaries; best one kept as best_model.zip); 0 = off",
+    )
+    eval_episodes: int = Field(2, ge=1, description="greedy episodes per evaluation")
+    eval_max_steps: int = Field(2000, ge=1, description="step cap of one evaluation episode")
 
 
 class PulslamConfig(BaseModel):

@@ -50,8 +50,14 @@ from pulslam.training.checkpoints import (
     read_json,
     save_final,
 )
-from pulslam.training.envs import EnvFactory, EnvSpec, build_env, make_vec_env
+from pulslam.training.envs import EnvFactory, EnvSpec, build_env, build_eval_env, make_vec_env
 from pulslam.training.episodes import EpisodeWriter
+from pulslam.training.evaluation import (
+    BEST_META,
+    BEST_MODEL,
+    EVALUATIONS_FILE,
+    GreedyEvalCallback,
+)
 from pulslam.training.variants import check_variant, variant_config
 
 TB_RUN_NAME = "PPO"
@@ -223,7 +229,8 @@ def _clear_run_artifacts(run_dir: Path) -> None:
     """``--force``: remove the files a previous run left (only the ones training writes)."""
     for name in (CHECKPOINT_DIR, TB_DIR):
         shutil.rmtree(run_dir / name, ignore_errors=True)
-    for name in (RUN_FILE, CONFIG_FILE, EPISODES_FILE, FINAL_MODEL, FINAL_META, "training.png"):
+    for name in (RUN_FILE, CONFIG_FILE, EPISODES_FILE, FINAL_MODEL, FINAL_META, "training.png",
+                 EVALUATIONS_FILE, BEST_MODEL, BEST_META):
         (run_dir / name).unlink(missing_ok=True)
 
 
@@ -407,9 +414,15 @@ def train(
 
         ckpt_cb = CheckpointCallback(run_dir, settings.config.train.checkpoint_every,
                                      settings.config.train.keep_checkpoints, checkpoint_info, flag)
-        callbacks = CallbackList(
-            [EpisodeCsvCallback(writer, settings.variant, settings.seed), ckpt_cb]
-        )
+        callback_list: list[Any] = [EpisodeCsvCallback(writer, settings.variant, settings.seed),
+                                    ckpt_cb]
+        train_cfg = settings.config.train
+        if train_cfg.eval_every > 0:
+            callback_list.append(GreedyEvalCallback(
+                run_dir, lambda: build_eval_env(spec), train_cfg.eval_every,
+                train_cfg.eval_episodes, train_cfg.eval_max_steps, checkpoint_info,
+            ))
+        callbacks = CallbackList(callback_list)
         total = settings.config.train.total_timesteps
         began = time.perf_counter()
         with _sigint_requests_stop(flag):

@@ -18,8 +18,10 @@ from pulslam.cli import main
 from pulslam.errors import CheckpointError, ConfigError, InvalidArgumentError, UnknownNameError
 from pulslam.train import train
 from pulslam.training.episodes import COLUMNS, read_episodes
+from pulslam.training.evaluation import read_evaluations
 
-TINY = ["train.n_steps=64", "train.n_epochs=2", "train.checkpoint_every=128"]
+TINY = ["train.n_steps=64", "train.n_epochs=2", "train.checkpoint_every=128",
+        "train.eval_every=128", "train.eval_episodes=1", "train.eval_max_steps=40"]
 LSD_REASONS = {"lidar_static", "map_stagnation"}
 
 
@@ -67,6 +69,17 @@ def test_each_variant_writes_checkpoints_csv_and_tensorboard(tmp_path: Path, var
     assert PPO.load(out / "checkpoints" / "step_000000128.zip").num_timesteps == 128
     assert PPO.load(out / "model.zip").num_timesteps == 256
 
+    # Greedy evaluations at rollout starts every ≥128 steps and at the end; the best is kept.
+    evals = read_evaluations(out)
+    assert [e.timestep for e in evals] == [128, 256]
+    assert all(e.episodes == 1 and 0.0 < e.mean_completeness <= 1.0 for e in evals)
+    assert all(0 < e.mean_steps <= 40 for e in evals)
+    assert evals[0].best  # the first evaluation is the best so far by definition
+    best = max(evals, key=lambda e: e.score())
+    meta = json.loads((out / "best_model.json").read_text())
+    assert meta["evaluation"]["timestep"] == best.timestep and meta["seed"] == 1
+    assert PPO.load(out / "best_model.zip").num_timesteps == best.timestep
+
     header = (out / "episodes.csv").read_text().splitlines()[0]
     assert tuple(header.split(",")) == COLUMNS
     rows = read_episodes(out / "episodes.csv")
@@ -110,6 +123,8 @@ def test_resume_continues_from_the_saved_timestep(tmp_path: Path, trained_run: P
     run = json.loads((out / "run.json").read_text())
     assert run["config"]["train"]["total_timesteps"] == 256
     assert [r["timestep"] for r in run["resumes"]] == [128]
+    # the evaluation of the checkpoint is kept, the resumed part adds its own
+    assert [e.timestep for e in read_evaluations(out)] == [128, 256]
     assert "total_timesteps: 256" in (out / "config.yaml").read_text()
     # The resumed run keeps logging to the same TensorBoard run folder.
     assert [p.name for p in (out / "tb").iterdir()] == ["PPO_1"]
@@ -263,3 +278,15 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path: Path) -> None:
     assert latest["timestep"] % 64 == 0 and latest["timestep"] > 0  # a rollout boundary
     model = PPO.load(out / "checkpoints" / latest["model"])
     assert model.num_timesteps == latest["timestep"]
+
+
+def test_evaluation_ranking_prefers_no_collision_then_completeness() -> None:
+    from pulslam.training.evaluation import EvaluationRow
+
+    def row(t: int, completeness: float, collisions: int) -> EvaluationRow:
+        return EvaluationRow(t, 2, completeness, completeness, collisions, 100.0, "", False)
+
+    rows = [row(10, 0.99, 1), row(20, 0.80, 0), row(30, 0.95, 0), row(40, 0.95, 0)]
+    assert max(rows, key=EvaluationRow.score).timestep == 40  # ties keep the newer policy
+    assert max(rows[:2], key=EvaluationRow.score).timestep == 20
+

@@ -116,6 +116,17 @@ def build_env(spec: EnvSpec) -> gym.Env:
     return Monitor(env)
 
 
+def build_eval_env(spec: EnvSpec) -> gym.Env:
+    """The env of greedy evaluations: the training env from the world's own start
+    pose (``env.start = "world"``), ended by ``env.max_episode_steps`` like training."""
+    cfg = spec.config
+    if cfg.env.start != "world":
+        cfg = cfg.model_copy(update={"env": cfg.env.model_copy(update={"start": "world"})},
+                             deep=True)
+    return build_env(EnvSpec(world=spec.world, backend=spec.backend, config=cfg,
+                             factory=spec.factory))
+
+
 def _env_dt(env: gym.Env) -> float | None:
     for name in ("dt", "control_dt"):
         value = getattr(env.unwrapped, name, None)
