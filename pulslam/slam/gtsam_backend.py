@@ -26,6 +26,14 @@ or a GTSAM indeterminant-system error all fall back to odometry with inflated co
 with ``Estimate.degraded = True`` and ``status`` naming the reason (``scan_invalid``,
 ``matcher_diverged``, ``odometry_invalid``, ``optimizer_failed``).
 
+If even the fallback update fails and the pose graph cannot be rebuilt (it is
+:attr:`~pulslam.slam.pose_graph.PoseGraph.broken`), no GTSAM error leaves :meth:`update`:
+the backend dead-reckons on odometry from the last good keyframe (covariance inflated by
+``degraded_inflation``, ``status = "optimizer_failed"``) and at every keyframe-worthy motion
+restarts the graph at the dead-reckoned pose with a prior of the dead-reckoned covariance
+(:meth:`~pulslam.slam.pose_graph.PoseGraph.restart`); once that succeeds SLAM resumes, with
+loop closures and re-use limited to the keyframes of the new graph.
+
 Odometry covariances may carry ``inf`` variances on the diagonal, meaning "no information on
 this axis": the odometry factor's information is then zero there (GTSAM raises an
 indeterminant-system error if nothing else constrains that axis, which triggers the
@@ -37,10 +45,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import gtsam
 import numpy as np
 
-from pulslam.errors import SlamError
+from pulslam.errors import InvalidArgumentError, SlamError
 from pulslam.slam.backends import GridBackend, inverse_pose, propagate_covariance
 from pulslam.slam.base import Estimate, register_backend
 from pulslam.slam.config import SlamConfig
@@ -148,6 +155,9 @@ class GtsamBackend(GridBackend):
         self._stale = False  # keyframe poses / trajectory rows lag iSAM2 after small closures
         self._anchor = 0  # keyframe that ``rel`` starts from (the newest, or a re-used one)
         self._linked: set[tuple[int, int]] = set()  # keyframe pairs joined by a re-use factor
+        self._base = 0  # first keyframe in the live pose graph (moves when it is restarted)
+        self._lost = False  # the graph is broken: dead reckoning until a restart succeeds
+        self._restarts = 0
 
     # ------------------------------------------------------------------ properties
     @property
@@ -271,13 +281,22 @@ class GtsamBackend(GridBackend):
             points = self._scan_points(scan)
         make_kf = moved or turned or (last.points is None and points is not None)
         extras: dict[str, float] = {}
-        if make_kf and points is not None and self._try_reuse(points):
+        if make_kf and not self._lost and points is not None and self._try_reuse(points):
             make_kf = False
         if make_kf:
-            kf_status, kf_degraded, extras = self._add_keyframe(scan, points)
+            if self._lost:
+                made = self._try_restart(scan, points)
+                kf_status, kf_degraded = "optimizer_failed", True
+            else:
+                kf_status, kf_degraded, extras, made = self._add_keyframe(scan, points)
             if kf_degraded:
                 degraded = True
                 status = kf_status if status == "ok" else status
+            make_kf = made
+        if self._lost:
+            degraded, status = True, "optimizer_failed"
+        extras["graph_restarts"] = float(self._restarts)
+        if make_kf:
             pose = self._kf_poses[n_kf].copy()
             cov = self._kf_cov.copy()
             self._record_row(n_kf, np.zeros(3))
@@ -285,17 +304,64 @@ class GtsamBackend(GridBackend):
         else:
             kf_id = self._anchor
             pose = compose(self._kf_poses[kf_id], self._rel)
-            ad = se2_adjoint(inverse_pose(self._rel))
-            cov = ad @ self._kf_cov @ ad.T + self._rel_cov
-            if np.any(self._rel_unknown):
-                cov = cov + np.diag(np.where(self._rel_unknown, UNKNOWN_AXIS_SIGMA**2, 0.0))
-            cov = 0.5 * (cov + cov.T)
+            cov = self._dead_reckoned_cov()
             self._record_row(kf_id, self._rel.copy())
         return Estimate(
             pose=pose, covariance=cov, keyframe_id=kf_id, is_keyframe=make_kf,
             loop_closures=self._loops, rejected_loop_closures=self._rejected,
             degraded=degraded, status=status, extras=extras,
         )
+
+    def _dead_reckoned_cov(self) -> FloatArray:
+        """Covariance of ``anchor ⊕ rel``; ``rel``'s part inflated while the graph is lost."""
+        ad = se2_adjoint(inverse_pose(self._rel))
+        rel_cov = self._rel_cov * (self.config.pose_graph.degraded_inflation if self._lost
+                                   else 1.0)
+        cov = ad @ self._kf_cov @ ad.T + rel_cov
+        if np.any(self._rel_unknown):
+            cov = cov + np.diag(np.where(self._rel_unknown, UNKNOWN_AXIS_SIGMA**2, 0.0))
+        return 0.5 * (cov + cov.T)
+
+    def _lose_graph(self) -> None:
+        """The graph is broken: dead-reckon from the anchor until a restart succeeds.
+
+        The keyframe poses keep their last copied estimates (a broken iSAM2 is not asked
+        again); the trajectory rows are moved onto them.
+        """
+        self._lost = True
+        if self._stale:
+            self._move_rows()
+            self._stale = False
+
+    def _try_restart(self, scan: Scan, points: FloatArray | None) -> bool:
+        """A fresh pose graph whose first node is a new keyframe at the dead-reckoned pose.
+
+        Its prior is the dead-reckoned pose and covariance, so the uncertainty carries over.
+        Returns whether it worked (else the backend keeps dead-reckoning).
+        """
+        j = len(self._keyframes)
+        pose = compose(self._kf_poses[self._anchor], self._rel)
+        cov = self._dead_reckoned_cov() + 1e-12 * np.eye(3)
+        try:
+            self._graph.restart(j, pose, cov, self._kf_poses[:j])
+            kf_cov = self._graph.marginal_covariance(j)
+        except (SlamError, InvalidArgumentError):
+            return False
+        self._restarts += 1
+        self._lost = False
+        self._base = j
+        self._keyframes.append(_Keyframe(
+            points=points, scan=scan if points is not None else None, row=self._n_rows,
+            target=self._matcher.prepare(points) if points is not None else None))
+        self._set_kf_pose(j, pose)
+        self._has_scan[j] = points is not None
+        self._anchor = j
+        self._kf_cov = kf_cov
+        self._rel = np.zeros(3)
+        self._rel_cov = np.zeros((3, 3))
+        self._rel_unknown = np.zeros(3, dtype=bool)
+        self._degraded_keyframes += 1
+        return True
 
     def _reference(self) -> int | None:
         """The keyframe to match against: the anchor, if it has a scan."""
@@ -336,6 +402,7 @@ class GtsamBackend(GridBackend):
         dist = np.hypot(d[:, 0], d[:, 1])
         dth = np.abs(np.angle(np.exp(1j * d[:, 2])))
         ok = (dist <= pg.reuse_distance) & (dth <= pg.reuse_rotation) & self._has_scan[: last + 1]
+        ok[: self._base] = False  # keyframes before a graph restart are no longer nodes
         if not np.any(ok):
             return False
         c = int(np.flatnonzero(ok)[np.argmin(dist[ok])])
@@ -356,6 +423,8 @@ class GtsamBackend(GridBackend):
             try:
                 self._graph.update()
             except SlamError:
+                if self._graph.broken:
+                    self._lose_graph()
                 return False
             self._linked.add((min(i, c), max(i, c)))
             self._loops += 1
@@ -370,7 +439,12 @@ class GtsamBackend(GridBackend):
 
     def _add_keyframe(
         self, scan: Scan, points: FloatArray | None
-    ) -> tuple[str, bool, dict[str, float]]:
+    ) -> tuple[str, bool, dict[str, float], bool]:
+        """Add keyframe ``j``; returns ``(status, degraded, extras, made)``.
+
+        ``made`` is ``False`` only when the graph broke and could not be restarted: the
+        update is then dead-reckoned (see the module docstring).
+        """
         pg = self.config.pose_graph
         j = len(self._keyframes)
         i = self._anchor
@@ -416,9 +490,11 @@ class GtsamBackend(GridBackend):
             self._graph.update()
         except SlamError:
             status, degraded = "optimizer_failed", True
-            self._graph.add_pose(j, compose(prev_pose, self._rel))
-            self._add_odometry_factor(i, j, inflate=True, fill_unknown=True)
-            self._graph.update()
+            if not self._fallback_keyframe(i, j, compose(prev_pose, self._rel)):
+                # Even odometry alone cannot be solved: start a fresh graph here (or keep
+                # dead-reckoning until that works) instead of letting the error escape.
+                self._lose_graph()
+                return status, degraded, extras, self._try_restart(scan, points)
         if degraded:
             self._degraded_keyframes += 1
 
@@ -437,13 +513,25 @@ class GtsamBackend(GridBackend):
         cfg = self.config.loop_closure
         if cfg.enabled and points is not None and j % cfg.every == 0:
             self._try_loop_closure(j, points)
-        return status, degraded, extras
+        return status, degraded, extras, True
+
+    def _fallback_keyframe(self, i: int, j: int, guess: Pose) -> bool:
+        """Node ``j`` with only the inflated odometry factor; ``False`` if GTSAM fails."""
+        if self._graph.broken:
+            return False
+        try:
+            self._graph.add_pose(j, guess)
+            self._add_odometry_factor(i, j, inflate=True, fill_unknown=True)
+            self._graph.update()
+        except SlamError:
+            return False
+        return True
 
     def _extra_matches(self, ref: int, j: int, points: FloatArray, pose: Pose) -> None:
         """Match keyframe ``j`` to each of ``extra_match_keyframes`` older scans alone."""
         count = self.config.pose_graph.extra_match_keyframes
         k = ref - 1
-        while count > 0 and k >= 0:
+        while count > 0 and k >= self._base:
             kf = self._keyframes[k]
             if kf.target is not None:
                 count -= 1
@@ -482,8 +570,7 @@ class GtsamBackend(GridBackend):
     def _refresh_all(self) -> float:
         """Copy every keyframe estimate from iSAM2; return the largest translation moved."""
         n = len(self._keyframes)
-        values = self._graph._isam.calculateEstimate()
-        new = gtsam.utilities.extractPose2(values)[:n]
+        new = self._graph.estimates()[:n]
         old = self._kf_poses[:n]
         moved = float(np.max(np.hypot(new[:, 0] - old[:, 0], new[:, 1] - old[:, 1])))
         self._kf_poses[:n] = new
@@ -491,8 +578,10 @@ class GtsamBackend(GridBackend):
 
     def _try_loop_closure(self, j: int, points: FloatArray) -> None:
         cfg = self.config.loop_closure
+        usable = self._has_scan[: j + 1].copy()
+        usable[: self._base] = False  # keyframes before a graph restart are no longer nodes
         cands = self._detector.candidates(j, self._kf_poses[j], self._kf_cov,
-                                          self._kf_poses[: j + 1], self._has_scan[: j + 1])
+                                          self._kf_poses[: j + 1], usable)
         accepted = False
         largest = 0.0
         for cand in cands:
@@ -509,6 +598,10 @@ class GtsamBackend(GridBackend):
                 self._graph.update()
             except SlamError:
                 self._rejected += 1
+                if self._graph.broken:
+                    # Keyframe j was committed: re-anchor a fresh graph on it.
+                    self._restart_at(j)
+                    return
                 continue
             self._loops += 1
             accepted = True
@@ -526,6 +619,17 @@ class GtsamBackend(GridBackend):
             self._refresh_recent(j)
             self._stale = True
         self._kf_cov = self._graph.marginal_covariance(j)
+
+    def _restart_at(self, j: int) -> None:
+        """Restart the broken graph at existing keyframe ``j`` (its pose and covariance)."""
+        try:
+            self._graph.restart(j, self._kf_poses[j], self._kf_cov + 1e-12 * np.eye(3),
+                                self._kf_poses[:j])
+        except (SlamError, InvalidArgumentError):
+            self._lose_graph()
+            return
+        self._restarts += 1
+        self._base = j
 
     def _full_refresh(self) -> None:
         """Copy all keyframe estimates, move the trajectory rows, re-integrate if needed."""

@@ -5,6 +5,16 @@ world frame. Factors: a prior on the first pose, between factors (odometry and s
 loop-closure between factors with an optional robust noise model. Only factors added since the
 last :meth:`PoseGraph.update` are submitted to iSAM2.
 
+Factorisation: iSAM2 starts with Cholesky. GTSAM 4.3's Cholesky refuses a clique whose
+Hessian is too badly conditioned (condition number ≳ 1e8) with the same indeterminant-system
+error as a truly singular one; a long exploration without loop closures gets there (tight
+consecutive constraints, metres of absolute drift). :meth:`PoseGraph.update` then retries with
+QR (which works on the Jacobian, so the condition number is not squared) and keeps QR from
+then on. QR does not detect singular systems, so genuine ones are caught separately: before
+solving, a new pose whose factors give no information on some axis (the summed information
+of its pending factors is singular, e.g. an ``inf`` odometry variance) is refused; after a QR
+solve each new pose's marginal covariance must be finite and below :data:`MAX_VARIANCE`.
+
 Covariances follow GTSAM's Pose2 convention: ``(3, 3)`` in the local (right-perturbation)
 tangent space, order ``x``, ``y``, ``theta`` (metres, radians). A between factor's covariance
 is that of the measured relative pose ``x_i⁻¹ ⊕ x_j`` in the frame of that relative pose.
@@ -19,6 +29,9 @@ import numpy as np
 
 from pulslam.errors import InvalidArgumentError, SlamError
 from pulslam.types import FloatArray, Pose
+
+MAX_VARIANCE = 1e8
+"""Largest marginal variance (m², rad²) of a new pose accepted as determined (QR mode)."""
 
 
 def key(i: int) -> int:
@@ -101,6 +114,15 @@ class PoseGraph:
         # Check relinearisation only where the update touched the Bayes tree: keeps an
         # update's cost independent of the graph size.
         self._params.enablePartialRelinearizationCheck = True
+        self._qr_params = gtsam.ISAM2Params()
+        self._qr_params.setRelinearizeThreshold(relinearize_threshold)
+        self._qr_params.relinearizeSkip = relinearize_skip
+        self._qr_params.enablePartialRelinearizationCheck = True
+        self._qr_params.setFactorization("QR")
+        self._qr = False  # switched on after the first Cholesky failure
+        self._broken = False  # the rebuild failed too: only restart() helps
+        self._first = 0  # index of the first node of the live graph (restart() moves it)
+        self._history = np.zeros((0, 3))  # final estimates of the nodes before ``_first``
         self._isam = gtsam.ISAM2(self._params)
         self._graph = gtsam.NonlinearFactorGraph()  # committed factors
         self._initial = gtsam.Values()  # committed initial values
@@ -108,6 +130,7 @@ class PoseGraph:
         self._pending_values = gtsam.Values()
         self._pending_edges: list[Edge] = []
         self._pending_keys: list[int] = []
+        self._pending_priors: list[tuple[int, FloatArray]] = []
         self._edges: list[Edge] = []
         self._n_nodes = 0
         self._cov_cache: dict[int, FloatArray] = {}
@@ -115,8 +138,23 @@ class PoseGraph:
     # ------------------------------------------------------------------ building
     @property
     def n_nodes(self) -> int:
-        """Number of committed poses."""
+        """Number of committed poses (including those before :attr:`first_index`)."""
         return self._n_nodes
+
+    @property
+    def first_index(self) -> int:
+        """First pose of the live graph: 0 unless :meth:`restart` started a new one."""
+        return self._first
+
+    @property
+    def factorization(self) -> str:
+        """``"CHOLESKY"``, or ``"QR"`` after a Cholesky failure (see the module docstring)."""
+        return "QR" if self._qr else "CHOLESKY"
+
+    @property
+    def broken(self) -> bool:
+        """``True`` when a failed update could not be undone; :meth:`restart` repairs it."""
+        return self._broken
 
     @property
     def edges(self) -> list[Edge]:
@@ -138,6 +176,7 @@ class PoseGraph:
     def add_prior(self, i: int, pose: Pose, covariance: FloatArray) -> None:
         """Prior factor on ``x_i`` (anchors the graph's gauge)."""
         cov = _check_covariance(covariance, "prior")
+        self._pending_priors.append((i, np.linalg.inv(cov)))
         self._pending_graph.add(gtsam.PriorFactorPose2(
             key(i), _pose2(pose), gtsam.noiseModel.Gaussian.Covariance(cov)))
 
@@ -187,25 +226,34 @@ class PoseGraph:
         every variable (a full Gauss–Newton step, O(n)): use them to converge tightly after a
         large change such as a loop closure; routine keyframe updates use none.
 
+        A Cholesky failure is retried once with QR (a batch re-solve, O(n)); QR is kept.
+
         Raises:
-            SlamError: GTSAM found the system indeterminant (or failed otherwise). The pending
+            SlamError: the system is indeterminant (or GTSAM failed otherwise). The pending
                 factors and poses are discarded and the graph is rebuilt from the committed
-                ones, so the caller can add replacement factors and call ``update`` again.
+                ones, so the caller can add replacement factors and call ``update`` again —
+                unless that rebuild failed too (:attr:`broken`): then only :meth:`restart`
+                makes the graph usable again.
         """
-        try:
-            self._isam.update(self._pending_graph, self._pending_values)
-            if extra_iterations:
-                forced = gtsam.ISAM2UpdateParams()
-                forced.force_relinearize = True
-                forced.forceFullSolve = True
-                empty_graph, empty_values = gtsam.NonlinearFactorGraph(), gtsam.Values()
-                for _ in range(extra_iterations):
-                    self._isam.update(empty_graph, empty_values, forced)
-        except RuntimeError as err:
+        if self._broken:
             self._discard_pending()
-            self._rebuild()
-            raise SlamError(f"iSAM2 update failed, pending factors dropped: "
-                            f"{' '.join(str(err).split()[:12])}") from err
+            raise SlamError("the pose graph is unusable after a failed rebuild; restart() it")
+        blind = self._uninformed_pose()
+        if blind is not None:
+            # Nothing GTSAM would need to see: the committed graph is untouched.
+            self._discard_pending()
+            raise SlamError(f"iSAM2 update failed, pending factors dropped: pose x{blind} has "
+                            f"no information on some axis (indeterminant system)")
+        try:
+            self._submit(self._isam, self._pending_graph, self._pending_values, extra_iterations)
+            if self._qr and not self._determinate(self._isam, self._pending_keys):
+                raise RuntimeError("QR solution leaves a new pose undetermined")
+        except RuntimeError as err:
+            if self._qr or not self._retry_with_qr(extra_iterations):
+                self._discard_pending()
+                self._rebuild()
+                raise SlamError(f"iSAM2 update failed, pending factors dropped: "
+                                f"{' '.join(str(err).split()[:12])}") from err
         self._graph.push_back(self._pending_graph)
         self._initial.insert(self._pending_values)
         self._edges.extend(self._pending_edges)
@@ -213,26 +261,143 @@ class PoseGraph:
         self._discard_pending()
         self._cov_cache.clear()
 
-    def _discard_pending(self) -> None:
-        self._pending_graph = gtsam.NonlinearFactorGraph()
-        self._pending_values = gtsam.Values()
-        self._pending_edges = []
-        self._pending_keys = []
+    def restart(self, i: int, pose: Pose, covariance: FloatArray, history: FloatArray) -> None:
+        """Start a fresh graph at pose ``x_i`` with a prior ``N(pose, covariance)``.
 
-    def _rebuild(self) -> None:
+        The recovery when the graph is :attr:`broken`: poses before ``i`` leave the graph
+        (``history``, ``(i, 3)``, are their final estimates, still returned by
+        :meth:`estimates`); ``i`` may re-use the newest committed index or be the next one.
+        The committed edges stay in :attr:`edges` (export). Queries that need the factor graph
+        (marginals, ``log_det_information``, ``error``) then cover poses ``i…`` only.
+
+        Raises:
+            SlamError: GTSAM failed on the one-node graph; the graph stays broken.
+        """
+        if not 0 <= i <= self._n_nodes:
+            raise InvalidArgumentError(f"restart index {i} out of range [0, {self._n_nodes}]")
+        hist = np.asarray(history, dtype=np.float64)
+        if hist.shape != (i, 3) or not np.all(np.isfinite(hist)):
+            raise InvalidArgumentError(f"history must be finite ({i}, 3), got {hist.shape}")
+        cov = _check_covariance(covariance, "restart prior")
+        self._discard_pending()
+        self._broken = True  # until the new graph is in place
+        self._first = self._n_nodes = i
+        self._history = hist.copy()
+        self._graph = gtsam.NonlinearFactorGraph()
+        self._initial = gtsam.Values()
+        self._cov_cache.clear()
+        graph = gtsam.NonlinearFactorGraph()
+        graph.add(gtsam.PriorFactorPose2(key(i), _pose2(pose),
+                                         gtsam.noiseModel.Gaussian.Covariance(cov)))
+        values = gtsam.Values()
+        values.insert(key(i), _pose2(pose))
+        isam = gtsam.ISAM2(self._qr_params if self._qr else self._params)
+        try:
+            self._submit(isam, graph, values, 0)
+        except RuntimeError as err:
+            raise SlamError(f"restarting the pose graph failed: {err}") from err
+        self._isam = isam
+        self._graph = graph
+        self._initial = values
+        self._n_nodes = i + 1
+        self._broken = False
+
+    def _submit(
+        self, isam: gtsam.ISAM2, graph: gtsam.NonlinearFactorGraph, values: gtsam.Values,
+        extra_iterations: int,
+    ) -> None:
+        """The one place that runs iSAM2 (raises GTSAM's ``RuntimeError``)."""
+        isam.update(graph, values)
+        if extra_iterations:
+            forced = gtsam.ISAM2UpdateParams()
+            forced.force_relinearize = True
+            forced.forceFullSolve = True
+            empty_graph, empty_values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+            for _ in range(extra_iterations):
+                isam.update(empty_graph, empty_values, forced)
+
+    def _uninformed_pose(self) -> int | None:
+        """A new pose whose pending factors' summed information is singular, if any.
+
+        Between-factor Jacobians are near ±(rotated) identity, so a zero-information axis
+        of every factor touching a pose leaves the sum singular; weak second-order coupling
+        through ``Pose2.Logmap`` would let QR "solve" such an axis with a huge variance.
+        """
+        for i in self._pending_keys:
+            info = np.zeros((3, 3))
+            for e in self._pending_edges:
+                if i in (e.i, e.j):
+                    info += e.information
+            for k, prior in self._pending_priors:
+                if k == i:
+                    info += prior
+            ev = np.linalg.eigvalsh(0.5 * (info + info.T))
+            if ev[-1] <= 0 or ev[0] <= 1e-12 * ev[-1]:
+                return i
+        return None
+
+    def _determinate(self, isam: gtsam.ISAM2, indices: list[int]) -> bool:
+        """Whether each pose ``indices`` has a finite marginal covariance ≤ MAX_VARIANCE."""
+        for i in indices:
+            try:
+                cov = np.asarray(isam.marginalCovariance(key(i)), dtype=np.float64)
+            except RuntimeError:
+                return False
+            if not np.all(np.isfinite(cov)) or np.max(np.diag(cov)) > MAX_VARIANCE:
+                return False
+        return True
+
+    def _current_values(self) -> gtsam.Values:
+        """Committed poses at the current estimate (initial guesses if iSAM2 fails)."""
         values = gtsam.Values()
         try:
             current = self._isam.calculateEstimate()
         except RuntimeError:
             current = self._initial
-        for i in range(self._n_nodes):
+        for i in range(self._first, self._n_nodes):
             k = key(i)
             src = current if current.exists(k) else self._initial
             values.insert(k, src.atPose2(k))
-        self._isam = gtsam.ISAM2(self._params)
-        if self._n_nodes:
-            self._isam.update(self._graph, values)
+        return values
+
+    def _retry_with_qr(self, extra_iterations: int) -> bool:
+        """Re-solve committed + pending factors with a QR iSAM2; keep it if determinate."""
+        graph = gtsam.NonlinearFactorGraph()
+        graph.push_back(self._graph)
+        graph.push_back(self._pending_graph)
+        values = self._current_values()
+        values.insert(self._pending_values)
+        isam = gtsam.ISAM2(self._qr_params)
+        try:
+            self._submit(isam, graph, values, extra_iterations)
+        except RuntimeError:
+            return False
+        if not self._determinate(isam, self._pending_keys):
+            return False  # a genuinely indeterminant update: refuse it as Cholesky did
+        self._isam, self._qr = isam, True
+        return True
+
+    def _discard_pending(self) -> None:
+        self._pending_graph = gtsam.NonlinearFactorGraph()
+        self._pending_values = gtsam.Values()
+        self._pending_edges = []
+        self._pending_keys = []
+        self._pending_priors = []
+
+    def _rebuild(self) -> None:
+        """A fresh iSAM2 from the committed factors (Cholesky → QR); else :attr:`broken`."""
+        values = self._current_values()
         self._cov_cache.clear()
+        for use_qr in (False, True) if not self._qr else (True,):
+            isam = gtsam.ISAM2(self._qr_params if use_qr else self._params)
+            try:
+                if self._n_nodes > self._first:
+                    self._submit(isam, self._graph, values, 0)
+            except RuntimeError:
+                continue
+            self._isam, self._qr = isam, use_qr
+            return
+        self._broken = True
 
     # ------------------------------------------------------------------ queries
     def estimate(self, i: int) -> Pose:
@@ -241,15 +406,15 @@ class PoseGraph:
         return _as_array(self._isam.calculateEstimatePose2(key(i)))
 
     def estimates(self) -> FloatArray:
-        """``(n_nodes, 3)`` current estimates of all committed poses, in index order."""
-        if self._n_nodes == 0:
-            return np.zeros((0, 3))
-        values = self._isam.calculateEstimate()
-        out = np.empty((self._n_nodes, 3))
-        for i in range(self._n_nodes):
-            p = values.atPose2(key(i))
-            out[i] = (p.x(), p.y(), p.theta())
-        return out
+        """``(n_nodes, 3)`` current estimates of all committed poses, in index order.
+
+        Poses before :attr:`first_index` are the estimates they had at :meth:`restart`.
+        """
+        if self._n_nodes == self._first:
+            return self._history.copy()
+        # extractPose2 lists the poses in key order, which is index order for symbol 'x'.
+        live = gtsam.utilities.extractPose2(self._isam.calculateEstimate())
+        return np.vstack((self._history, live[: self._n_nodes - self._first]))
 
     def marginal_covariance(self, i: int) -> FloatArray:
         """Full ``(3, 3)`` marginal covariance of ``x_i`` (local frame; cached until update)."""
@@ -278,7 +443,7 @@ class PoseGraph:
         fill-reducing ordering); ``log det Λ = 2 Σ log |diag R|``. Nothing is inverted. Robust
         factors enter with their current weights.
         """
-        if self._n_nodes == 0:
+        if self._n_nodes == self._first:
             raise SlamError("the pose graph is empty")
         linear = self._graph.linearize(self._isam.calculateEstimate())
         bayes_tree = linear.eliminateMultifrontal()
@@ -289,5 +454,6 @@ class PoseGraph:
         return float(self._graph.error(self._isam.calculateEstimate()))
 
     def _check_key(self, i: int) -> None:
-        if not 0 <= i < self._n_nodes:
-            raise InvalidArgumentError(f"pose index {i} out of range [0, {self._n_nodes})")
+        if not self._first <= i < self._n_nodes:
+            raise InvalidArgumentError(f"pose index {i} out of range "
+                                       f"[{self._first}, {self._n_nodes})")
