@@ -82,12 +82,13 @@ def resolve_model(model: str | Path | None) -> Path:
     """Model file for ``model``: ``None`` (shipped ``full``), a shipped name, a folder or a zip.
 
     A folder may be a shipped policy or a run folder (``model.zip``, else the newest
-    checkpoint).
+    checkpoint). A path inside the shipped policies folder works from anywhere, e.g.
+    ``"full/best_model.zip"``.
     """
     if model is None:
         model = DEFAULT_POLICY
     path = Path(model)
-    if not path.exists() and (POLICIES_DIR / str(model)).is_dir():
+    if not path.exists() and (POLICIES_DIR / str(model)).exists():
         path = POLICIES_DIR / str(model)
     if path.is_dir():
         if (path / MODEL_FILE).is_file():

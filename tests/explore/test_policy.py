@@ -24,7 +24,7 @@ from pulslam.train import train
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("policy") / "run"
     train(out, "full", backend="oracle", timesteps=128, seed=5, n_envs=1,
-          overrides=["train.n_steps=64", "train.n_epochs=2"])
+          overrides=["train.n_steps=64", "train.n_epochs=2", "train.eval_every=0"])
     return out
 
 
@@ -112,6 +112,13 @@ def test_map_stagnation_ends_the_episode(tmp_path: Path, run_dir: Path) -> None:
     result = run_episode(run, explorer, max_time=100.0)
     assert result.termination_reason == "map_stagnation"
     assert run.steps == 2  # stagnant after step 1 (0.2 s) and step 2 (0.4 s = T) → stop
+
+
+def test_paths_inside_the_shipped_policies_resolve_from_anywhere() -> None:
+    from pulslam.explore.policy import POLICIES_DIR
+
+    assert resolve_model("full/best_model.zip") == POLICIES_DIR / "full" / "best_model.zip"
+    assert resolve_model("full") == POLICIES_DIR / "full" / "model.zip"
 
 
 def test_missing_or_foreign_models_are_clear_errors(tmp_path: Path, run_dir: Path) -> None:

@@ -49,11 +49,12 @@ slam:
     voxel_size: 0.1
     min_range: 0.0
     max_range: 30.0
-    max_iterations: 30
+    max_iterations: 50
     convergence: 0.0001
+    chunk_tolerance: 0.0001
     max_correspondence: 0.5
     kernel: 0.1
-    refine_iterations: 2
+    refine_iterations: 0
     inlier_distance: 0.1
     min_points: 20
     min_fitness: 0.3
@@ -73,17 +74,26 @@ slam:
     prior_sigma_theta: 0.001
     use_odometry_factor: true
     submap_keyframes: 3
+    extra_match_keyframes: 0
     max_odometry_mahalanobis: 30.0
     degraded_inflation: 4.0
     relinearize_threshold: 0.01
     relinearize_skip: 1
+    refresh_threshold: 0.02
+    full_refresh_every: 100
+    reuse_keyframes: true
+    reuse_distance: 0.15
+    reuse_rotation: 0.3
+    reuse_max_correction: 0.05
     reintegrate_threshold: 0.05
   loop_closure:
     enabled: true
     search_radius: 3.0
     mahalanobis_gate: 9.21
-    min_separation: 10
+    min_separation: 25
     max_candidates: 1
+    prefer: nearest
+    map_keyframes: 1
     every: 2
     min_fitness: 0.4
     max_rmse: 0.12
@@ -107,6 +117,9 @@ reward:
   idle_reward: 0.001
   terminal_reward: -100.0
   done_first: true
+  penalised_terminations:
+  - collision
+  - lidar_static
 lsd:
   enabled: true
   alpha: 0.9995
@@ -114,6 +127,7 @@ lsd:
   window: 20.0
   beta: 0.05
   motion: now
+  rate: window
   scan: observation
 env:
   n_beams: 24
@@ -122,6 +136,8 @@ env:
   turn_rate: 0.4
   max_episode_steps: 5000
   success_coverage: null
+  start: world
+  random_start_clearance: 0.4
 explore:
   planner:
     max_linear_speed: 0.2
@@ -136,6 +152,8 @@ explore:
     goal_tolerance: 0.15
     rotate_threshold: 0.8
     start_escape_radius: 0.5
+    stall_timeout: 15.0
+    stall_distance: 0.15
     scan_stop_distance: 0.05
   frontier:
     potential_scale: 3.0
@@ -161,6 +179,8 @@ explore:
     goal_search_radius: 1.0
     progress_timeout: 30.0
     blacklist_radius: 0.3
+metrics:
+  completeness: observed
 train:
   total_timesteps: 350000
   batch_size: 64
@@ -178,3 +198,6 @@ train:
   - 64
   checkpoint_every: 10000
   keep_checkpoints: 3
+  eval_every: 5000
+  eval_episodes: 2
+  eval_max_steps: 2000
