@@ -153,11 +153,13 @@ def main() -> None:
               f"{r['loop_closures']:6d} {r['ate_rmse_m']:7.4f}")
     slam_only = rows[1]["cpu_mean_ms"] - rows[0]["cpu_mean_ms"]
     print(f"gtsam cost beyond the shared grid integration: {slam_only:.3f} ms CPU per step")
-    long = long_drive(args.long_steps)
-    print(f"long drive ({args.long_steps} steps, default config, {long['keyframes']} keyframes"
-          f" after re-use): {long['cpu_ms_at_100_keyframes']:.3f} ms/step near 100 keyframes, "
-          f"{long['cpu_ms_last_2000_steps']:.3f} ms/step over the last 2,000 steps "
-          f"(ratio {long['ratio']:.2f}; ATE {long['ate_rmse_m']:.3f} m)")
+    long = None
+    if args.long_steps > 0:  # 0 skips part 2
+        long = long_drive(args.long_steps)
+        print(f"long drive ({args.long_steps} steps, default config, {long['keyframes']} "
+              f"keyframes after re-use): {long['cpu_ms_at_100_keyframes']:.3f} ms/step near 100 "
+              f"keyframes, {long['cpu_ms_last_2000_steps']:.3f} ms/step over the last 2,000 "
+              f"steps (ratio {long['ratio']:.2f}; ATE {long['ate_rmse_m']:.3f} m)")
     stressed = None
     if args.stress_keyframes:
         stressed = stress(args.stress_keyframes)
