@@ -97,6 +97,17 @@ class EnvConfig(BaseModel):
     random_start_clearance: float = Field(
         0.4, gt=0, description="'random' starts keep at least this many metres from obstacles"
     )
+    coverage_ratio: Literal["known", "free"] = Field(
+        "known",
+        description="c_t of the observation: SLAM known area / free area ('known', the paper's "
+        "'map coverage ratio'; walls count, so it saturates at 1 before the map is complete) "
+        "or SLAM cells marked free / free area ('free')",
+    )
+    collision_clearance: float = Field(
+        0.0, ge=0,
+        description="a step that brings the footprint within this many metres of an obstacle "
+        "ends the episode as a collision (training safety margin; 0 = contact only)",
+    )
 
 
 class MetricsConfig(BaseModel):

@@ -15,7 +15,12 @@ from gymnasium import spaces
 
 from pulslam.config import PulslamConfig, load_config
 from pulslam.errors import InvalidArgumentError
-from pulslam.observation import BeamSampler, check_n_beams, check_sampling
+from pulslam.observation import (
+    BeamSampler,
+    check_n_beams,
+    check_sampling,
+    coverage_observation,
+)
 from pulslam.reward import check_reward_kind, reward_from_config
 from pulslam.run import ExplorationRun, StepReport, check_seed
 from pulslam.sims.world import random_free_pose
@@ -218,6 +223,9 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self._lidar: FloatArray = np.ones(self.n_beams)
         self._reason: str | None = None
         self._penalised = frozenset(cfg.reward.penalised_terminations)
+        self._coverage_ratio = cfg.env.coverage_ratio
+        self._clearance = float(cfg.env.collision_clearance)
+        self._footprint = float(cfg.sim.robot.radius)
 
     # ---------------------------------------------------------------------------- helpers
     def _lidar_vector(self, report: StepReport) -> FloatArray:
@@ -276,7 +284,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
             self.lsd.lidar.update(self._lsd_vector(report, lidar))
         self._lidar = lidar
         info = self._info(report)
-        return self._observation(lidar, report.coverage), info
+        return self._observation(lidar, self._coverage_obs()), info
 
     def step(
         self, action: Any
@@ -301,7 +309,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         if self.lsd_enabled:
             reason = self.lsd.update(self._lsd_vector(report, lidar), report.delta_area,
                                      self.dt, v)
-        if report.collided:
+        if report.collided or (self._clearance > 0 and self._too_close(report)):
             reason = COLLISION
         if (reason is None and self.success_coverage is not None
                 and report.coverage >= self.success_coverage):
@@ -320,8 +328,17 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
             reward_branch=terms.branch,
             action_name=ACTION_NAMES[a],
         )
-        obs = self._observation(lidar, report.coverage)
+        obs = self._observation(lidar, self._coverage_obs())
         return obs, float(terms.total), reason is not None, False, info
+
+    def _coverage_obs(self) -> float:
+        if self._coverage_ratio == "known":
+            return float(self.run.last.coverage)
+        return coverage_observation(self.run, self._coverage_ratio)
+
+    def _too_close(self, report: StepReport) -> bool:
+        x, y = float(report.true_pose[0]), float(report.true_pose[1])
+        return not self.world.is_free_pose(x, y, self._footprint + self._clearance)
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """``(H, W, 3) uint8`` image of the SLAM map, paths and scan (``rgb_array`` mode)."""

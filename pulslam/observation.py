@@ -19,7 +19,7 @@ Sampling of ``N`` of ``M`` beams (``N <= M``): sector ``k`` (``k = 0 … N−1``
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -118,3 +118,20 @@ class BeamSampler:
         if self.sampling == "min":
             return np.minimum.reduceat(out, self._starts)
         return out
+
+
+def coverage_observation(run: Any, ratio: str) -> float:
+    """``c_t`` of the observation for ``env.coverage_ratio`` (``"known"`` | ``"free"``).
+
+    ``"known"`` is the run's ``coverage`` (SLAM known area / world free area, clipped to 1);
+    ``"free"`` counts only the SLAM cells marked free, which walls never inflate, so it keeps
+    rising until the map is complete (it tops out near ``completeness_free``, 95–97 %).
+    """
+    if ratio == "known":
+        return float(run.last.coverage)
+    if ratio != "free":
+        raise InvalidArgumentError(f"coverage_ratio must be 'known' or 'free', got {ratio!r}")
+    grid = run.backend.grid
+    free_area = float(np.count_nonzero(grid.free_mask())) * grid.resolution**2
+    return min(free_area / float(run.world.free_area), 1.0)
+

@@ -29,7 +29,7 @@ import numpy as np
 from pulslam.config import PulslamConfig, load_config
 from pulslam.errors import CheckpointError, InvalidArgumentError
 from pulslam.explore.base import latest_scan, register_explorer
-from pulslam.observation import sample_beams
+from pulslam.observation import coverage_observation, sample_beams
 
 POLICIES_DIR = Path(__file__).resolve().parent.parent / "policies"
 """Shipped trained policies, one folder per variant (``full/``, ``baseline/``, …)."""
@@ -241,11 +241,12 @@ class PolicyExplorer:
             if "lidar_static" in self.stop_on and self._lsd.lidar.update(lidar):
                 self.termination_reason = "lidar_static"
                 return None
+        coverage = coverage_observation(run, self.policy.config.env.coverage_ratio)
         if self.sample:
-            probs = self.policy.probabilities(lidar, float(report.coverage))
+            probs = self.policy.probabilities(lidar, coverage)
             action = int(self._rng.choice(len(probs), p=probs / probs.sum()))
         else:
-            action = self.policy.act(lidar, float(report.coverage))
+            action = self.policy.act(lidar, coverage)
         self.actions.append(action)
         v, omega = self.commands[action]
         self._last_v = float(v)
