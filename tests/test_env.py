@@ -277,3 +277,41 @@ def test_random_start_is_free_seeded_and_overridable() -> None:
     # an explicit start wins
     _, info = env.reset(seed=1, options={"start": (0.5, 1.0, 0.0)})
     np.testing.assert_allclose(info["true_pose"], (0.5, 1.0, 0.0))
+
+
+def test_free_coverage_ratio_counts_only_free_cells() -> None:
+    world = two_rooms()
+    known = ExplorationEnv(world, backend="oracle", seed=0)
+    free = ExplorationEnv(world, backend="oracle", seed=0, overrides=["env.coverage_ratio=free"])
+    obs_k, _ = known.reset(seed=0)
+    obs_f, _ = free.reset(seed=0)
+    for _ in range(15):
+        grid = free.run.backend.grid
+        expected = np.count_nonzero(grid.free_mask()) * grid.resolution**2 / world.free_area
+        assert float(obs_f["coverage"][0]) == pytest.approx(min(expected, 1.0), rel=1e-6)
+        # walls are known but not free: the free ratio is the smaller one
+        assert float(obs_f["coverage"][0]) < float(obs_k["coverage"][0])
+        obs_k, *_ = known.step(0)
+        obs_f, *_ = free.step(0)
+
+
+def test_collision_clearance_ends_the_episode_before_contact() -> None:
+    # box: inner faces at 0.05 and 1.45 m; start (0.75, 0.75) heading +x toward the wall
+    contact = ExplorationEnv(box_world(), backend="oracle", lsd=False, seed=0)
+    margin = ExplorationEnv(box_world(), backend="oracle", lsd=False, seed=0,
+                            overrides=["env.collision_clearance=0.2"])
+    ends = []
+    for env in (contact, margin):
+        env.reset(seed=0)
+        steps = 0
+        term = False
+        while not term and steps < 100:
+            _, r, term, _, info = env.step(0)
+            steps += 1
+        assert info["termination_reason"] == "collision" and r == -100.0
+        ends.append((steps, float(info["true_pose"][0]), info["collided"]))
+    (n_contact, _, hit_contact), (n_margin, x_margin, hit_margin) = ends
+    assert hit_contact and not hit_margin
+    assert n_margin < n_contact
+    # the footprint (r 0.105) came within 0.2 m of the face at 1.45 m, but did not touch it
+    assert 1.45 - 0.105 - 0.2 <= x_margin < 1.45 - 0.105

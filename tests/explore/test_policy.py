@@ -114,6 +114,26 @@ def test_map_stagnation_ends_the_episode(tmp_path: Path, run_dir: Path) -> None:
     assert run.steps == 2  # stagnant after step 1 (0.2 s) and step 2 (0.4 s = T) → stop
 
 
+def test_explorer_builds_the_free_coverage_ratio_like_the_env(run_dir: Path) -> None:
+    from pulslam.observation import coverage_observation
+
+    loaded = load_policy(run_dir)
+    cfg = loaded.config.model_copy(deep=True)
+    cfg.env.coverage_ratio = "free"
+    policy = type(loaded)(policy=loaded.policy, config=cfg, source=loaded.source)
+    env = ExplorationEnv("env1", backend="oracle", config=cfg, lsd=False)
+    obs, _ = env.reset(seed=11)
+    explorer = PolicyExplorer(policy)
+    explorer.reset(env.run)
+    for _ in range(10):
+        explorer.command(env.run)
+        action = explorer.actions[-1]
+        assert action == policy.act(obs["lidar"], float(obs["coverage"][0]))
+        assert float(obs["coverage"][0]) < env.run.last.coverage  # walls are not free
+        assert np.float32(coverage_observation(env.run, "free")) == obs["coverage"][0]
+        obs, *_ = env.step(action)
+
+
 def test_paths_inside_the_shipped_policies_resolve_from_anywhere() -> None:
     from pulslam.explore.policy import POLICIES_DIR
 
