@@ -142,7 +142,10 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
 
     ## Version History
 
-    - v0: first version (the paper's setup: 24 uniform beams, 3 actions, PUR + LSD).
+    - v0: first version (the paper's setup: 24 uniform beams, 3 actions, PUR + LSD). Before
+      the first release the map-stagnation defaults changed (mean rate over ``T``, not
+      punished like a crash); ``lsd.rate=step`` and ``reward.penalised_terminations=
+      [collision,lidar_static,map_stagnation]`` restore the earliest behaviour.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 5}  # noqa: RUF012
@@ -332,8 +335,6 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         return obs, float(terms.total), reason is not None, False, info
 
     def _coverage_obs(self) -> float:
-        if self._coverage_ratio == "known":
-            return float(self.run.last.coverage)
         return coverage_observation(self.run, self._coverage_ratio)
 
     def _too_close(self, report: StepReport) -> bool:
