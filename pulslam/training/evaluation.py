@@ -13,6 +13,10 @@ best one so far is kept as ``DIR/best_model.zip`` + ``best_model.json``.
 "Best" ranks, in order: fewer collisions, higher mean map completeness (``metrics
 .completeness``), later timestep (ties keep the newer policy). An episode ends as in
 training (collision, LSD, the episode step limit) or after ``train.eval_max_steps`` steps.
+
+A resumed run keeps the rows up to its checkpoint; after a hard kill between an evaluation and
+the next checkpoint, ``best_model.zip`` may still hold the model of a dropped row until a new
+evaluation beats the kept ones.
 """
 
 from __future__ import annotations
@@ -28,7 +32,6 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from pulslam.atomic import write_json, write_text, write_with
-from pulslam.training.checkpoints import read_json
 
 EVALUATIONS_FILE = "evaluations.csv"
 BEST_MODEL = "best_model.zip"
@@ -191,9 +194,3 @@ def read_evaluations(run_dir: Path) -> list[EvaluationRow]:
                 best=raw["best"] == "True",
             ))
     return rows
-
-
-def best_evaluation(run_dir: Path) -> dict[str, Any] | None:
-    """``best_model.json`` of a run (its metadata and ``evaluation`` row), or ``None``."""
-    path = Path(run_dir) / BEST_META
-    return read_json(path) if path.is_file() else None
