@@ -106,15 +106,15 @@ class GreedyEvalCallback(BaseCallback):
         self.episodes = episodes
         self.max_steps = max_steps
         self.info = info
-        self.rows: list[EvaluationRow] = read_evaluations(run_dir)
-        self.last_evaluated = self.rows[-1].timestep if self.rows else 0
+        self.rows: list[EvaluationRow] = []  # read at training start (a resume keeps some)
+        self.last_evaluated = 0
         self._env: Any = None
 
     def _on_training_start(self) -> None:
         self._env = self.make_env()
         # a resumed run keeps its rows up to the checkpoint it restarts from
         start = int(self.model.num_timesteps)
-        self.rows = [r for r in self.rows if r.timestep <= start]
+        self.rows = [r for r in read_evaluations(self.run_dir) if r.timestep <= start]
         self.last_evaluated = self.rows[-1].timestep if self.rows else start
 
     def _on_rollout_start(self) -> None:
