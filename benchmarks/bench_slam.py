@@ -11,10 +11,19 @@ re-use) with the default config; reported: the mean per-step cost while the grap
 100 keyframes and over the last 2,000 steps. Keyframe re-use keeps the graph to the explored
 area, so the cost should stay flat.
 
-Part 3 — the same drive with keyframe re-use off (default keyframe thresholds, about one
-keyframe per 6.6 steps) until the graph really holds ``--stress-keyframes`` (10,000) nodes:
-mean per-step cost while the graph had 100, 1,000, 3,000 … keyframes (± 100). Every
-keyframe is a node, so iSAM2 works on the dense loop-closure mesh of a revisited area.
+Part 3 — the scaling bar: a long drive through a large generated world
+(:func:`pulslam.slam.drive.city_world`, 16 × 16 irregular blocks, 2 m streets, about
+130 m × 130 m) with the default config, following every street once east–west and once
+north–south (:class:`~pulslam.slam.drive.RouteDriver` on the true pose), until the graph
+holds ``--city-keyframes`` (10,000) nodes. Keyframe re-use cannot bound this graph: the drive
+keeps reaching new places, and the second pass closes a loop at every intersection.
+Reported: the mean per-step cost while the graph had 100, 1,000, 3,000, 5,000 … keyframes
+(± 100) and the ratio of the last window to the first.
+
+Part 4 — the same env4 drive with keyframe re-use off (default keyframe thresholds, about one
+keyframe per 6.6 steps) until the graph holds ``--stress-keyframes`` nodes (default 0 = skip):
+every keyframe is a node, so iSAM2 works on the dense loop-closure mesh of a small area
+revisited thousands of times, a graph no real deployment builds.
 
 Times are CPU time of this process (``time.process_time``) and wall time
 (``time.perf_counter``); on a loaded machine the wall time is inflated, the CPU time much
@@ -23,7 +32,7 @@ less. Prints a table and writes JSON (``--json``).
 Usage::
 
     python benchmarks/bench_slam.py --json benchmarks/results/bench_slam.json  # docs/slam.md
-    python benchmarks/bench_slam.py --steps 500 --long-steps 5000 --stress-keyframes 0
+    python benchmarks/bench_slam.py --steps 500 --long-steps 5000 --city-keyframes 2000
 """
 
 from __future__ import annotations
@@ -40,7 +49,7 @@ from pulslam.atomic import write_json
 from pulslam.sims import SimStep
 from pulslam.slam.base import make_backend
 from pulslam.slam.config import SlamConfig
-from pulslam.slam.drive import scripted_drive
+from pulslam.slam.drive import RouteDriver, city_route, city_world, scripted_drive
 
 
 def drive(steps: int, seed: int = 0) -> tuple[SimStep, list[SimStep]]:
@@ -104,6 +113,57 @@ def long_drive(steps: int, seed: int = 0) -> dict[str, Any]:
     }
 
 
+def _keyframe_windows(kf: np.ndarray, cpu: np.ndarray, n_max: int) -> dict[str, float]:
+    """Mean per-step CPU ms while the graph had n ± 100 keyframes, n = 100, 1,000, …"""
+    out = {}
+    for n in sorted({100, 1000, 3000, n_max} | set(range(0, n_max + 1, 2000))):
+        sel = (kf >= n - 100) & (kf <= n + 100)
+        if n >= 100 and np.any(sel):
+            out[str(n)] = float(cpu[sel].mean())
+    return out
+
+
+def city_drive(n_keyframes: int, blocks: int = 16, seed: int = 0) -> dict[str, Any]:
+    """Default config, the city route until the graph holds ``n_keyframes`` nodes."""
+    from pulslam.sims import Simulator
+
+    sim = Simulator(city_world(blocks, seed=seed), seed=seed)
+    st = sim.reset()
+    driver = RouteDriver(city_route(blocks, seed=seed))
+    backend = make_backend("gtsam")
+    backend.reset(st.true_pose)
+    cpu, kf, err = [], [], []
+    collisions, degraded, est = 0, 0, None
+    while not driver.done and backend.n_keyframes < n_keyframes:
+        st = sim.step(*driver.command(st.true_pose))
+        collisions += st.collided
+        c0 = time.process_time()
+        est = backend.update(st.scan, st.odometry, true_pose=st.true_pose)
+        cpu.append(time.process_time() - c0)
+        degraded += est.degraded
+        kf.append(backend.n_keyframes)
+        err.append(float(np.hypot(*(est.pose[:2] - st.true_pose[:2]))))
+    c, k = np.array(cpu) * 1e3, np.array(kf)
+    windows = _keyframe_windows(k, c, n_keyframes)
+    first, last = windows.get("100", float("nan")), windows.get(str(n_keyframes), float("nan"))
+    traj = backend.trajectory()
+    return {
+        "world": f"city{blocks}",
+        "steps": len(c),
+        "keyframes_reached": int(k.max()) if len(k) else 0,
+        "cpu_ms_per_step_at_keyframes": windows,
+        "cpu_ms_mean": float(c.mean()),
+        "cpu_ms_p99": float(np.percentile(c, 99)),
+        "ratio": last / first,
+        "loop_closures": int(est.loop_closures) if est is not None else 0,
+        "degraded_updates": int(degraded),
+        "final_position_error_m": err[-1] if err else float("nan"),
+        "max_position_error_m": max(err) if err else float("nan"),
+        "collisions": int(collisions),
+        "trajectory_rows": len(traj),
+    }
+
+
 def stress(n_keyframes: int, seed: int = 0) -> dict[str, Any]:
     """Keyframe re-use off, default thresholds: drive until ``n_keyframes`` graph nodes."""
     cfg = SlamConfig()
@@ -113,11 +173,7 @@ def stress(n_keyframes: int, seed: int = 0) -> dict[str, Any]:
     start, steps = drive(int(n_keyframes * 7.0) + 1000, seed)
     res = time_backend("gtsam", start, steps, cfg)
     kf, cpu = res["_kf"], res["_cpu"]
-    windows = {}
-    for n in sorted({100, 1000, 3000, n_keyframes} | set(range(0, n_keyframes + 1, 2000))):
-        sel = (kf >= n - 100) & (kf <= n + 100)
-        if n >= 100 and np.any(sel):
-            windows[str(n)] = float(cpu[sel].mean())
+    windows = _keyframe_windows(kf, cpu, n_keyframes)
     at_100 = windows.get("100", float("nan"))
     at_n = windows.get(str(n_keyframes), float("nan"))
     return {
@@ -137,8 +193,10 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--long-steps", type=int, default=65_000,
                         help="long drive (≈ 10,000 keyframes' worth of travel without re-use)")
-    parser.add_argument("--stress-keyframes", type=int, default=10_000,
-                        help="graph nodes of the re-use-off run (0 = skip)")
+    parser.add_argument("--city-keyframes", type=int, default=10_000,
+                        help="graph nodes of the large-world drive (0 = skip)")
+    parser.add_argument("--stress-keyframes", type=int, default=0,
+                        help="graph nodes of the env4 re-use-off run (0 = skip)")
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/bench_slam.json"))
     args = parser.parse_args()
 
@@ -160,6 +218,16 @@ def main() -> None:
               f"keyframes after re-use): {long['cpu_ms_at_100_keyframes']:.3f} ms/step near 100 "
               f"keyframes, {long['cpu_ms_last_2000_steps']:.3f} ms/step over the last 2,000 "
               f"steps (ratio {long['ratio']:.2f}; ATE {long['ate_rmse_m']:.3f} m)")
+    city = None
+    if args.city_keyframes:
+        city = city_drive(args.city_keyframes)
+        print(f"large world ({city['world']}, {city['keyframes_reached']} keyframes, "
+              f"{city['steps']} steps, {city['loop_closures']} closures): "
+              f"{city['cpu_ms_mean']:.3f} ms/step mean, p99 {city['cpu_ms_p99']:.2f}; "
+              f"ratio last/first window {city['ratio']:.2f}; per window "
+              f"{ {k: round(v, 3) for k, v in city['cpu_ms_per_step_at_keyframes'].items()} }; "
+              f"position error final {city['final_position_error_m']:.2f} m, max "
+              f"{city['max_position_error_m']:.2f} m")
     stressed = None
     if args.stress_keyframes:
         stressed = stress(args.stress_keyframes)
@@ -173,6 +241,7 @@ def main() -> None:
         "drive": [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows],
         "gtsam_minus_grid_cpu_ms": slam_only,
         "long_drive": long,
+        "city_drive": city,
         "stress": stressed,
     }
     write_json(args.json, result)

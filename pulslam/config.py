@@ -134,6 +134,11 @@ class TrainConfig(BaseModel):
     batch_size: int = Field(64, ge=1, description="Table 1")
     gamma: float = Field(0.99, gt=0, le=1, description="Table 1")
     learning_rate: float = Field(3e-4, gt=0, description="Table 1")
+    learning_rate_schedule: Literal["constant", "linear"] = Field(
+        "constant",
+        description="'constant' (Table 1 gives one value) or 'linear': from learning_rate "
+        "down to 0 at total_timesteps (the RL Zoo's 'lin_' schedules; steadier late policies)",
+    )
     n_steps: int = Field(2048, ge=1, description="SB3 default (not in Table 1)")
     n_epochs: int = Field(10, ge=1, description="SB3 default (not in Table 1)")
     clip_range: float = Field(0.2, gt=0, description="SB3 default (not in Table 1)")

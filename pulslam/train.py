@@ -253,6 +253,29 @@ def _sigint_requests_stop(flag: StopFlag) -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
+@dataclass(frozen=True)
+class LinearSchedule:
+    """Learning rate ``start · progress_remaining`` (SB3 passes 1 → 0 over the run).
+
+    A module-level class, not a closure, so that the saved model unpickles anywhere.
+    """
+
+    start: float
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.start * max(float(progress_remaining), 0.0)
+
+
+def learning_rate(value: float, schedule: str) -> float | LinearSchedule:
+    """SB3's ``learning_rate`` argument for ``train.learning_rate_schedule``."""
+    if schedule == "linear":
+        return LinearSchedule(value)
+    if schedule == "constant":
+        return value
+    raise InvalidArgumentError(
+        f"train.learning_rate_schedule must be 'constant' or 'linear', got {schedule!r}")
+
+
 def build_model(settings: TrainSettings, venv: Any, run_dir: Path) -> Any:
     """A fresh SB3 PPO with the paper's network and the config's hyperparameters."""
     from stable_baselines3 import PPO
@@ -263,7 +286,7 @@ def build_model(settings: TrainSettings, venv: Any, run_dir: Path) -> Any:
     return PPO(
         "MultiInputPolicy",
         venv,
-        learning_rate=t.learning_rate,
+        learning_rate=learning_rate(t.learning_rate, t.learning_rate_schedule),
         n_steps=t.n_steps,
         batch_size=t.batch_size,
         n_epochs=t.n_epochs,

@@ -290,3 +290,29 @@ def test_evaluation_ranking_prefers_no_collision_then_completeness() -> None:
     assert max(rows, key=EvaluationRow.score).timestep == 40  # ties keep the newer policy
     assert max(rows[:2], key=EvaluationRow.score).timestep == 20
 
+
+
+def test_linear_learning_rate_schedule_decays_to_zero_and_survives_save(tmp_path: Path) -> None:
+    from pulslam.train import LinearSchedule, learning_rate
+
+    assert learning_rate(3e-4, "constant") == 3e-4
+    lin = learning_rate(3e-4, "linear")
+    assert isinstance(lin, LinearSchedule)
+    assert lin(1.0) == pytest.approx(3e-4) and lin(0.25) == pytest.approx(7.5e-5)
+    assert lin(0.0) == 0.0 and lin(-0.1) == 0.0
+    with pytest.raises(InvalidArgumentError, match="learning_rate_schedule"):
+        learning_rate(3e-4, "cosine")
+
+    out = tmp_path / "lin"
+    train(out, "full", backend="oracle", timesteps=128, seed=2, n_envs=1,
+          overrides=[*TINY, "train.learning_rate_schedule=linear"])
+    model = PPO.load(out / "model.zip")
+    # The saved schedule is the linear one, and the last update ran at its end (SB3 updates
+    # after the rollout that completes the budget: progress_remaining 0).
+    assert model.lr_schedule(1.0) == pytest.approx(3e-4)
+    assert model.lr_schedule(0.5) == pytest.approx(1.5e-4)
+    lr = model.policy.optimizer.param_groups[0]["lr"]
+    assert lr == 0.0
+    with pytest.raises(ConfigError, match="learning_rate_schedule"):
+        train(tmp_path / "bad", "full", backend="oracle", timesteps=64, n_envs=1,
+              overrides=[*TINY, "train.learning_rate_schedule=cosine"])

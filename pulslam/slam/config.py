@@ -183,6 +183,11 @@ class PoseGraphConfig(BaseModel):
     reintegrate_threshold: float = Field(
         0.05, gt=0, description="re-integrate the grid when a closure moves a keyframe this far, m"
     )
+    region_rebuild_fraction: float = Field(
+        0.5, ge=0, le=1,
+        description="re-integrate only the region the moved keyframes' scans reach when it "
+        "covers less than this fraction of the grid (else, and at 0, the whole grid)",
+    )
 
 
 class LoopClosureConfig(BaseModel):

@@ -8,11 +8,12 @@ reproducible from the simulator's seed.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-from pulslam.types import Scan
+from pulslam.types import FloatArray, Scan
 
 
 class ReactiveDriver:
@@ -68,3 +69,100 @@ def scripted_drive(world: str = "env4", steps: int = 2000, seed: int = 0) -> tup
         st = sim.step(*driver.command(st.scan))
         out.append(st)
     return start, out
+
+
+def city_lines(blocks: int = 16, pitch: tuple[float, float] = (6.0, 10.0), street: float = 2.0,
+               seed: int = 0) -> FloatArray:
+    """Left (= lower) edges of the ``blocks + 1`` streets of :func:`city_world`, m.
+
+    Consecutive streets are a uniform random ``pitch`` apart (seeded), so the blocks differ
+    in size: a periodic street grid would let scan matching and loop closure alias.
+    """
+    if blocks < 1 or not 0 < street < pitch[0] <= pitch[1]:
+        raise ValueError(f"need blocks >= 1 and 0 < street < pitch[0] <= pitch[1], got "
+                         f"blocks={blocks}, street={street}, pitch={pitch}")
+    gaps = np.random.default_rng(seed).uniform(pitch[0], pitch[1], size=blocks)
+    return np.concatenate(([0.0], np.cumsum(gaps)))
+
+
+def city_world(blocks: int = 16, pitch: tuple[float, float] = (6.0, 10.0), street: float = 2.0,
+               resolution: float = 0.05, seed: int = 0) -> Any:
+    """A large generated world: ``blocks`` × ``blocks`` blocks on an irregular street grid.
+
+    Streets are ``street`` m wide, consecutive ones ``pitch`` m apart (:func:`city_lines`,
+    seeded), the outer ones along the boundary walls. The default is about 130 m × 130 m
+    with 4.4 km of street centre line: room for more than 10,000 keyframes without revisiting
+    a place, and every intersection a loop. For the SLAM scaling benchmark.
+    """
+    from pulslam.sims.world import make_world
+
+    edges = city_lines(blocks, pitch, street, seed)
+    size = float(edges[-1]) + street
+    n = round(size / resolution)
+    centres = (np.arange(n) + 0.5) * resolution
+    k = np.searchsorted(edges, centres, side="right") - 1
+    in_block = (centres - edges[k] >= street) & (k < blocks)
+    occ = in_block[None, :] & in_block[:, None]
+    occ[:2, :] = occ[-2:, :] = True  # boundary walls, two cells thick
+    occ[:, :2] = occ[:, -2:] = True
+    half = street / 2
+    return make_world(f"city{blocks}", occ, resolution, (0.0, 0.0),
+                      description=f"{blocks}x{blocks} irregular blocks, {street} m streets",
+                      start_poses=[[half, half, 0.0]])
+
+
+def city_route(blocks: int = 16, pitch: tuple[float, float] = (6.0, 10.0),
+               street: float = 2.0, seed: int = 0) -> FloatArray:
+    """Waypoints (intersection centres) that drive every street of :func:`city_world`.
+
+    First every east–west street, serpentine from the south, then every north–south street,
+    serpentine back from where the first pass ended: the second pass crosses the first at
+    every intersection.
+    """
+    lines = city_lines(blocks, pitch, street, seed) + street / 2
+    first, end = lines[0], lines[-1]
+    pts: list[tuple[float, float]] = []
+    for k, y in enumerate(lines):
+        xs = (first, end) if k % 2 == 0 else (end, first)
+        pts += [(xs[0], y), (xs[1], y)]
+    x_last = pts[-1][0]
+    columns = lines if x_last == first else lines[::-1]
+    for k, x in enumerate(columns):
+        ys = (end, first) if k % 2 == 0 else (first, end)
+        pts += [(x, ys[0]), (x, ys[1])]
+    return np.array(pts, dtype=np.float64)
+
+
+class RouteDriver:
+    """Follows waypoints with the true pose (a scripted drive, not a controller to ship).
+
+    Turns in place while the heading error exceeds ``max_heading_error``, else drives at
+    ``speed`` steering proportionally toward the next waypoint.
+    """
+
+    def __init__(self, waypoints: FloatArray, speed: float = 0.2, turn_rate: float = 0.8,
+                 max_heading_error: float = 0.3, reach: float = 0.1) -> None:
+        self.waypoints = np.asarray(waypoints, dtype=np.float64)
+        self.speed, self.turn_rate = speed, turn_rate
+        self.max_heading_error, self.reach = max_heading_error, reach
+        self.index = 0
+
+    @property
+    def done(self) -> bool:
+        """Whether the last waypoint has been reached."""
+        return self.index >= len(self.waypoints)
+
+    def command(self, pose: FloatArray) -> tuple[float, float]:
+        """``(v, ω)`` toward the current waypoint from the true ``pose``; ``(0, 0)`` at the end."""
+        while not self.done:
+            dx, dy = self.waypoints[self.index] - pose[:2]
+            if math.hypot(dx, dy) > self.reach:
+                break
+            self.index += 1
+        if self.done:
+            return 0.0, 0.0
+        err = math.atan2(dy, dx) - float(pose[2])
+        err = math.atan2(math.sin(err), math.cos(err))
+        if abs(err) > self.max_heading_error:
+            return 0.0, math.copysign(self.turn_rate, err)
+        return self.speed, float(np.clip(2.0 * err, -self.turn_rate, self.turn_rate))

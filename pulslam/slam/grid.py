@@ -427,6 +427,48 @@ class OccupancyGrid:
             raise InvalidArgumentError(f"{len(scans)} scans but {p.shape[0]} poses")
         return float(sum(self.integrate(s, pose) for s, pose in zip(scans, p, strict=True)))
 
+    def rebuild_region(
+        self, scans: list[Scan], poses: ArrayLike, box: tuple[float, float, float, float]
+    ) -> None:
+        """Re-compute the cells inside ``box`` as if only ``scans`` had ever been integrated.
+
+        ``box`` is ``(xmin, xmax, ymin, ymax)`` in world metres, clipped to the grid. The cells
+        of the box are cleared and ``scans[k]`` integrated at ``poses[k]`` in order into them
+        alone (beam parts outside the box are dropped), so inside the box the result equals a
+        :meth:`clear` + :meth:`integrate_many` of the same scans (up to floating-point rounding
+        at cell edges); cells outside keep their values. Pass every scan whose beams can reach
+        the box. Counts as one scan in :attr:`scans_integrated`.
+        """
+        p = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+        if len(scans) != p.shape[0]:
+            raise InvalidArgumentError(f"{len(scans)} scans but {p.shape[0]} poses")
+        xmin, xmax, ymin, ymax = (float(v) for v in box)
+        if not (xmin <= xmax and ymin <= ymax) or not all(
+            math.isfinite(v) for v in (xmin, xmax, ymin, ymax)
+        ):
+            raise InvalidArgumentError(f"region box must be finite (xmin ≤ xmax, ymin ≤ ymax), "
+                                       f"got {box!r}")
+        rows, cols = self.shape
+        res = self.resolution
+        c0 = max(0, math.floor((xmin - self.origin[0]) / res))
+        c1 = min(cols, math.ceil((xmax - self.origin[0]) / res))
+        r0 = max(0, math.floor((ymin - self.origin[1]) / res))
+        r1 = min(rows, math.ceil((ymax - self.origin[1]) / res))
+        if c0 >= c1 or r0 >= r1:
+            return
+        part = OccupancyGrid(
+            res, self.origin + np.array([c0, r0], dtype=np.float64) * res, (r1 - r0, c1 - c0),
+            l_free=self.l_free, l_occ=self.l_occ, l_min=self.l_min, l_max=self.l_max,
+            grow=False, max_range=self.max_range,
+        )
+        part.integrate_many(scans, p)
+        window = (slice(r0, r1), slice(c0, c1))
+        was_known = int(np.count_nonzero(self._stamp[window]))
+        self._scan_id += 1  # a stamp no later scan can carry
+        self.log_odds[window] = part.log_odds
+        self._stamp[window] = np.where(part._stamp != 0, self._scan_id, 0)
+        self._known_cells += part.known_cells - was_known
+
     def _grow_to(self, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:
         # Each side that must grow gets the missing part, the margin, and at least a quarter of
         # the current size more, so a robot driving away regrows O(log distance) times.

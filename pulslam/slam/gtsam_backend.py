@@ -151,6 +151,7 @@ class GtsamBackend(GridBackend):
         self._rejected = 0
         self._degraded_keyframes = 0
         self._has_scan = np.zeros(256, dtype=bool)
+        self._grid_poses = np.zeros((256, 3))  # pose each keyframe scan was last integrated at
         self._last_full_refresh = 0
         self._stale = False  # keyframe poses / trajectory rows lag iSAM2 after small closures
         self._anchor = 0  # keyframe that ``rel`` starts from (the newest, or a re-used one)
@@ -242,6 +243,7 @@ class GtsamBackend(GridBackend):
             grown[: self._kf_poses.shape[0]] = self._kf_poses
             self._kf_poses = grown
             self._has_scan = np.concatenate((self._has_scan, np.zeros_like(self._has_scan)))
+            self._grid_poses = np.concatenate((self._grid_poses, np.zeros_like(self._grid_poses)))
         self._kf_poses[i] = pose
 
     def _scan_points(self, scan: Scan) -> FloatArray | None:
@@ -354,6 +356,7 @@ class GtsamBackend(GridBackend):
             points=points, scan=scan if points is not None else None, row=self._n_rows,
             target=self._matcher.prepare(points) if points is not None else None))
         self._set_kf_pose(j, pose)
+        self._grid_poses[j] = pose
         self._has_scan[j] = points is not None
         self._anchor = j
         self._kf_cov = kf_cov
@@ -502,6 +505,7 @@ class GtsamBackend(GridBackend):
             points=points, scan=scan if points is not None else None, row=self._n_rows,
             target=self._matcher.prepare(points) if points is not None else None))
         self._set_kf_pose(j, self._graph.estimate(j))
+        self._grid_poses[j] = self._kf_poses[j]  # the base class integrates the scan here
         self._has_scan[j] = points is not None
         self._kf_poses[i] = self._graph.estimate(i)
         self._anchor = j
@@ -665,10 +669,43 @@ class GtsamBackend(GridBackend):
         self._set_trajectory(np.arange(n), rows)
 
     def _reintegrate(self) -> None:
-        scans, poses = [], []
-        for i, kf in enumerate(self._keyframes):
-            if kf.scan is not None:
-                scans.append(kf.scan)
-                poses.append(self._kf_poses[i])
-        if scans:
-            self.rebuild_grid(scans, np.array(poses))
+        """Re-integrate keyframe scans at their new poses after a closure moved them.
+
+        Only the region that the scans of moved keyframes reach (at their old and new poses)
+        is rebuilt, from every keyframe scan that reaches it, when that region covers less
+        than ``region_rebuild_fraction`` of the grid; otherwise the whole grid. A keyframe
+        counts as moved when its position plus its heading times the scan reach changed by
+        more than half of ``reintegrate_threshold`` since its scan was integrated. This keeps
+        a closure's cost proportional to the area it corrects, not to the map.
+        """
+        n = len(self._keyframes)
+        idx = [i for i, kf in enumerate(self._keyframes) if kf.scan is not None]
+        if not idx:
+            return
+        ids = np.array(idx)
+        scans = [self._keyframes[i].scan for i in idx]
+        new, old = self._kf_poses[ids], self._grid_poses[ids]
+        grid = self.grid
+        reach = max(float(sc.range_max) for sc in scans)  # type: ignore[union-attr]
+        if grid.max_range is not None:
+            reach = min(reach, grid.max_range)
+        dth = np.abs(np.angle(np.exp(1j * (new[:, 2] - old[:, 2]))))
+        shift = np.hypot(new[:, 0] - old[:, 0], new[:, 1] - old[:, 1]) + reach * dth
+        moved = shift > 0.5 * self.config.pose_graph.reintegrate_threshold
+        if not np.any(moved):
+            return
+        pts = np.vstack((new[moved, :2], old[moved, :2]))
+        box = (pts[:, 0].min() - reach, pts[:, 0].max() + reach,
+               pts[:, 1].min() - reach, pts[:, 1].max() + reach)
+        gx0, gx1, gy0, gy1 = grid.extent
+        share = ((min(box[1], gx1) - max(box[0], gx0)) * (min(box[3], gy1) - max(box[2], gy0))
+                 / ((gx1 - gx0) * (gy1 - gy0)))
+        if share >= self.config.pose_graph.region_rebuild_fraction:
+            self.rebuild_grid(scans, new)  # type: ignore[arg-type]
+            self._grid_poses[:n] = self._kf_poses[:n]
+            return
+        near = ((new[:, 0] >= box[0] - reach) & (new[:, 0] <= box[1] + reach)
+                & (new[:, 1] >= box[2] - reach) & (new[:, 1] <= box[3] + reach))
+        grid.rebuild_region([scans[k] for k in np.flatnonzero(near)],  # type: ignore[misc]
+                            new[near], box)
+        self._grid_poses[ids[moved]] = new[moved]

@@ -298,3 +298,45 @@ def test_saved_map_loads_as_a_world_with_the_same_cells(tmp_path) -> None:
     # The loader blocks occupied and unknown cells; the free ones are exactly the map's free.
     np.testing.assert_array_equal(world.occupancy, grid.state() != FREE)
     assert grid.occupied_mask().sum() > 100 and grid.free_mask().sum() > 1000
+
+
+def _room_scans(n: int, rng: np.random.Generator) -> list[Scan]:
+    angles = np.linspace(-math.pi, math.pi, 90, endpoint=False)
+    return [Scan(rng.uniform(0.3, 1.2, 90), angles, range_min=0.01, range_max=1.5)
+            for _ in range(n)]
+
+
+def test_region_rebuild_equals_a_full_rebuild_inside_the_box_and_keeps_the_rest() -> None:
+    rng = np.random.default_rng(3)
+    scans = _room_scans(6, rng)
+    old = np.array([[1.0 + 0.6 * k, 1.0 + 0.1 * k, 0.1 * k] for k in range(6)])
+    new = old.copy()
+    new[4:] += [0.12, -0.08, 0.05]  # a closure moves the last two keyframes
+    grid = OccupancyGrid(0.05, (0.0, 0.0), (80, 120), grow=False)
+    grid.integrate_many(scans, old)
+    before = grid.log_odds.copy()
+    full = OccupancyGrid(0.05, (0.0, 0.0), (80, 120), grow=False)
+    full.integrate_many(scans, new)
+
+    box = (2.5, 5.9, 0.0, 3.9)  # the moved scans' reach (x from 3.4 - 0.9 … 4.0 + 1.5 + …)
+    grid.rebuild_region(scans, new, box)
+
+    inside = np.zeros(grid.shape, dtype=bool)
+    inside[0:78, 50:118] = True  # rows 0 … 3.9 m, columns 2.5 … 5.9 m
+    np.testing.assert_array_equal(grid.log_odds[inside], full.log_odds[inside])
+    np.testing.assert_array_equal(grid.observed_mask()[inside], full.observed_mask()[inside])
+    np.testing.assert_array_equal(grid.log_odds[~inside], before[~inside])
+    assert grid.known_cells == int(grid.observed_mask().sum())
+    # Later scans still update the rebuilt cells once each.
+    grid.integrate(scans[0], new[5])
+    assert grid.known_cells == int(grid.observed_mask().sum())
+
+
+def test_region_rebuild_refuses_a_bad_box_and_ignores_one_outside_the_grid() -> None:
+    grid = small_grid()
+    grid.integrate(beams([0.5], [0.0]), np.array([0.05, 0.05, 0.0]))
+    before = grid.log_odds.copy()
+    with pytest.raises(InvalidArgumentError, match="region box"):
+        grid.rebuild_region([], np.zeros((0, 3)), (1.0, 0.0, 0.0, 1.0))
+    grid.rebuild_region([], np.zeros((0, 3)), (5.0, 6.0, 5.0, 6.0))
+    np.testing.assert_array_equal(grid.log_odds, before)

@@ -1,0 +1,58 @@
+"""The generated city world, its route and the route driver of the SLAM scaling benchmark."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pulslam.sims import Simulator
+from pulslam.slam.drive import RouteDriver, city_lines, city_route, city_world
+
+
+def test_city_lines_are_seeded_and_irregular() -> None:
+    lines = city_lines(4, (6.0, 10.0), 2.0, seed=1)
+    assert lines[0] == 0.0 and len(lines) == 5
+    gaps = np.diff(lines)
+    assert np.all((gaps >= 6.0) & (gaps <= 10.0)) and np.ptp(gaps) > 0.1
+    np.testing.assert_array_equal(lines, city_lines(4, (6.0, 10.0), 2.0, seed=1))
+    with pytest.raises(ValueError, match="street < pitch"):
+        city_lines(4, (1.5, 3.0), 2.0)
+
+
+def test_city_world_has_streets_between_square_blocks() -> None:
+    world = city_world(2, (6.0, 6.0), 2.0, resolution=0.1)
+    assert world.shape == (140, 140)  # 2 streets + blocks every 6 m, + a last 2 m street = 14 m
+    occ = world.occupancy
+
+    def at(x: float, y: float) -> bool:
+        return bool(occ[int(y / 0.1), int(x / 0.1)])
+
+    assert at(4.0, 4.0) and at(10.0, 10.0)  # inside the two blocks of the first row/column
+    assert not at(1.0, 4.0) and not at(7.0, 7.0) and not at(13.0, 10.0)  # streets, crossing
+    assert at(0.05, 5.0) and at(13.95, 5.0)  # boundary walls
+    # 14² m² minus four 4 m blocks minus the 0.2 m boundary wall (≈ 11 m²).
+    assert world.free_area == pytest.approx(196 - 4 * 16 - 4 * 0.2 * 13.8, abs=0.5)
+
+
+def test_route_visits_every_street_both_ways() -> None:
+    route = city_route(2, (6.0, 6.0), 2.0)
+    centres = [1.0, 7.0, 13.0]
+    # Pass 1: east–west streets, serpentine; pass 2: north–south, back from where it ended.
+    assert route[:6].tolist() == [[1, 1], [13, 1], [13, 7], [1, 7], [1, 13], [13, 13]]
+    assert route[6:].tolist() == [[13, 13], [13, 1], [7, 1], [7, 13], [1, 13], [1, 1]]
+    assert set(route[:, 0]) == set(centres) == set(route[:, 1])
+
+
+def test_route_driver_drives_the_city_without_touching_a_wall() -> None:
+    world = city_world(2, (6.0, 6.0), 2.0, resolution=0.05)
+    sim = Simulator(world, seed=0)
+    st = sim.reset()
+    driver = RouteDriver(city_route(2, (6.0, 6.0), 2.0))
+    steps = 0
+    while not driver.done and steps < 6000:
+        st = sim.step(*driver.command(st.true_pose))
+        assert not st.collided
+        steps += 1
+    assert driver.done
+    np.testing.assert_allclose(st.true_pose[:2], [1.0, 1.0], atol=0.15)
+    assert driver.command(st.true_pose) == (0.0, 0.0)
