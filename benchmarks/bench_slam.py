@@ -11,14 +11,16 @@ re-use) with the default config; reported: the mean per-step cost while the grap
 100 keyframes and over the last 2,000 steps. Keyframe re-use keeps the graph to the explored
 area, so the cost should stay flat.
 
-Part 3 — the scaling bar: a long drive through a large generated world
+Part 3 — the scaling bar: long drives through a large generated world
 (:func:`pulslam.slam.drive.city_world`, 16 × 16 irregular blocks, 2 m streets, about
-130 m × 130 m) with the default config, following every street once east–west and once
-north–south (:class:`~pulslam.slam.drive.RouteDriver` on the true pose), until the graph
-holds ``--city-keyframes`` (10,000) nodes. Keyframe re-use cannot bound this graph: the drive
-keeps reaching new places, and the second pass closes a loop at every intersection.
-Reported: the mean per-step cost while the graph had 100, 1,000, 3,000, 5,000 … keyframes
-(± 100) and the ratio of the last window to the first.
+130 m × 130 m) with the default config (:class:`~pulslam.slam.drive.RouteDriver` on the true
+pose), each until the graph holds ``--city-keyframes`` (10,000) nodes. Keyframe re-use cannot
+bound these graphs: the drives keep reaching new places. Two routes
+(:func:`~pulslam.slam.drive.city_route`): ``blocks`` goes around each block in turn, closing a
+loop every block as an explorer would; ``serpentine`` drives every east–west street first
+(2 km without a loop, metres of drift) and closes all loops at once on the north–south pass,
+the worst case. Reported: the mean per-step cost while the graph had 100, 1,000, 3,000,
+5,000 … keyframes (± 100) and the ratio of the last window to the first.
 
 Part 4 — the same env4 drive with keyframe re-use off (default keyframe thresholds, about one
 keyframe per 6.6 steps) until the graph holds ``--stress-keyframes`` nodes (default 0 = skip):
@@ -123,13 +125,13 @@ def _keyframe_windows(kf: np.ndarray, cpu: np.ndarray, n_max: int) -> dict[str, 
     return out
 
 
-def city_drive(n_keyframes: int, blocks: int = 16, seed: int = 0) -> dict[str, Any]:
-    """Default config, the city route until the graph holds ``n_keyframes`` nodes."""
+def city_drive(n_keyframes: int, order: str, blocks: int = 16, seed: int = 0) -> dict[str, Any]:
+    """Default config, the city route ``order`` until the graph holds ``n_keyframes`` nodes."""
     from pulslam.sims import Simulator
 
     sim = Simulator(city_world(blocks, seed=seed), seed=seed)
     st = sim.reset()
-    driver = RouteDriver(city_route(blocks, seed=seed))
+    driver = RouteDriver(city_route(blocks, seed=seed, order=order))
     backend = make_backend("gtsam")
     backend.reset(st.true_pose)
     cpu, kf, err = [], [], []
@@ -149,6 +151,7 @@ def city_drive(n_keyframes: int, blocks: int = 16, seed: int = 0) -> dict[str, A
     traj = backend.trajectory()
     return {
         "world": f"city{blocks}",
+        "route": order,
         "steps": len(c),
         "keyframes_reached": int(k.max()) if len(k) else 0,
         "cpu_ms_per_step_at_keyframes": windows,
@@ -194,7 +197,9 @@ def main() -> None:
     parser.add_argument("--long-steps", type=int, default=65_000,
                         help="long drive (≈ 10,000 keyframes' worth of travel without re-use)")
     parser.add_argument("--city-keyframes", type=int, default=10_000,
-                        help="graph nodes of the large-world drive (0 = skip)")
+                        help="graph nodes of the large-world drives (0 = skip)")
+    parser.add_argument("--city-routes", default="blocks,serpentine",
+                        help="comma-separated routes of the large-world drives")
     parser.add_argument("--stress-keyframes", type=int, default=0,
                         help="graph nodes of the env4 re-use-off run (0 = skip)")
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/bench_slam.json"))
@@ -218,16 +223,16 @@ def main() -> None:
               f"keyframes after re-use): {long['cpu_ms_at_100_keyframes']:.3f} ms/step near 100 "
               f"keyframes, {long['cpu_ms_last_2000_steps']:.3f} ms/step over the last 2,000 "
               f"steps (ratio {long['ratio']:.2f}; ATE {long['ate_rmse_m']:.3f} m)")
-    city = None
-    if args.city_keyframes:
-        city = city_drive(args.city_keyframes)
-        print(f"large world ({city['world']}, {city['keyframes_reached']} keyframes, "
-              f"{city['steps']} steps, {city['loop_closures']} closures): "
-              f"{city['cpu_ms_mean']:.3f} ms/step mean, p99 {city['cpu_ms_p99']:.2f}; "
-              f"ratio last/first window {city['ratio']:.2f}; per window "
-              f"{ {k: round(v, 3) for k, v in city['cpu_ms_per_step_at_keyframes'].items()} }; "
-              f"position error final {city['final_position_error_m']:.2f} m, max "
-              f"{city['max_position_error_m']:.2f} m")
+    city = {}
+    for order in args.city_routes.split(",") if args.city_keyframes else []:
+        city[order] = c = city_drive(args.city_keyframes, order)
+        print(f"large world ({c['world']}, route {order}, {c['keyframes_reached']} keyframes, "
+              f"{c['steps']} steps, {c['loop_closures']} closures): "
+              f"{c['cpu_ms_mean']:.3f} ms/step mean, p99 {c['cpu_ms_p99']:.2f}; "
+              f"ratio last/first window {c['ratio']:.2f}; per window "
+              f"{ {k: round(v, 3) for k, v in c['cpu_ms_per_step_at_keyframes'].items()} }; "
+              f"position error final {c['final_position_error_m']:.2f} m, max "
+              f"{c['max_position_error_m']:.2f} m", flush=True)
     stressed = None
     if args.stress_keyframes:
         stressed = stress(args.stress_keyframes)
@@ -241,7 +246,7 @@ def main() -> None:
         "drive": [{k: v for k, v in r.items() if not k.startswith("_")} for r in rows],
         "gtsam_minus_grid_cpu_ms": slam_only,
         "long_drive": long,
-        "city_drive": city,
+        "city_drives": city or None,
         "stress": stressed,
     }
     write_json(args.json, result)

@@ -86,13 +86,16 @@ def city_lines(blocks: int = 16, pitch: tuple[float, float] = (6.0, 10.0), stree
 
 
 def city_world(blocks: int = 16, pitch: tuple[float, float] = (6.0, 10.0), street: float = 2.0,
-               resolution: float = 0.05, seed: int = 0) -> Any:
+               resolution: float = 0.05, seed: int = 0,
+               pillar_spacing: float | None = None, pillar_size: float = 0.3) -> Any:
     """A large generated world: ``blocks`` × ``blocks`` blocks on an irregular street grid.
 
     Streets are ``street`` m wide, consecutive ones ``pitch`` m apart (:func:`city_lines`,
-    seeded), the outer ones along the boundary walls. The default is about 130 m × 130 m
-    with 4.4 km of street centre line: room for more than 10,000 keyframes without revisiting
-    a place, and every intersection a loop. For the SLAM scaling benchmark.
+    seeded), the outer ones along the boundary walls. With ``pillar_spacing`` square pillars
+    (``pillar_size``) stand against the block faces, on average one per ``pillar_spacing`` m
+    of each street side and never in a crossing (default ``None``: bare walls). The default is about 130 m × 130 m with
+    4.4 km of street centre line: room for more than 10,000 keyframes without revisiting a
+    place, and every intersection a loop. For the SLAM scaling benchmark.
     """
     from pulslam.sims.world import make_world
 
@@ -103,6 +106,8 @@ def city_world(blocks: int = 16, pitch: tuple[float, float] = (6.0, 10.0), stree
     k = np.searchsorted(edges, centres, side="right") - 1
     in_block = (centres - edges[k] >= street) & (k < blocks)
     occ = in_block[None, :] & in_block[:, None]
+    if pillar_spacing is not None:
+        _add_pillars(occ, edges, street, resolution, pillar_spacing, pillar_size, seed)
     occ[:2, :] = occ[-2:, :] = True  # boundary walls, two cells thick
     occ[:, :2] = occ[:, -2:] = True
     half = street / 2
@@ -111,17 +116,53 @@ def city_world(blocks: int = 16, pitch: tuple[float, float] = (6.0, 10.0), stree
                       start_poses=[[half, half, 0.0]])
 
 
+def _add_pillars(occ: Any, edges: FloatArray, street: float, resolution: float,
+                 spacing: float, size: float, seed: int) -> None:
+    """Pillars against both faces of every street, between its crossings (in place)."""
+    if not (spacing > 0 and 0 < size < street / 3):
+        raise ValueError(f"need pillar_spacing > 0 and 0 < pillar_size < street / 3, got "
+                         f"{spacing}, {size}")
+    rng = np.random.default_rng(seed + 1)
+    cell = round(size / resolution)
+    for lo in edges:  # street from lo to lo + street; its two faces
+        for face in (lo, lo + street - size):
+            for b0, b1 in zip(edges[:-1] + street, edges[1:], strict=True):  # between crossings
+                count = rng.poisson((b1 - b0) / spacing)
+                for along in rng.uniform(b0, b1 - size, size=count):
+                    a = round(along / resolution)
+                    f = round(face / resolution)
+                    occ[f:f + cell, a:a + cell] = True  # on an east–west street
+                    occ[a:a + cell, f:f + cell] = True  # the same on the north–south one
+
+
 def city_route(blocks: int = 16, pitch: tuple[float, float] = (6.0, 10.0),
-               street: float = 2.0, seed: int = 0) -> FloatArray:
+               street: float = 2.0, seed: int = 0,
+               order: str = "serpentine") -> FloatArray:
     """Waypoints (intersection centres) that drive every street of :func:`city_world`.
 
-    First every east–west street, serpentine from the south, then every north–south street,
-    serpentine back from where the first pass ended: the second pass crosses the first at
-    every intersection.
+    ``order="serpentine"``: first every east–west street, serpentine from the south, then
+    every north–south street, serpentine back from where the first pass ended. The first pass
+    never revisits a place (about 2 km), so the second pass closes loops over metres of
+    accumulated drift at every intersection.
+
+    ``order="blocks"``: around each block in turn (counter-clockwise from its south-west
+    corner), block rows serpentine from the south: a loop every block, as an explorer that
+    closes loops as it goes would drive; streets shared by two blocks are driven twice.
     """
     lines = city_lines(blocks, pitch, street, seed) + street / 2
     first, end = lines[0], lines[-1]
     pts: list[tuple[float, float]] = []
+    if order == "blocks":
+        for j in range(blocks):
+            row = range(blocks) if j % 2 == 0 else range(blocks - 1, -1, -1)
+            for i in row:
+                x0, x1, y0, y1 = lines[i], lines[i + 1], lines[j], lines[j + 1]
+                if pts and pts[-1] != (x0, y0):
+                    pts.append((x0, pts[-1][1]))  # along the street to the corner's column
+                pts += [(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)]
+        return np.array(pts, dtype=np.float64)
+    if order != "serpentine":
+        raise ValueError(f"order must be 'serpentine' or 'blocks', got {order!r}")
     for k, y in enumerate(lines):
         xs = (first, end) if k % 2 == 0 else (end, first)
         pts += [(xs[0], y), (xs[1], y)]

@@ -56,3 +56,17 @@ def test_route_driver_drives_the_city_without_touching_a_wall() -> None:
     assert driver.done
     np.testing.assert_allclose(st.true_pose[:2], [1.0, 1.0], atol=0.15)
     assert driver.command(st.true_pose) == (0.0, 0.0)
+
+
+def test_blocks_route_circles_each_block_in_serpentine_rows() -> None:
+    route = city_route(2, (6.0, 6.0), 2.0, order="blocks").tolist()
+    loop = [[1, 1], [7, 1], [7, 7], [1, 7], [1, 1]]  # block (0, 0), counter-clockwise
+    assert route[:5] == loop
+    assert route[5:11] == [[7, 1], [7, 1], [13, 1], [13, 7], [7, 7], [7, 1]]  # block (1, 0)
+    # The second row starts above the last block of the first, then goes west.
+    assert route[11:17] == [[7, 1], [7, 7], [13, 7], [13, 13], [7, 13], [7, 7]]
+    assert route[-5:] == [[1, 7], [7, 7], [7, 13], [1, 13], [1, 7]]
+    steps = np.abs(np.diff(np.array(route), axis=0))
+    assert np.all((steps[:, 0] == 0) | (steps[:, 1] == 0))  # along streets only
+    with pytest.raises(ValueError, match="order"):
+        city_route(2, order="spiral")
