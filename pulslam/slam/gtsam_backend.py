@@ -401,14 +401,21 @@ class GtsamBackend(GridBackend):
             return False
         i = self._anchor
         pred = compose(self._kf_poses[i], self._rel)
-        d = self._kf_poses[: last + 1] - pred
+        # A box test first: on a 10,000-keyframe graph the exact distances and angle
+        # differences of every keyframe would cost more than the rest of the update.
+        r = pg.reuse_distance
+        xy = self._kf_poses[self._base : last + 1, :2]
+        near = np.flatnonzero((np.abs(xy[:, 0] - pred[0]) <= r)
+                              & (np.abs(xy[:, 1] - pred[1]) <= r)) + self._base
+        if near.size == 0:
+            return False
+        d = self._kf_poses[near] - pred
         dist = np.hypot(d[:, 0], d[:, 1])
         dth = np.abs(np.angle(np.exp(1j * d[:, 2])))
-        ok = (dist <= pg.reuse_distance) & (dth <= pg.reuse_rotation) & self._has_scan[: last + 1]
-        ok[: self._base] = False  # keyframes before a graph restart are no longer nodes
+        ok = (dist <= r) & (dth <= pg.reuse_rotation) & self._has_scan[near]
         if not np.any(ok):
             return False
-        c = int(np.flatnonzero(ok)[np.argmin(dist[ok])])
+        c = int(near[ok][np.argmin(dist[ok])])
         guess = between(self._kf_poses[c], pred)
         result = self._matcher.match(points, self._candidate_map(c), guess)
         verdict = self._detector.verify(result, guess)

@@ -177,3 +177,19 @@ def test_the_shipped_full_policy_is_the_default() -> None:
     lidar = rng.uniform(0, 1, 24)
     assert loaded.act(lidar, 0.5) in (0, 1, 2)
     assert loaded.act(lidar, 0.5) == load_policy("full").act(lidar, 0.5)
+
+
+@pytest.mark.parametrize(("seed", "reason", "steps"), [(1, "map_stagnation", 522),
+                                                       (5, "collision", 399)])
+def test_the_shipped_entropy_policy_reproduces_its_documented_env1_episodes(
+    seed: int, reason: str, steps: int
+) -> None:
+    """Two of the ten greedy gtsam episodes in ``policies/full-ent/README.md``, exactly."""
+    loaded = load_policy("full-ent")
+    assert loaded.config.train.ent_coef == pytest.approx(0.01)
+    run = ExplorationRun("env1", "gtsam", load_config(), seed=seed)
+    run.reset(seed=seed)
+    result = run_episode(run, PolicyExplorer(loaded, seed=seed), max_time=1000.0).to_dict()
+    assert result["termination_reason"] == reason
+    assert result["steps"] == steps
+    assert result["completeness"] > 0.995
