@@ -93,9 +93,10 @@ def city_world(blocks: int = 16, pitch: tuple[float, float] = (6.0, 10.0), stree
     Streets are ``street`` m wide, consecutive ones ``pitch`` m apart (:func:`city_lines`,
     seeded), the outer ones along the boundary walls. With ``pillar_spacing`` square pillars
     (``pillar_size``) stand against the block faces, on average one per ``pillar_spacing`` m
-    of each street side and never in a crossing (default ``None``: bare walls). The default is about 130 m × 130 m with
-    4.4 km of street centre line: room for more than 10,000 keyframes without revisiting a
-    place, and every intersection a loop. For the SLAM scaling benchmark.
+    of each street side and never in a crossing (default ``None``: bare walls). The default
+    is about 130 m × 130 m with 4.4 km of street centre line: room for more than 10,000
+    keyframes without revisiting a place, and every intersection a loop. For the SLAM
+    scaling benchmark.
     """
     from pulslam.sims.world import make_world
 

@@ -70,3 +70,29 @@ def test_blocks_route_circles_each_block_in_serpentine_rows() -> None:
     assert np.all((steps[:, 0] == 0) | (steps[:, 1] == 0))  # along streets only
     with pytest.raises(ValueError, match="order"):
         city_route(2, order="spiral")
+
+
+def test_pillars_stand_against_block_faces_and_leave_streets_and_crossings_open() -> None:
+    bare = city_world(2, (6.0, 6.0), 2.0, resolution=0.05)
+    world = city_world(2, (6.0, 6.0), 2.0, resolution=0.05, pillar_spacing=1.0)
+    added = world.occupancy & ~bare.occupancy
+    assert added.sum() > 0
+    rows, cols = np.nonzero(added)
+    x, y = (cols + 0.5) * 0.05, (rows + 0.5) * 0.05
+    # Every pillar cell lies within 0.3 m of a street face (street edges at 0, 6, 12 m and
+    # 2, 8, 14 m) in one coordinate …
+    faces = np.array([0.0, 2.0, 6.0, 8.0, 12.0, 14.0])
+    near_x = np.min(np.abs(x[:, None] - faces[None, :]), axis=1) <= 0.3
+    near_y = np.min(np.abs(y[:, None] - faces[None, :]), axis=1) <= 0.3
+    assert np.all(near_x | near_y)
+    # … and none is in a crossing (both coordinates inside a street).
+    assert not np.any(((x % 6.0) < 2.0) & ((y % 6.0) < 2.0))
+    # The route still drives without touching anything.
+    sim = Simulator(world, seed=0)
+    st = sim.reset()
+    driver = RouteDriver(city_route(2, (6.0, 6.0), 2.0))
+    while not driver.done:
+        st = sim.step(*driver.command(st.true_pose))
+        assert not st.collided
+    with pytest.raises(ValueError, match="pillar"):
+        city_world(2, pillar_spacing=1.0, pillar_size=1.0)
