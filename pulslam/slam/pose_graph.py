@@ -34,6 +34,11 @@ MAX_VARIANCE = 1e8
 """Largest marginal variance (m², rad²) of a new pose accepted as determined (QR mode)."""
 
 
+CHOLESKY_RETRY_EVERY = 100
+"""Updates between Cholesky failures below which the second one goes straight to QR, and the
+first interval (doubling) between attempts to return from QR to Cholesky."""
+
+
 def key(i: int) -> int:
     """GTSAM key of keyframe ``i`` (symbol ``x``)."""
     return int(gtsam.symbol("x", int(i)))
@@ -119,7 +124,12 @@ class PoseGraph:
         self._qr_params.relinearizeSkip = relinearize_skip
         self._qr_params.enablePartialRelinearizationCheck = True
         self._qr_params.setFactorization("QR")
-        self._qr = False  # switched on after the first Cholesky failure
+        self._qr = False  # switched on when a batch Cholesky re-solve fails too
+        self._updates = 0  # successful updates so far
+        self._last_cholesky_failure = -(10**9)  # update count at the last Cholesky failure
+        self._next_cholesky_try = 0  # in QR mode: update count of the next return attempt
+        self._cholesky_backoff = CHOLESKY_RETRY_EVERY
+        self.cholesky_rebuilds = 0  # batch Cholesky re-solves (after a failure, or from QR)
         self._broken = False  # the rebuild failed too: only restart() helps
         self._first = 0  # index of the first node of the live graph (restart() moves it)
         self._history = np.zeros((0, 3))  # final estimates of the nodes before ``_first``
@@ -226,7 +236,12 @@ class PoseGraph:
         every variable (a full Gauss–Newton step, O(n)): use them to converge tightly after a
         large change such as a loop closure; routine keyframe updates use none.
 
-        A Cholesky failure is retried once with QR (a batch re-solve, O(n)); QR is kept.
+        A Cholesky failure is retried as a batch re-solve (O(n)), first with Cholesky — the
+        incremental elimination of GTSAM 4.3 reports ill-conditioned but well-posed cliques as
+        indeterminant where a fresh batch factorisation succeeds — and with QR if that fails
+        too or Cholesky failed again within :data:`CHOLESKY_RETRY_EVERY` updates. In QR mode
+        (several times slower per update) a batch Cholesky re-solve is tried every
+        :data:`CHOLESKY_RETRY_EVERY` updates, the interval doubling after each failed try.
 
         Raises:
             SlamError: the system is indeterminant (or GTSAM failed otherwise). The pending
@@ -249,7 +264,7 @@ class PoseGraph:
             if self._qr and not self._determinate(self._isam, self._pending_keys):
                 raise RuntimeError("QR solution leaves a new pose undetermined")
         except RuntimeError as err:
-            if self._qr or not self._retry_with_qr(extra_iterations):
+            if self._qr or not self._recover(extra_iterations):
                 self._discard_pending()
                 self._rebuild()
                 raise SlamError(f"iSAM2 update failed, pending factors dropped: "
@@ -260,6 +275,33 @@ class PoseGraph:
         self._n_nodes += len(self._pending_keys)
         self._discard_pending()
         self._cov_cache.clear()
+        self._updates += 1
+        if self._qr and self._updates >= self._next_cholesky_try:
+            self._try_cholesky_again()
+
+    def _recover(self, extra_iterations: int) -> bool:
+        """After an incremental Cholesky failure: batch Cholesky, else QR (see ``update``)."""
+        recent = self._updates - self._last_cholesky_failure < CHOLESKY_RETRY_EVERY
+        self._last_cholesky_failure = self._updates
+        if not recent and self._batch(self._params, extra_iterations, pending=True):
+            self.cholesky_rebuilds += 1
+            return True
+        if self._batch(self._qr_params, extra_iterations, pending=True):
+            self._qr = True
+            self._cholesky_backoff = CHOLESKY_RETRY_EVERY
+            self._next_cholesky_try = self._updates + self._cholesky_backoff
+            return True
+        return False
+
+    def _try_cholesky_again(self) -> None:
+        """QR mode: re-solve the committed graph with Cholesky; keep it if that works."""
+        if self._batch(self._params, 0, pending=False):
+            self._qr = False
+            self.cholesky_rebuilds += 1
+            self._cov_cache.clear()
+            return
+        self._cholesky_backoff *= 2
+        self._next_cholesky_try = self._updates + self._cholesky_backoff
 
     def restart(self, i: int, pose: Pose, covariance: FloatArray, history: FloatArray) -> None:
         """Start a fresh graph at pose ``x_i`` with a prior ``N(pose, covariance)``.
@@ -360,21 +402,23 @@ class PoseGraph:
             values.insert(k, src.atPose2(k))
         return values
 
-    def _retry_with_qr(self, extra_iterations: int) -> bool:
-        """Re-solve committed + pending factors with a QR iSAM2; keep it if determinate."""
+    def _batch(self, params: gtsam.ISAM2Params, extra_iterations: int, *, pending: bool) -> bool:
+        """Re-solve the committed (and, with ``pending``, the pending) factors in a fresh
+        iSAM2 with ``params``; keep it if GTSAM succeeds and every new pose is determinate."""
         graph = gtsam.NonlinearFactorGraph()
         graph.push_back(self._graph)
-        graph.push_back(self._pending_graph)
         values = self._current_values()
-        values.insert(self._pending_values)
-        isam = gtsam.ISAM2(self._qr_params)
+        if pending:
+            graph.push_back(self._pending_graph)
+            values.insert(self._pending_values)
+        isam = gtsam.ISAM2(params)
         try:
             self._submit(isam, graph, values, extra_iterations)
         except RuntimeError:
             return False
-        if not self._determinate(isam, self._pending_keys):
+        if pending and not self._determinate(isam, self._pending_keys):
             return False  # a genuinely indeterminant update: refuse it as Cholesky did
-        self._isam, self._qr = isam, True
+        self._isam = isam
         return True
 
     def _discard_pending(self) -> None:

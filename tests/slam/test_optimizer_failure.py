@@ -130,3 +130,55 @@ def test_update_never_lets_a_gtsam_error_escape(
     err_xy = np.hypot(*(traj[:, :2] - truth[:, :2]).T)
     assert err_xy.max() < 0.15  # SLAM resumed from the dead-reckoned pose
     np.testing.assert_allclose(b.keyframe_poses(), b.pose_graph.estimates(), atol=1e-6)
+
+
+def _chain(pg: PoseGraph, start: int, n: int) -> None:
+    """Poses ``start+1 … start+n`` on a 0.3 m / 0.05 rad chain, one update each."""
+    for i in range(start + 1, start + n + 1):
+        pg.add_pose(i, compose(pg.estimate(i - 1), STEP))
+        pg.add_between(i - 1, i, STEP, np.diag([1e-4, 1e-4, 1e-5]))
+        pg.update()
+
+
+def test_incremental_cholesky_failures_are_re_solved_in_batch_and_qr_is_left_again(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Fault injection: the incremental iSAM2 update raises GTSAM's indeterminant error."""
+    from pulslam.slam import pose_graph as pgmod
+
+    pg = PoseGraph()
+    pg.add_pose(0, np.zeros(3))
+    pg.add_prior(0, np.zeros(3), np.diag([1e-6, 1e-6, 1e-6]))
+    pg.update()
+    _chain(pg, 0, 5)
+    incremental = pg._isam
+    real_submit = PoseGraph._submit
+    failures = {"left": 1}
+
+    def flaky(self: PoseGraph, isam: gtsam.ISAM2, *args: object) -> None:
+        if isam is self._isam and failures["left"] > 0:  # the incremental one, not a batch
+            failures["left"] -= 1
+            raise _gtsam_indeterminant_error()
+        real_submit(self, isam, *args)
+
+    monkeypatch.setattr(PoseGraph, "_submit", flaky)
+    _chain(pg, 5, 1)  # first failure: a batch Cholesky re-solve takes over
+    assert pg.factorization == "CHOLESKY" and pg.cholesky_rebuilds == 1
+    assert pg._isam is not incremental
+    failures["left"] = 1
+    _chain(pg, 6, 1)  # again within CHOLESKY_RETRY_EVERY updates: QR
+    assert pg.factorization == "QR"
+    expected = np.zeros(3)
+    for _ in range(7):
+        expected = compose(expected, STEP)
+    np.testing.assert_allclose(pg.estimate(7), expected, atol=1e-6)
+
+    _chain(pg, 7, pgmod.CHOLESKY_RETRY_EVERY)  # QR for a while, then back to Cholesky
+    assert pg.factorization == "CHOLESKY" and pg.cholesky_rebuilds == 2
+    for _ in range(pgmod.CHOLESKY_RETRY_EVERY):
+        expected = compose(expected, STEP)
+    n = 7 + pgmod.CHOLESKY_RETRY_EVERY
+    np.testing.assert_allclose(pg.estimate(n), expected, atol=1e-5)
+    cov = pg.marginal_covariance(n)
+    assert np.all(np.isfinite(cov)) and np.all(np.linalg.eigvalsh(cov) > 0)
+    assert pg.n_nodes == n + 1
