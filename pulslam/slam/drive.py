@@ -1,9 +1,13 @@
-"""A scripted, deterministic reactive drive for SLAM tests and benchmarks.
+"""Scripted, deterministic drives for SLAM tests and benchmarks.
 
 :class:`ReactiveDriver` turns the latest scan into ``(v, ω)``: drive at ``speed`` steering
 toward the more open side; when the front sector is blocked, turn in place (keeping the turn
 direction until the front is clear). It reads only the scan (no randomness), so a drive is
 reproducible from the simulator's seed.
+
+:func:`city_world`, :func:`city_route` and :class:`RouteDriver` make the long drive of the
+SLAM scaling benchmark: a generated street grid large enough for 10,000 keyframes, and a
+waypoint follower on the true pose that drives every street of it.
 """
 
 from __future__ import annotations
@@ -180,6 +184,13 @@ class RouteDriver:
 
     Turns in place while the heading error exceeds ``max_heading_error``, else drives at
     ``speed`` steering proportionally toward the next waypoint.
+
+    Args:
+        waypoints: ``(K, 2)`` positions to reach in order, m (e.g. :func:`city_route`).
+        speed: forward speed, m/s.
+        turn_rate: largest turn rate, rad/s (in place, and the steering limit).
+        max_heading_error: heading error above which the robot turns in place, rad.
+        reach: distance at which a waypoint counts as reached, m.
     """
 
     def __init__(self, waypoints: FloatArray, speed: float = 0.2, turn_rate: float = 0.8,
