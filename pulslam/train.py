@@ -253,23 +253,16 @@ def _sigint_requests_stop(flag: StopFlag) -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
 
 
-@dataclass(frozen=True)
-class LinearSchedule:
-    """Learning rate ``start · progress_remaining`` (SB3 passes 1 → 0 over the run).
+def learning_rate(value: float, schedule: str) -> Any:
+    """SB3's ``learning_rate`` argument for ``train.learning_rate_schedule``.
 
-    A module-level class, not a closure, so that the saved model unpickles anywhere.
+    ``"linear"`` is SB3's own :class:`~stable_baselines3.common.utils.LinearSchedule` from
+    ``value`` at the start (``progress_remaining`` 1) to 0 at the end of the budget.
     """
-
-    start: float
-
-    def __call__(self, progress_remaining: float) -> float:
-        return self.start * max(float(progress_remaining), 0.0)
-
-
-def learning_rate(value: float, schedule: str) -> float | LinearSchedule:
-    """SB3's ``learning_rate`` argument for ``train.learning_rate_schedule``."""
     if schedule == "linear":
-        return LinearSchedule(value)
+        from stable_baselines3.common.utils import LinearSchedule
+
+        return LinearSchedule(value, 0.0, 1.0)
     if schedule == "constant":
         return value
     raise InvalidArgumentError(

@@ -293,7 +293,9 @@ def test_evaluation_ranking_prefers_no_collision_then_completeness() -> None:
 
 
 def test_linear_learning_rate_schedule_decays_to_zero_and_survives_save(tmp_path: Path) -> None:
-    from pulslam.train import LinearSchedule, learning_rate
+    from stable_baselines3.common.utils import LinearSchedule
+
+    from pulslam.train import learning_rate
 
     assert learning_rate(3e-4, "constant") == 3e-4
     lin = learning_rate(3e-4, "linear")
