@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from pulslam.types import FloatArray, Scan
+from pulslam.types import FloatArray, Scan, wrap_angle
 
 
 class ReactiveDriver:
@@ -131,11 +131,11 @@ def _add_pillars(occ: Any, edges: FloatArray, street: float, resolution: float,
     cell = round(size / resolution)
     for lo in edges:  # street from lo to lo + street; its two faces
         for face in (lo, lo + street - size):
+            f = round(face / resolution)
             for b0, b1 in zip(edges[:-1] + street, edges[1:], strict=True):  # between crossings
                 count = rng.poisson((b1 - b0) / spacing)
                 for along in rng.uniform(b0, b1 - size, size=count):
                     a = round(along / resolution)
-                    f = round(face / resolution)
                     occ[f:f + cell, a:a + cell] = True  # on an east–west street
                     occ[a:a + cell, f:f + cell] = True  # the same on the north–south one
 
@@ -214,8 +214,7 @@ class RouteDriver:
             self.index += 1
         if self.done:
             return 0.0, 0.0
-        err = math.atan2(dy, dx) - float(pose[2])
-        err = math.atan2(math.sin(err), math.cos(err))
+        err = float(wrap_angle(math.atan2(dy, dx) - float(pose[2])))
         if abs(err) > self.max_heading_error:
             return 0.0, math.copysign(self.turn_rate, err)
         return self.speed, float(np.clip(2.0 * err, -self.turn_rate, self.turn_rate))
