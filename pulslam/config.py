@@ -143,6 +143,15 @@ class TrainConfig(BaseModel):
     n_epochs: int = Field(10, ge=1, description="SB3 default (not in Table 1)")
     clip_range: float = Field(0.2, gt=0, description="SB3 default (not in Table 1)")
     ent_coef: float = Field(0.0, ge=0, description="SB3 default (not in Table 1)")
+    ent_coef_schedule: Literal["constant", "linear"] = Field(
+        "constant",
+        description="'constant' (SB3) or 'linear': from ent_coef at the start to "
+        "ent_coef_final at total_timesteps, set before each PPO update (explore early, "
+        "act near-greedily late)",
+    )
+    ent_coef_final: float = Field(
+        0.0, ge=0, description="entropy coefficient at total_timesteps of the 'linear' schedule"
+    )
     gae_lambda: float = Field(0.95, gt=0, le=1, description="SB3 default (not in Table 1)")
     vf_coef: float = Field(0.5, ge=0, description="SB3 default (not in Table 1)")
     max_grad_norm: float = Field(0.5, gt=0, description="SB3 default (not in Table 1)")

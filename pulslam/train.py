@@ -32,7 +32,12 @@ from pulslam.atomic import write_json, write_text
 from pulslam.commands._common import prepare_out_dir
 from pulslam.config import PulslamConfig
 from pulslam.errors import CheckpointError, InvalidArgumentError
-from pulslam.training.callbacks import CheckpointCallback, EpisodeCsvCallback, StopFlag
+from pulslam.training.callbacks import (
+    CheckpointCallback,
+    EntropyScheduleCallback,
+    EpisodeCsvCallback,
+    StopFlag,
+)
 from pulslam.training.checkpoints import (
     CHECKPOINT_DIR,
     CONFIG_FILE,
@@ -438,6 +443,9 @@ def train(
                 run_dir, lambda: build_eval_env(spec), train_cfg.eval_every,
                 train_cfg.eval_episodes, train_cfg.eval_max_steps, checkpoint_info,
             ))
+        if train_cfg.ent_coef_schedule == "linear":
+            callback_list.append(EntropyScheduleCallback(
+                train_cfg.ent_coef, train_cfg.ent_coef_final, train_cfg.total_timesteps))
         callbacks = CallbackList(callback_list)
         total = settings.config.train.total_timesteps
         began = time.perf_counter()

@@ -318,3 +318,36 @@ def test_linear_learning_rate_schedule_decays_to_zero_and_survives_save(tmp_path
     with pytest.raises(ConfigError, match="learning_rate_schedule"):
         train(tmp_path / "bad", "full", backend="oracle", timesteps=64, n_envs=1,
               overrides=[*TINY, "train.learning_rate_schedule=cosine"])
+
+
+def test_linear_entropy_schedule_sets_ent_coef_before_each_update(tmp_path: Path) -> None:
+    from pulslam.training.callbacks import scheduled_ent_coef
+
+    assert scheduled_ent_coef(0.01, 0.0, 0, 100) == 0.01
+    assert scheduled_ent_coef(0.01, 0.0, 25, 100) == pytest.approx(0.0075)
+    assert scheduled_ent_coef(0.01, 0.002, 100, 100) == pytest.approx(0.002)
+    assert scheduled_ent_coef(0.01, 0.002, 150, 100) == pytest.approx(0.002)  # clamped
+
+    out = tmp_path / "ent"
+    train(out, "full", backend="oracle", timesteps=100, seed=2, n_envs=1,
+          overrides=[*TINY, "train.ent_coef=0.01", "train.ent_coef_schedule=linear",
+                     "train.ent_coef_final=0.004"])
+    # Two 64-step rollouts (SB3 finishes the one that crosses 100): the updates ran at
+    # num_timesteps 64 (0.01 − 0.006 · 0.64) and 128 (past the budget: the final value).
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    logged = []
+    for event_file in sorted((out / "tb").rglob("events.out.tfevents.*")):
+        acc = EventAccumulator(str(event_file))
+        acc.Reload()
+        logged += [e.value for e in acc.Scalars("train/ent_coef")]
+    assert logged == pytest.approx([0.00616, 0.004])
+    assert PPO.load(out / "model.zip").ent_coef == pytest.approx(0.004)
+
+    constant = tmp_path / "constant"
+    train(constant, "full", backend="oracle", timesteps=64, seed=2, n_envs=1,
+          overrides=[*TINY, "train.ent_coef=0.01"])
+    assert PPO.load(constant / "model.zip").ent_coef == pytest.approx(0.01)
+    with pytest.raises(ConfigError, match="ent_coef_schedule"):
+        train(tmp_path / "bad", "full", backend="oracle", timesteps=64, n_envs=1,
+              overrides=[*TINY, "train.ent_coef_schedule=cosine"])

@@ -131,3 +131,37 @@ class CheckpointCallback(BaseCallback):
             model.num_timesteps = counted
         self.saved.append(path)
         return path
+
+
+def scheduled_ent_coef(start: float, final: float, timestep: int, total: int) -> float:
+    """Entropy coefficient of the ``linear`` schedule at ``timestep`` of ``total``.
+
+    ``start`` at step 0, ``final`` from ``total`` on, linear in between.
+    """
+    fraction = min(max(timestep / total, 0.0), 1.0) if total > 0 else 1.0
+    return start + (final - start) * fraction
+
+
+class EntropyScheduleCallback(BaseCallback):
+    """Set PPO's ``ent_coef`` before each update (``train.ent_coef_schedule = linear``).
+
+    SB3 takes a schedule for the learning rate and the clip range but only a constant entropy
+    coefficient; PPO reads ``model.ent_coef`` in every update, so setting it at the end of
+    each rollout (just before the update that uses it) gives a schedule. The value depends
+    only on ``num_timesteps``, so a resumed run follows the same schedule.
+    """
+
+    def __init__(self, start: float, final: float, total: int) -> None:
+        super().__init__(verbose=0)
+        self.start = start
+        self.final = final
+        self.total = total
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        value = scheduled_ent_coef(self.start, self.final, int(self.model.num_timesteps),
+                                   self.total)
+        self.model.ent_coef = value
+        self.logger.record("train/ent_coef", value)
