@@ -154,6 +154,10 @@ class GtsamBackend(GridBackend):
         self._grid_poses = np.zeros((256, 3))  # pose each keyframe scan was last integrated at
         self._last_full_refresh = 0
         self._stale = False  # keyframe poses / trajectory rows lag iSAM2 after small closures
+        # Trajectory rows are moved onto refreshed keyframe poses only when someone asks for
+        # them: (row count, keyframe poses) of the latest full refresh, or None.
+        self._row_move: tuple[int, FloatArray] | None = None
+        self._scan_reach = 0.0  # largest range_max of the keyframe scans
         self._anchor = 0  # keyframe that ``rel`` starts from (the newest, or a re-used one)
         self._linked: set[tuple[int, int]] = set()  # keyframe pairs joined by a re-use factor
         self._base = 0  # first keyframe in the live pose graph (moves when it is restarted)
@@ -185,6 +189,7 @@ class GtsamBackend(GridBackend):
         """
         if self._stale:
             self._full_refresh()
+        self._apply_row_move()
         return super().trajectory()
 
     def keyframe_rows(self) -> FloatArray:
@@ -209,7 +214,7 @@ class GtsamBackend(GridBackend):
                 self._keyframes[0].points = pts
                 self._keyframes[0].scan = scan
                 self._keyframes[0].target = self._matcher.prepare(pts)
-                self._has_scan[0] = True
+                self._mark_scan(0, scan)
         return est
 
     def _start(self, pose: Pose) -> FloatArray:
@@ -245,6 +250,11 @@ class GtsamBackend(GridBackend):
             self._has_scan = np.concatenate((self._has_scan, np.zeros_like(self._has_scan)))
             self._grid_poses = np.concatenate((self._grid_poses, np.zeros_like(self._grid_poses)))
         self._kf_poses[i] = pose
+
+    def _mark_scan(self, j: int, scan: Scan) -> None:
+        """Keyframe ``j`` keeps ``scan`` for matching and map re-integration."""
+        self._has_scan[j] = True
+        self._scan_reach = max(self._scan_reach, float(scan.range_max))
 
     def _scan_points(self, scan: Scan) -> FloatArray | None:
         try:
@@ -332,7 +342,8 @@ class GtsamBackend(GridBackend):
         """
         self._lost = True
         if self._stale:
-            self._move_rows()
+            self._row_move = None  # superseded: every row is moved onto the current poses
+            self._move_rows(self._n_rows, self._kf_poses)
             self._stale = False
 
     def _try_restart(self, scan: Scan, points: FloatArray | None) -> bool:
@@ -357,7 +368,9 @@ class GtsamBackend(GridBackend):
             target=self._matcher.prepare(points) if points is not None else None))
         self._set_kf_pose(j, pose)
         self._grid_poses[j] = pose
-        self._has_scan[j] = points is not None
+        self._has_scan[j] = False
+        if points is not None:
+            self._mark_scan(j, scan)
         self._anchor = j
         self._kf_cov = kf_cov
         self._rel = np.zeros(3)
@@ -513,7 +526,9 @@ class GtsamBackend(GridBackend):
             target=self._matcher.prepare(points) if points is not None else None))
         self._set_kf_pose(j, self._graph.estimate(j))
         self._grid_poses[j] = self._kf_poses[j]  # the base class integrates the scan here
-        self._has_scan[j] = points is not None
+        self._has_scan[j] = False
+        if points is not None:
+            self._mark_scan(j, scan)
         self._kf_poses[i] = self._graph.estimate(i)
         self._anchor = j
         self._kf_cov = self._graph.marginal_covariance(j)
@@ -647,7 +662,9 @@ class GtsamBackend(GridBackend):
         moved = self._refresh_all()
         self._last_full_refresh = len(self._keyframes) - 1
         self._stale = False
-        self._move_rows()
+        # Only the latest refresh decides the rows recorded before it, so moving them (O(rows),
+        # the longest part of a refresh) waits until the trajectory is read.
+        self._row_move = (self._n_rows, self._kf_poses[: len(self._keyframes)].copy())
         if moved > self.config.pose_graph.reintegrate_threshold:
             self._reintegrate()
 
@@ -661,10 +678,16 @@ class GtsamBackend(GridBackend):
                 parts.append((between(self._kf_poses[c], self._kf_poses[k]), kf.target))
         return combine_targets(parts)
 
-    def _move_rows(self) -> None:
-        n = self._n_rows
+    def _apply_row_move(self) -> None:
+        """Move the rows recorded before the latest full refresh onto its keyframe poses."""
+        if self._row_move is not None:
+            self._move_rows(*self._row_move)
+            self._row_move = None
+
+    def _move_rows(self, n: int, kf_poses: FloatArray) -> None:
+        """Rows ``0 … n−1`` := their keyframe's pose in ``kf_poses`` ⊕ their offset."""
         kf = self._row_kf[:n]
-        base = self._kf_poses[kf]
+        base = kf_poses[kf]
         rel = self._row_rel[:n]
         c, s = np.cos(base[:, 2]), np.sin(base[:, 2])
         rows = np.column_stack((
@@ -686,14 +709,12 @@ class GtsamBackend(GridBackend):
         a closure's cost proportional to the area it corrects, not to the map.
         """
         n = len(self._keyframes)
-        idx = [i for i, kf in enumerate(self._keyframes) if kf.scan is not None]
-        if not idx:
+        ids = np.flatnonzero(self._has_scan[:n])
+        if ids.size == 0:
             return
-        ids = np.array(idx)
-        scans = [self._keyframes[i].scan for i in idx]
         new, old = self._kf_poses[ids], self._grid_poses[ids]
         grid = self.grid
-        reach = max(float(sc.range_max) for sc in scans)  # type: ignore[union-attr]
+        reach = self._scan_reach
         if grid.max_range is not None:
             reach = min(reach, grid.max_range)
         dth = np.abs(np.angle(np.exp(1j * (new[:, 2] - old[:, 2]))))
@@ -708,11 +729,11 @@ class GtsamBackend(GridBackend):
         share = ((min(box[1], gx1) - max(box[0], gx0)) * (min(box[3], gy1) - max(box[2], gy0))
                  / ((gx1 - gx0) * (gy1 - gy0)))
         if share >= self.config.pose_graph.region_rebuild_fraction:
-            self.rebuild_grid(scans, new)  # type: ignore[arg-type]
+            self.rebuild_grid([self._keyframes[i].scan for i in ids], new)  # type: ignore[misc]
             self._grid_poses[:n] = self._kf_poses[:n]
             return
         near = ((new[:, 0] >= box[0] - reach) & (new[:, 0] <= box[1] + reach)
                 & (new[:, 1] >= box[2] - reach) & (new[:, 1] <= box[3] + reach))
-        grid.rebuild_region([scans[k] for k in np.flatnonzero(near)],  # type: ignore[misc]
+        grid.rebuild_region([self._keyframes[i].scan for i in ids[near]],  # type: ignore[misc]
                             new[near], box)
         self._grid_poses[ids[moved]] = new[moved]
