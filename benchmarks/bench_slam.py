@@ -20,7 +20,8 @@ bound these graphs: the drives keep reaching new places. Two routes
 loop every block as an explorer would; ``serpentine`` drives every east–west street first
 (2 km without a loop, metres of drift) and closes all loops at once on the north–south pass,
 the worst case. Reported: the mean per-step cost while the graph had 100, 1,000, 3,000,
-5,000 … keyframes (± 100) and the ratio of the last window to the first.
+5,000 … keyframes (± 100) and the ratio of the last window to the first, as medians over
+``--city-repeats`` (3) runs of the same deterministic drive.
 
 Part 4 — the same env4 drive with keyframe re-use off (default keyframe thresholds, about one
 keyframe per 6.6 steps) until the graph holds ``--stress-keyframes`` nodes (default 0 = skip):
@@ -167,6 +168,29 @@ def city_drive(n_keyframes: int, order: str, blocks: int = 16, seed: int = 0) ->
     }
 
 
+def repeated_city_drive(n_keyframes: int, order: str, repeats: int) -> dict[str, Any]:
+    """:func:`city_drive` ``repeats`` times (the same deterministic drive): median timings.
+
+    The drive and its SLAM are identical in every run, only the timings differ, so the
+    medians measure the code rather than the moment's load on a shared machine.
+    """
+    runs = [city_drive(n_keyframes, order) for _ in range(max(1, repeats))]
+    first = runs[0]
+    windows = {k: float(np.median([r["cpu_ms_per_step_at_keyframes"][k] for r in runs]))
+               for k in first["cpu_ms_per_step_at_keyframes"]}
+    keys = list(windows)
+    return dict(
+        first,
+        repeats=len(runs),
+        cpu_ms_per_step_at_keyframes=windows,
+        cpu_ms_per_step_at_keyframes_runs=[r["cpu_ms_per_step_at_keyframes"] for r in runs],
+        cpu_ms_mean=float(np.median([r["cpu_ms_mean"] for r in runs])),
+        cpu_ms_p99=float(np.median([r["cpu_ms_p99"] for r in runs])),
+        ratio=windows[keys[-1]] / windows[keys[0]],
+        ratio_runs=[r["ratio"] for r in runs],
+    )
+
+
 def stress(n_keyframes: int, seed: int = 0) -> dict[str, Any]:
     """Keyframe re-use off, default thresholds: drive until ``n_keyframes`` graph nodes."""
     cfg = SlamConfig()
@@ -200,6 +224,9 @@ def main() -> None:
                         help="graph nodes of the large-world drives (0 = skip)")
     parser.add_argument("--city-routes", default="blocks,serpentine",
                         help="comma-separated routes of the large-world drives")
+    parser.add_argument("--city-repeats", type=int, default=3,
+                        help="runs of each large-world drive; windows and ratio are medians "
+                        "(one run's windows vary by ±30 %% on this shared VM)")
     parser.add_argument("--stress-keyframes", type=int, default=0,
                         help="graph nodes of the env4 re-use-off run (0 = skip)")
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/bench_slam.json"))
@@ -225,11 +252,12 @@ def main() -> None:
               f"steps (ratio {long['ratio']:.2f}; ATE {long['ate_rmse_m']:.3f} m)")
     city = {}
     for order in args.city_routes.split(",") if args.city_keyframes else []:
-        city[order] = c = city_drive(args.city_keyframes, order)
+        city[order] = c = repeated_city_drive(args.city_keyframes, order, args.city_repeats)
         print(f"large world ({c['world']}, route {order}, {c['keyframes_reached']} keyframes, "
-              f"{c['steps']} steps, {c['loop_closures']} closures): "
+              f"{c['steps']} steps, {c['loop_closures']} closures, {c['repeats']} runs): "
               f"{c['cpu_ms_mean']:.3f} ms/step mean, p99 {c['cpu_ms_p99']:.2f}; "
-              f"ratio last/first window {c['ratio']:.2f}; per window "
+              f"ratio last/first window {c['ratio']:.2f} (runs: "
+              f"{', '.join(f'{r:.2f}' for r in c['ratio_runs'])}); per window "
               f"{ {k: round(v, 3) for k, v in c['cpu_ms_per_step_at_keyframes'].items()} }; "
               f"position error final {c['final_position_error_m']:.2f} m, max "
               f"{c['max_position_error_m']:.2f} m", flush=True)

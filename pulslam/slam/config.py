@@ -163,6 +163,22 @@ class PoseGraphConfig(BaseModel):
     )
     relinearize_threshold: float = Field(0.01, gt=0, description="iSAM2 relinearisation threshold")
     relinearize_skip: int = Field(1, ge=1, description="iSAM2 relinearise every n updates")
+    wildfire_threshold: float = Field(
+        0.001, gt=0,
+        description="iSAM2 back-substitution stops where the solution changed by less (GTSAM "
+        "default)",
+    )
+    large_graph_keyframes: int = Field(
+        2000, ge=0,
+        description="from this many live graph nodes on, iSAM2 uses the large_* thresholds "
+        "(0 = never): each relinearisation makes iSAM2 search the whole Bayes tree",
+    )
+    large_relinearize_threshold: float = Field(
+        0.05, gt=0, description="relinearisation threshold of a large graph"
+    )
+    large_wildfire_threshold: float = Field(
+        0.01, gt=0, description="back-substitution (wildfire) threshold of a large graph"
+    )
     refresh_threshold: float = Field(
         0.02, gt=0, description="closure correction above which all keyframe poses are copied "
         "from iSAM2 and the trajectory moved (else only recent ones), m",

@@ -137,7 +137,10 @@ class GtsamBackend(GridBackend):
 
     def _init_state(self) -> None:
         pg = self.config.pose_graph
-        self._graph = PoseGraph(pg.relinearize_threshold, pg.relinearize_skip)
+        self._graph = PoseGraph(
+            pg.relinearize_threshold, pg.relinearize_skip, pg.wildfire_threshold,
+            large_graph_nodes=pg.large_graph_keyframes,
+            large_thresholds=(pg.large_relinearize_threshold, pg.large_wildfire_threshold))
         self._keyframes: list[_Keyframe] = []
         self._kf_poses = np.zeros((256, 3))
         self._kf_cov = np.eye(3)

@@ -110,20 +110,28 @@ class PoseGraph:
     Args:
         relinearize_threshold: iSAM2 relinearisation threshold (tangent-space step size).
         relinearize_skip: iSAM2 considers relinearising every this many updates.
+        wildfire_threshold: iSAM2's back-substitution stops below a clique whose solution
+            changed by less than this (GTSAM default 0.001).
+        large_graph_nodes: once the live graph holds this many poses, iSAM2 is re-solved
+            once (batch, O(n)) with ``large_thresholds`` and keeps them; 0 = never. Every
+            relinearisation makes GTSAM search the whole Bayes tree for the cliques that
+            hold the relinearised poses, and a closure's back-substitution reaches far, so
+            on a large graph tight thresholds cost O(n) per update.
+        large_thresholds: ``(relinearize_threshold, wildfire_threshold)`` of a large graph.
     """
 
-    def __init__(self, relinearize_threshold: float = 0.01, relinearize_skip: int = 1) -> None:
-        self._params = gtsam.ISAM2Params()
-        self._params.setRelinearizeThreshold(relinearize_threshold)
-        self._params.relinearizeSkip = relinearize_skip
-        # Check relinearisation only where the update touched the Bayes tree: keeps an
-        # update's cost independent of the graph size.
-        self._params.enablePartialRelinearizationCheck = True
-        self._qr_params = gtsam.ISAM2Params()
-        self._qr_params.setRelinearizeThreshold(relinearize_threshold)
-        self._qr_params.relinearizeSkip = relinearize_skip
-        self._qr_params.enablePartialRelinearizationCheck = True
-        self._qr_params.setFactorization("QR")
+    def __init__(self, relinearize_threshold: float = 0.01, relinearize_skip: int = 1,
+                 wildfire_threshold: float = 0.001, large_graph_nodes: int = 0,
+                 large_thresholds: tuple[float, float] = (0.05, 0.01)) -> None:
+        self._relinearize_skip = relinearize_skip
+        self._params = self._isam_params(relinearize_threshold, relinearize_skip,
+                                         wildfire_threshold, "CHOLESKY")
+        self._qr_params = self._isam_params(relinearize_threshold, relinearize_skip,
+                                            wildfire_threshold, "QR")
+        self._large_graph_nodes = large_graph_nodes
+        self._large_thresholds = large_thresholds
+        self._large = False  # switched to the large-graph thresholds
+        self._next_large_try = 0  # update count of the next switch attempt
         self._qr = False  # switched on when a batch Cholesky re-solve fails too
         self._updates = 0  # successful updates so far
         self._last_cholesky_failure = -(10**9)  # update count at the last Cholesky failure
@@ -144,6 +152,21 @@ class PoseGraph:
         self._edges: list[Edge] = []
         self._n_nodes = 0
         self._cov_cache: dict[int, FloatArray] = {}
+
+    @staticmethod
+    def _isam_params(relinearize_threshold: float, relinearize_skip: int,
+                     wildfire_threshold: float, factorization: str) -> gtsam.ISAM2Params:
+        params = gtsam.ISAM2Params()
+        params.setRelinearizeThreshold(relinearize_threshold)
+        params.relinearizeSkip = relinearize_skip
+        # Check relinearisation only where the update touched the Bayes tree: keeps an
+        # update's cost independent of the graph size.
+        params.enablePartialRelinearizationCheck = True
+        solver = gtsam.ISAM2GaussNewtonParams()
+        solver.setWildfireThreshold(wildfire_threshold)
+        params.setOptimizationParams(solver)
+        params.setFactorization(factorization)
+        return params
 
     # ------------------------------------------------------------------ building
     @property
@@ -278,6 +301,27 @@ class PoseGraph:
         self._updates += 1
         if self._qr and self._updates >= self._next_cholesky_try:
             self._try_cholesky_again()
+        if (self._large_graph_nodes and not self._large
+                and self._n_nodes - self._first >= self._large_graph_nodes
+                and self._updates >= self._next_large_try):
+            self._switch_to_large()
+
+    @property
+    def large(self) -> bool:
+        """Whether iSAM2 runs with the large-graph thresholds (see ``large_graph_nodes``)."""
+        return self._large
+
+    def _switch_to_large(self) -> None:
+        """Re-solve the committed graph with the large-graph thresholds; keep them if it works."""
+        relinearize, wildfire = self._large_thresholds
+        params = self._isam_params(relinearize, self._relinearize_skip, wildfire, "CHOLESKY")
+        qr_params = self._isam_params(relinearize, self._relinearize_skip, wildfire, "QR")
+        if self._batch(qr_params if self._qr else params, 0, pending=False):
+            self._params, self._qr_params = params, qr_params
+            self._large = True
+            self._cov_cache.clear()
+        else:
+            self._next_large_try = self._updates + CHOLESKY_RETRY_EVERY
 
     def _recover(self, extra_iterations: int) -> bool:
         """After an incremental Cholesky failure: batch Cholesky, else QR (see ``update``)."""

@@ -149,3 +149,59 @@ def test_bad_arguments_are_refused() -> None:
         graph.add_between(0, 1, np.array([np.nan, 0, 0]), ODO_COV)
     with pytest.raises(SlamError, match="empty"):
         PoseGraph().log_det_information()
+
+
+def _chain_then_pull(wildfire: float, graph: PoseGraph | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Estimates of a 30-pose chain before and after a prior that pulls its last pose."""
+    graph = graph if graph is not None else PoseGraph(wildfire_threshold=wildfire)
+    graph.add_pose(0, np.zeros(3))
+    graph.add_prior(0, np.zeros(3), PRIOR_COV)
+    step = np.array([1.0, 0.0, 0.0])
+    for i in range(1, 30):
+        graph.add_pose(i, step * i)
+        graph.add_between(i - 1, i, step, ODO_COV)
+    graph.update()
+    before = graph.estimates()
+    # The prior touches only the newest pose (the root of the Bayes tree), but the least-
+    # squares solution moves every pose after x0 a little.
+    graph.add_prior(29, np.array([29.3, 0.0, 0.0]), LOOP_COV)
+    graph.update()
+    return before, graph.estimates()
+
+
+def test_wildfire_threshold_reaches_isam2() -> None:
+    """A huge wildfire threshold stops back-substitution at the re-eliminated cliques."""
+    before, exact = _chain_then_pull(1e-9)
+    _, lazy = _chain_then_pull(1e9)
+    moved = np.abs(exact - before).max(axis=1)
+    assert moved[29] > 0.1 and np.all(moved[1:29] > 1e-4)
+    stale = np.abs(lazy - before).max(axis=1)
+    assert stale[29] == pytest.approx(moved[29])  # re-eliminated: solved
+    assert np.count_nonzero(stale[1:29] == 0.0) > 20  # back-substitution stopped
+
+
+def test_large_graph_switches_thresholds_once_it_holds_enough_nodes() -> None:
+    """``large_graph_nodes``: a batch re-solve with the large-graph thresholds, kept after."""
+    graph = PoseGraph(large_graph_nodes=20, large_thresholds=(0.05, 1e9))
+    graph.add_pose(0, np.zeros(3))
+    graph.add_prior(0, np.zeros(3), PRIOR_COV)
+    graph.update()
+    for i in range(1, 19):
+        graph.add_pose(i, np.array([1.0 * i, 0.0, 0.0]))
+        graph.add_between(i - 1, i, np.array([1.0, 0.0, 0.0]), ODO_COV)
+        graph.update()
+    assert not graph.large  # 19 nodes
+    graph.add_pose(19, np.array([19.0, 0.0, 0.0]))
+    graph.add_between(18, 19, np.array([1.0, 0.0, 0.0]), ODO_COV)
+    graph.update()
+    assert graph.large
+    np.testing.assert_allclose(graph.estimates()[:, 0], np.arange(20.0), atol=1e-9)
+    # The (huge) large-graph wildfire threshold now stops back-substitution as above.
+    exact_before, exact = _chain_then_pull(1e-9)
+    _, lazy = _chain_then_pull(0.0, PoseGraph(large_graph_nodes=20, large_thresholds=(0.05, 1e9)))
+    stale = np.abs(lazy - exact_before).max(axis=1)
+    assert np.abs(exact - exact_before).max(axis=1)[1:29].min() > 1e-4
+    assert np.count_nonzero(stale[1:29] == 0.0) > 20
+    # Off (0): never switches.
+    assert not PoseGraph(large_graph_nodes=0).large
