@@ -371,8 +371,7 @@ class GtsamBackend(GridBackend):
             target=self._matcher.prepare(points) if points is not None else None))
         self._set_kf_pose(j, pose)
         self._grid_poses[j] = pose
-        self._has_scan[j] = False
-        if points is not None:
+        if points is not None:  # a new index: _has_scan[j] is still False
             self._mark_scan(j, scan)
         self._anchor = j
         self._kf_cov = kf_cov
@@ -529,8 +528,7 @@ class GtsamBackend(GridBackend):
             target=self._matcher.prepare(points) if points is not None else None))
         self._set_kf_pose(j, self._graph.estimate(j))
         self._grid_poses[j] = self._kf_poses[j]  # the base class integrates the scan here
-        self._has_scan[j] = False
-        if points is not None:
+        if points is not None:  # a new index: _has_scan[j] is still False
             self._mark_scan(j, scan)
         self._kf_poses[i] = self._graph.estimate(i)
         self._anchor = j

@@ -151,10 +151,9 @@ def test_bad_arguments_are_refused() -> None:
         PoseGraph().log_det_information()
 
 
-def _chain_then_pull(wildfire: float, graph: PoseGraph | None = None
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """Estimates of a 30-pose chain before and after a prior that pulls its last pose."""
-    graph = graph if graph is not None else PoseGraph(wildfire_threshold=wildfire)
+def _chain_then_pull(graph: PoseGraph) -> tuple[np.ndarray, np.ndarray]:
+    """Estimates of a 30-pose chain in ``graph`` before and after a prior that pulls its last
+    pose."""
     graph.add_pose(0, np.zeros(3))
     graph.add_prior(0, np.zeros(3), PRIOR_COV)
     step = np.array([1.0, 0.0, 0.0])
@@ -172,8 +171,8 @@ def _chain_then_pull(wildfire: float, graph: PoseGraph | None = None
 
 def test_wildfire_threshold_reaches_isam2() -> None:
     """A huge wildfire threshold stops back-substitution at the re-eliminated cliques."""
-    before, exact = _chain_then_pull(1e-9)
-    _, lazy = _chain_then_pull(1e9)
+    before, exact = _chain_then_pull(PoseGraph(wildfire_threshold=1e-9))
+    _, lazy = _chain_then_pull(PoseGraph(wildfire_threshold=1e9))
     moved = np.abs(exact - before).max(axis=1)
     assert moved[29] > 0.1 and np.all(moved[1:29] > 1e-4)
     stale = np.abs(lazy - before).max(axis=1)
@@ -198,8 +197,8 @@ def test_large_graph_switches_thresholds_once_it_holds_enough_nodes() -> None:
     assert graph.large
     np.testing.assert_allclose(graph.estimates()[:, 0], np.arange(20.0), atol=1e-9)
     # The (huge) large-graph wildfire threshold now stops back-substitution as above.
-    exact_before, exact = _chain_then_pull(1e-9)
-    _, lazy = _chain_then_pull(0.0, PoseGraph(large_graph_nodes=20, large_thresholds=(0.05, 1e9)))
+    exact_before, exact = _chain_then_pull(PoseGraph(wildfire_threshold=1e-9))
+    _, lazy = _chain_then_pull(PoseGraph(large_graph_nodes=20, large_thresholds=(0.05, 1e9)))
     stale = np.abs(lazy - exact_before).max(axis=1)
     assert np.abs(exact - exact_before).max(axis=1)[1:29].min() > 1e-4
     assert np.count_nonzero(stale[1:29] == 0.0) > 20
