@@ -25,13 +25,21 @@ TINY = ["train.n_steps=64", "train.n_epochs=2", "train.checkpoint_every=128",
 LSD_REASONS = {"lidar_static", "map_stagnation"}
 
 
-def _tb_scalars(run_dir: Path) -> set[str]:
+def _tb_accumulators(run_dir: Path) -> list:
+    """The run's TensorBoard event files, loaded, in file-name order."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    tags: set[str] = set()
-    for event_file in (run_dir / "tb").rglob("events.out.tfevents.*"):
+    out = []
+    for event_file in sorted((run_dir / "tb").rglob("events.out.tfevents.*")):
         acc = EventAccumulator(str(event_file))
         acc.Reload()
+        out.append(acc)
+    return out
+
+
+def _tb_scalars(run_dir: Path) -> set[str]:
+    tags: set[str] = set()
+    for acc in _tb_accumulators(run_dir):
         tags |= set(acc.Tags()["scalars"])
     return tags
 
@@ -334,13 +342,7 @@ def test_linear_entropy_schedule_sets_ent_coef_before_each_update(tmp_path: Path
                      "train.ent_coef_final=0.004"])
     # Two 64-step rollouts (SB3 finishes the one that crosses 100): the updates ran at
     # num_timesteps 64 (0.01 − 0.006 · 0.64) and 128 (past the budget: the final value).
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    logged = []
-    for event_file in sorted((out / "tb").rglob("events.out.tfevents.*")):
-        acc = EventAccumulator(str(event_file))
-        acc.Reload()
-        logged += [e.value for e in acc.Scalars("train/ent_coef")]
+    logged = [e.value for acc in _tb_accumulators(out) for e in acc.Scalars("train/ent_coef")]
     assert logged == pytest.approx([0.00616, 0.004])
     assert PPO.load(out / "model.zip").ent_coef == pytest.approx(0.004)
 

@@ -124,10 +124,8 @@ class PoseGraph:
                  wildfire_threshold: float = 0.001, large_graph_nodes: int = 0,
                  large_thresholds: tuple[float, float] = (0.05, 0.01)) -> None:
         self._relinearize_skip = relinearize_skip
-        self._params = self._isam_params(relinearize_threshold, relinearize_skip,
-                                         wildfire_threshold, "CHOLESKY")
-        self._qr_params = self._isam_params(relinearize_threshold, relinearize_skip,
-                                            wildfire_threshold, "QR")
+        self._params, self._qr_params = self._isam_params(
+            relinearize_threshold, relinearize_skip, wildfire_threshold)
         self._large_graph_nodes = large_graph_nodes
         self._large_thresholds = large_thresholds
         self._large = False  # switched to the large-graph thresholds
@@ -155,18 +153,22 @@ class PoseGraph:
 
     @staticmethod
     def _isam_params(relinearize_threshold: float, relinearize_skip: int,
-                     wildfire_threshold: float, factorization: str) -> gtsam.ISAM2Params:
-        params = gtsam.ISAM2Params()
-        params.setRelinearizeThreshold(relinearize_threshold)
-        params.relinearizeSkip = relinearize_skip
-        # Check relinearisation only where the update touched the Bayes tree: keeps an
-        # update's cost independent of the graph size.
-        params.enablePartialRelinearizationCheck = True
-        solver = gtsam.ISAM2GaussNewtonParams()
-        solver.setWildfireThreshold(wildfire_threshold)
-        params.setOptimizationParams(solver)
-        params.setFactorization(factorization)
-        return params
+                     wildfire_threshold: float) -> tuple[gtsam.ISAM2Params, gtsam.ISAM2Params]:
+        """iSAM2 parameters with Cholesky and with QR factorisation, otherwise equal."""
+        pair = []
+        for factorization in ("CHOLESKY", "QR"):
+            params = gtsam.ISAM2Params()
+            params.setRelinearizeThreshold(relinearize_threshold)
+            params.relinearizeSkip = relinearize_skip
+            # Check relinearisation only where the update touched the Bayes tree: keeps an
+            # update's cost independent of the graph size.
+            params.enablePartialRelinearizationCheck = True
+            solver = gtsam.ISAM2GaussNewtonParams()
+            solver.setWildfireThreshold(wildfire_threshold)
+            params.setOptimizationParams(solver)
+            params.setFactorization(factorization)
+            pair.append(params)
+        return pair[0], pair[1]
 
     # ------------------------------------------------------------------ building
     @property
@@ -314,8 +316,7 @@ class PoseGraph:
     def _switch_to_large(self) -> None:
         """Re-solve the committed graph with the large-graph thresholds; keep them if it works."""
         relinearize, wildfire = self._large_thresholds
-        params = self._isam_params(relinearize, self._relinearize_skip, wildfire, "CHOLESKY")
-        qr_params = self._isam_params(relinearize, self._relinearize_skip, wildfire, "QR")
+        params, qr_params = self._isam_params(relinearize, self._relinearize_skip, wildfire)
         if self._batch(qr_params if self._qr else params, 0, pending=False):
             self._params, self._qr_params = params, qr_params
             self._large = True
