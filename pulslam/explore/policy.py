@@ -217,15 +217,27 @@ class PolicyExplorer:
         self._last_v = None
         self._last_step = -1
         if "lidar_static" in self.stop_on:
-            self._lsd.lidar.update(self._lidar(run))
+            lidar = self._lidar(run)
+            self._lsd.lidar.update(self._lsd_vector(run, lidar))
+
+    @staticmethod
+    def _scan(run: Any) -> Any:
+        scan = latest_scan(run)
+        return run.last.scan if scan is None else scan
 
     def _lidar(self, run: Any) -> np.ndarray:
-        scan = latest_scan(run)
-        if scan is None:
-            scan = run.last.scan
+        scan = self._scan(run)
         env = self.policy.config.env
         return sample_beams(np.asarray(scan.ranges), env.n_beams, env.beam_sampling,
                             float(scan.range_max))
+
+    def _lsd_vector(self, run: Any, lidar: np.ndarray) -> np.ndarray:
+        """What eq. 6 compares, as in the env: ``ŝ_t`` or (``lsd.scan = full``) every beam."""
+        if self.policy.config.lsd.scan != "full":
+            return lidar
+        scan = self._scan(run)
+        ranges = np.asarray(scan.ranges)
+        return sample_beams(ranges, ranges.size, "uniform", float(scan.range_max))
 
     def command(self, run: Any) -> tuple[float, float] | None:
         """``(v, ω)`` of the policy's action, or ``None`` when LSD declares stagnation."""
@@ -238,7 +250,9 @@ class PolicyExplorer:
             ):
                 self.termination_reason = "map_stagnation"
                 return None
-            if "lidar_static" in self.stop_on and self._lsd.lidar.update(lidar):
+            if "lidar_static" in self.stop_on and self._lsd.lidar.update(
+                self._lsd_vector(run, lidar)
+            ):
                 self.termination_reason = "lidar_static"
                 return None
         coverage = coverage_observation(run, self.policy.config.env.coverage_ratio)

@@ -114,6 +114,29 @@ def test_map_stagnation_ends_the_episode(tmp_path: Path, run_dir: Path) -> None:
     assert run.steps == 2  # stagnant after step 1 (0.2 s) and step 2 (0.4 s = T) → stop
 
 
+def test_lidar_static_compares_the_full_scan_when_trained_so(
+    tmp_path: Path, run_dir: Path
+) -> None:
+    folder = tmp_path / "policy"
+    folder.mkdir()
+    shutil.copy(run_dir / "model.zip", folder / "model.zip")
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    cfg["lsd"]["scan"] = "full"
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
+    scans: list[np.ndarray] = []
+    run = ExplorationRun("env1", "oracle", load_config(), seed=2)
+    run.reset(seed=2)
+    explorer = PolicyExplorer(load_policy(folder), stop_on=("lidar_static",))
+    run_episode(run, explorer, max_time=1.0,
+                on_step=lambda r, rep: scans.append(np.asarray(rep.scan.ranges)))
+    # the 1.0 s time cap ends the episode after step 5, so the detector last compared the
+    # scans of steps 3 and 4, all 360 beams
+    a, b = (np.minimum(s / 3.5, 1.0) for s in scans[-3:-1])
+    expected = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
+    assert explorer._lsd.lidar.similarity == pytest.approx(expected, abs=1e-12)
+    assert explorer._lsd.lidar._previous.shape == (360,)
+
+
 def test_explorer_builds_the_free_coverage_ratio_like_the_env(run_dir: Path) -> None:
     from pulslam.observation import coverage_observation
 
