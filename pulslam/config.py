@@ -108,6 +108,13 @@ class EnvConfig(BaseModel):
         description="a step that brings the footprint within this many metres of an obstacle "
         "ends the episode as a collision (training safety margin; 0 = contact only)",
     )
+    map_increment_floor: float = Field(
+        0.0, ge=0,
+        description="noise floor of Δc_t, m²: a step's new map area at or below it counts as 0 "
+        "in the reward (eq. 1-2) and in LSD's map stagnation (eq. 11-12); 0 = the paper's "
+        "literal Δc_t > 0. Lidar range noise keeps revealing single wall cells after the map "
+        "is complete (docs/training.md)",
+    )
 
 
 class MetricsConfig(BaseModel):

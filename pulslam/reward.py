@@ -85,6 +85,24 @@ def _check_distance(distance: float) -> float:
     return distance
 
 
+def floored_increment(delta_area: float, floor: float) -> float:
+    """``Δc_t`` with a noise floor: a ``delta_area`` (m²) within ``±floor`` counts as 0.
+
+    ``floor = 0`` (the default of ``env.map_increment_floor``) keeps eq. 1's literal
+    ``Δc_t > 0``. A positive floor stops single cells revealed by lidar range noise (wall cells
+    hit a little deeper, cells behind cylinders) from counting as exploration progress after the
+    map is complete: with the LDS-01 noise model they add 2 cells (0.005 m²) per step on
+    average, 10 cells at the 99th percentile, while real exploration adds a median of 42.
+    The band is symmetric: a map re-rendered after a loop closure can lose a few cells, the
+    same noise with the other sign.
+    """
+    if floor < 0.0 or not math.isfinite(floor):
+        raise InvalidArgumentError(
+            f"map increment floor must be a finite number >= 0, got {floor!r}"
+        )
+    return 0.0 if abs(delta_area) <= floor else delta_area
+
+
 def efficiency(delta_area: float, distance: float) -> float:
     """Exploration efficiency ``η_t = Δc_t / d_t`` (m²/m) of eq. 2.
 

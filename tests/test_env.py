@@ -315,3 +315,42 @@ def test_collision_clearance_ends_the_episode_before_contact() -> None:
     assert n_margin < n_contact
     # the footprint (r 0.105) came within 0.2 m of the face at 1.45 m, but did not touch it
     assert 1.45 - 0.105 - 0.2 <= x_margin < 1.45 - 0.105
+
+
+def test_map_increment_floor_applies_to_reward_and_lsd() -> None:
+    # Two envs on the same seeded drive: without a floor the first steps reveal new area
+    # (progress branch); with a floor above every step's Δc_t the reward takes eq. 1's idle
+    # branch with eq. 2's path penalty, and LSD sees no expansion, so map stagnation fires
+    # after T = 1 s = 5 steps.
+    common = ["lsd.window=1.0", "lsd.alpha=0.999999"]
+    plain = ExplorationEnv(two_rooms(), backend="oracle", seed=0, overrides=common)
+    floored = ExplorationEnv(two_rooms(), backend="oracle", seed=0,
+                             overrides=[*common, "env.map_increment_floor=1000"])
+    plain.reset()
+    floored.reset()
+    for k in range(5):
+        _, r0, term0, _, info0 = plain.step(0)
+        _, r1, term1, _, info1 = floored.step(0)
+        assert info0["delta_area"] == info1["delta_area"] > 0.0  # the same drive
+        assert info0["reward_branch"] == "progress" and not term0
+        expected = pur_reward(0.0, info1["distance"], info1["d_opt"], False)
+        assert info1["reward_branch"] == "idle" and r1 == expected.total
+        assert r1 == pytest.approx(0.001 - 0.1 * info1["distance"])
+        assert term1 == (k == 4)
+    assert info1["termination_reason"] == "map_stagnation"
+
+
+def test_floored_increment() -> None:
+    from pulslam.reward import floored_increment
+
+    assert floored_increment(0.0075, 0.0) == 0.0075
+    assert floored_increment(0.0075, 0.025) == 0.0
+    assert floored_increment(0.025, 0.025) == 0.0  # "at or below" the floor
+    assert floored_increment(0.0275, 0.025) == 0.0275
+    assert floored_increment(-0.01, 0.025) == 0.0  # a re-rendered map losing a few cells
+    assert floored_increment(-0.03, 0.025) == -0.03
+    assert floored_increment(-0.01, 0.0) == -0.01  # no floor: Δc_t unchanged
+    with pytest.raises(InvalidArgumentError, match="floor"):
+        floored_increment(0.1, -1.0)
+    with pytest.raises(ConfigError, match="map_increment_floor"):
+        ExplorationEnv(two_rooms(), backend="oracle", overrides=["env.map_increment_floor=-1"])
