@@ -114,6 +114,26 @@ def test_map_stagnation_ends_the_episode(tmp_path: Path, run_dir: Path) -> None:
     assert run.steps == 2  # stagnant after step 1 (0.2 s) and step 2 (0.4 s = T) → stop
 
 
+def test_the_map_increment_floor_of_the_policy_config_reaches_lsd(
+    tmp_path: Path, run_dir: Path
+) -> None:
+    folder = tmp_path / "policy"
+    folder.mkdir()
+    shutil.copy(run_dir / "model.zip", folder / "model.zip")
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    cfg["lsd"]["window"] = 0.4
+    for floor, steps in ((0.0, None), (1000.0, 2)):  # a floor above every step's Δc_t
+        cfg["env"]["map_increment_floor"] = floor
+        (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
+        run = ExplorationRun("env1", "oracle", load_config(), seed=2)
+        run.reset(seed=2)
+        result = run_episode(run, make_explorer("policy", model=folder), max_time=4.0)
+        if steps is None:  # the map grows every step of the first 4 s: no stagnation
+            assert result.termination_reason != "map_stagnation" and run.steps == 20
+        else:
+            assert result.termination_reason == "map_stagnation" and run.steps == steps
+
+
 def test_lidar_static_compares_the_full_scan_when_trained_so(
     tmp_path: Path, run_dir: Path
 ) -> None:
