@@ -332,7 +332,7 @@ def test_map_increment_floor_applies_to_reward_and_lsd() -> None:
         _, r0, term0, _, info0 = plain.step(0)
         _, r1, term1, _, info1 = floored.step(0)
         assert info0["delta_area"] == info1["delta_area"] > 0.0  # the same drive
-        assert info0["reward_branch"] == "progress" and not term0
+        assert info0["reward_branch"] == "progress" and not term0 and r0 > 1.0
         expected = pur_reward(0.0, info1["distance"], info1["d_opt"], False)
         assert info1["reward_branch"] == "idle" and r1 == expected.total
         assert r1 == pytest.approx(0.001 - 0.1 * info1["distance"])
