@@ -38,6 +38,12 @@ class RewardConfig(BaseModel):
         description="a terminating step gets terminal_reward even if Δc_t > 0 (False: eq. 1's "
         "cases read literally top to bottom)",
     )
+    increment_floor: float = Field(
+        0.0, ge=0,
+        description="noise floor of Δc_t in eq. 1-2, m²: a step's map increment within ±floor "
+        "counts as 0 (0 = the paper's literal Δc_t > 0; lidar range noise keeps adding single "
+        "wall cells to a finished map, docs/paper-choices.md)",
+    )
     penalised_terminations: list[Literal["collision", "lidar_static", "map_stagnation"]] = Field(
         default_factory=lambda: ["collision", "lidar_static"],
         description="termination reasons that take eq. 1's −100 branch; the others end the "
@@ -59,6 +65,11 @@ class LSDConfig(BaseModel):
         20.0, gt=0, description="stagnation window T (eq. 11); seconds of simulated time"
     )
     beta: float = Field(0.05, gt=0, description="stagnation threshold factor β (eq. 12)")
+    increment_floor: float = Field(
+        0.0, ge=0,
+        description="noise floor of Δc_t in the expansion rate of eq. 11, m²: a step's map "
+        "increment within ±floor counts as 0 (0 = literal; see reward.increment_floor)",
+    )
     motion: Literal["now", "window"] = Field(
         "now",
         description="‖v‖ > 0 of eq. 12: the command at t is non-zero ('now', literal) or on "
@@ -107,13 +118,6 @@ class EnvConfig(BaseModel):
         0.0, ge=0,
         description="a step that brings the footprint within this many metres of an obstacle "
         "ends the episode as a collision (training safety margin; 0 = contact only)",
-    )
-    map_increment_floor: float = Field(
-        0.0, ge=0,
-        description="noise floor of Δc_t, m²: a step's new map area at or below it counts as 0 "
-        "in the reward (eq. 1-2) and in LSD's map stagnation (eq. 11-12); 0 = the paper's "
-        "literal Δc_t > 0. Lidar range noise keeps revealing single wall cells after the map "
-        "is complete (docs/training.md)",
     )
 
 

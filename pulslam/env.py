@@ -229,7 +229,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self._coverage_ratio = cfg.env.coverage_ratio
         self._clearance = float(cfg.env.collision_clearance)
         self._footprint = float(cfg.sim.robot.radius)
-        self._increment_floor = float(cfg.env.map_increment_floor)
+        self._lsd_floor = float(cfg.lsd.increment_floor)
 
     # ---------------------------------------------------------------------------- helpers
     def _lidar_vector(self, report: StepReport) -> FloatArray:
@@ -310,9 +310,10 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         report = self.run.step(v, w)
         lidar = self._lidar_vector(report)
         reason: str | None = None
-        delta_area = floored_increment(report.delta_area, self._increment_floor)
         if self.lsd_enabled:
-            reason = self.lsd.update(self._lsd_vector(report, lidar), delta_area, self.dt, v)
+            reason = self.lsd.update(self._lsd_vector(report, lidar),
+                                     floored_increment(report.delta_area, self._lsd_floor),
+                                     self.dt, v)
         if report.collided or (self._clearance > 0 and self._too_close(report)):
             reason = COLLISION
         if (reason is None and self.success_coverage is not None
@@ -320,7 +321,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
             reason = SUCCESS
         self._reason = reason
         penalised = reason is not None and reason in self._penalised
-        terms = reward_from_config(self.reward_kind, delta_area, report.distance,
+        terms = reward_from_config(self.reward_kind, report.delta_area, report.distance,
                                    report.d_opt, penalised, self.config.reward)
         self._lidar = lidar
         info = self._info(report)

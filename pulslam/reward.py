@@ -88,13 +88,13 @@ def _check_distance(distance: float) -> float:
 def floored_increment(delta_area: float, floor: float) -> float:
     """``Δc_t`` with a noise floor: a ``delta_area`` (m²) within ``±floor`` counts as 0.
 
-    ``floor = 0`` (the default of ``env.map_increment_floor``) keeps eq. 1's literal
-    ``Δc_t > 0``. A positive floor stops single cells revealed by lidar range noise (wall cells
-    hit a little deeper, cells behind cylinders) from counting as exploration progress after the
-    map is complete: with the LDS-01 noise model they add 2 cells (0.005 m²) per step on
-    average, 10 cells at the 99th percentile, while real exploration adds a median of 42.
-    The band is symmetric: a map re-rendered after a loop closure can lose a few cells, the
-    same noise with the other sign.
+    ``floor = 0`` (the default of ``reward.increment_floor`` and ``lsd.increment_floor``)
+    keeps the paper's literal ``Δc_t``. A positive floor stops the single cells that lidar
+    range noise keeps revealing (wall cells hit a little deeper, cells behind cylinders) from
+    counting as exploration progress once the map is complete: with the LDS-01 noise model
+    they add 2 cells (0.005 m²) per step on average, 10 at the 99th percentile, while real
+    exploration adds a median of 42. The band is symmetric: a map re-rendered after a loop
+    closure can lose a few cells, the same noise with the other sign.
     """
     if floor < 0.0 or not math.isfinite(floor):
         raise InvalidArgumentError(
@@ -261,8 +261,12 @@ def reward_from_config(
     done: bool,
     config: RewardConfig,
 ) -> RewardTerms:
-    """Evaluate the reward named ``kind`` (``"pur"`` | ``"dasl"``) with ``config``'s constants."""
+    """Evaluate the reward named ``kind`` (``"pur"`` | ``"dasl"``) with ``config``'s constants.
+
+    ``delta_area`` is the raw map increment; ``config.increment_floor`` is applied here.
+    """
     check_reward_kind(kind)
+    delta_area = floored_increment(delta_area, config.increment_floor)
     if kind == "pur":
         return pur_reward(
             delta_area, distance, d_opt, done, config.eta,

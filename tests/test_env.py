@@ -317,15 +317,17 @@ def test_collision_clearance_ends_the_episode_before_contact() -> None:
     assert 1.45 - 0.105 - 0.2 <= x_margin < 1.45 - 0.105
 
 
-def test_map_increment_floor_applies_to_reward_and_lsd() -> None:
-    # Two envs on the same seeded drive: without a floor the first steps reveal new area
-    # (progress branch); with a floor above every step's Δc_t the reward takes eq. 1's idle
-    # branch with eq. 2's path penalty, and LSD sees no expansion, so map stagnation fires
-    # after T = 1 s = 5 steps.
+@pytest.mark.parametrize("reward_floor,lsd_floor", [(1000.0, 1000.0), (1000.0, 0.0),
+                                                     (0.0, 1000.0)])
+def test_increment_floors_apply_to_reward_and_lsd(reward_floor: float, lsd_floor: float) -> None:
+    # Two envs on the same seeded drive: without floors the first steps reveal new area
+    # (progress branch, no stagnation). A reward floor above every step's Δc_t gives eq. 1's
+    # idle branch with eq. 2's path penalty; an LSD floor makes LSD see no expansion, so map
+    # stagnation fires after T = 1 s = 5 steps.
     common = ["lsd.window=1.0", "lsd.alpha=0.999999"]
     plain = ExplorationEnv(two_rooms(), backend="oracle", seed=0, overrides=common)
-    floored = ExplorationEnv(two_rooms(), backend="oracle", seed=0,
-                             overrides=[*common, "env.map_increment_floor=1000"])
+    floored = ExplorationEnv(two_rooms(), backend="oracle", seed=0, overrides=[
+        *common, f"reward.increment_floor={reward_floor}", f"lsd.increment_floor={lsd_floor}"])
     plain.reset()
     floored.reset()
     for k in range(5):
@@ -333,11 +335,14 @@ def test_map_increment_floor_applies_to_reward_and_lsd() -> None:
         _, r1, term1, _, info1 = floored.step(0)
         assert info0["delta_area"] == info1["delta_area"] > 0.0  # the same drive
         assert info0["reward_branch"] == "progress" and not term0 and r0 > 1.0
-        expected = pur_reward(0.0, info1["distance"], info1["d_opt"], False)
-        assert info1["reward_branch"] == "idle" and r1 == expected.total
-        assert r1 == pytest.approx(0.001 - 0.1 * info1["distance"])
-        assert term1 == (k == 4)
-    assert info1["termination_reason"] == "map_stagnation"
+        if reward_floor:
+            expected = pur_reward(0.0, info1["distance"], info1["d_opt"], False)
+            assert info1["reward_branch"] == "idle" and r1 == expected.total
+            assert r1 == pytest.approx(0.001 - 0.1 * info1["distance"])
+        else:
+            assert info1["reward_branch"] == "progress" and r1 == r0
+        assert term1 == (bool(lsd_floor) and k == 4)
+    assert info1["termination_reason"] == ("map_stagnation" if lsd_floor else None)
 
 
 def test_floored_increment() -> None:
@@ -352,5 +357,5 @@ def test_floored_increment() -> None:
     assert floored_increment(-0.01, 0.0) == -0.01  # no floor: Δc_t unchanged
     with pytest.raises(InvalidArgumentError, match="floor"):
         floored_increment(0.1, -1.0)
-    with pytest.raises(ConfigError, match="map_increment_floor"):
-        ExplorationEnv(two_rooms(), backend="oracle", overrides=["env.map_increment_floor=-1"])
+    with pytest.raises(ConfigError, match="increment_floor"):
+        ExplorationEnv(two_rooms(), backend="oracle", overrides=["lsd.increment_floor=-1"])

@@ -247,7 +247,7 @@ class PolicyExplorer:
         if self._last_v is not None and int(report.step) != self._last_step:
             self._last_step = int(report.step)
             delta_area = floored_increment(
-                float(report.delta_area), self.policy.config.env.map_increment_floor
+                float(report.delta_area), self.policy.config.lsd.increment_floor
             )
             if "map_stagnation" in self.stop_on and self._lsd.map.update(
                 delta_area, float(run.dt), self._last_v

@@ -114,7 +114,7 @@ def test_map_stagnation_ends_the_episode(tmp_path: Path, run_dir: Path) -> None:
     assert run.steps == 2  # stagnant after step 1 (0.2 s) and step 2 (0.4 s = T) → stop
 
 
-def test_the_map_increment_floor_of_the_policy_config_reaches_lsd(
+def test_the_lsd_increment_floor_of_the_policy_config_reaches_lsd(
     tmp_path: Path, run_dir: Path
 ) -> None:
     folder = tmp_path / "policy"
@@ -123,7 +123,7 @@ def test_the_map_increment_floor_of_the_policy_config_reaches_lsd(
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
     cfg["lsd"]["window"] = 0.4
     for floor, steps in ((0.0, None), (1000.0, 2)):  # a floor above every step's Δc_t
-        cfg["env"]["map_increment_floor"] = floor
+        cfg["lsd"]["increment_floor"] = floor
         (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
         run = ExplorationRun("env1", "oracle", load_config(), seed=2)
         run.reset(seed=2)
