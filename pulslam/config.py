@@ -62,7 +62,12 @@ class LSDConfig(BaseModel):
     alpha: float = Field(0.98, gt=0, lt=1, description="similarity threshold α (eq. 8)")
     omega: int = Field(10, ge=1, description="continuity threshold Ω (eq. 10), frames")
     window: float = Field(
-        20.0, gt=0, description="stagnation window T (eq. 11); seconds of simulated time"
+        20.0, gt=0, description="stagnation window T (eq. 12), in window_unit"
+    )
+    window_unit: Literal["seconds", "steps"] = Field(
+        "seconds",
+        description="unit of T (Table 1 gives 'Time interval T = 20' without one): simulated "
+        "seconds, or control steps like Ω (T·dt seconds: 20 steps = 4 s at dt = 0.2 s)",
     )
     beta: float = Field(0.05, gt=0, description="stagnation threshold factor β (eq. 12)")
     increment_floor: float = Field(

@@ -207,7 +207,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self._seed = seed
         self._fixed_start = start
         self._first_reset = True
-        self.lsd = LSD.from_config(cfg.lsd, self.world)
+        self.lsd = LSD.from_config(cfg.lsd, self.world, self.dt)
         lidar_cfg = cfg.sim.lidar
         self._sampler = BeamSampler(lidar_cfg.n_beams, self.n_beams, self.beam_sampling,
                                     lidar_cfg.range_max)

@@ -256,6 +256,17 @@ class MapUpdateStagnationDetector:
         return moving and below and self._covered >= self.window - self._tolerance
 
 
+def window_seconds(cfg: LSDConfig, dt: float | None) -> float:
+    """``T`` of ``cfg`` in seconds: ``cfg.window``, or ``cfg.window · dt`` for ``"steps"``."""
+    if cfg.window_unit == "seconds":
+        return float(cfg.window)
+    if dt is None or not (math.isfinite(dt) and dt > 0):
+        raise InvalidArgumentError(
+            f"lsd.window_unit = 'steps' needs the control period dt > 0 s, got {dt!r}"
+        )
+    return float(cfg.window) * float(dt)
+
+
 class LSD:
     """Lightweight Stagnation Detection: both detectors, updated every step.
 
@@ -279,10 +290,14 @@ class LSD:
         self.map = MapUpdateStagnationDetector(epsilon, window, motion, rate)
 
     @classmethod
-    def from_config(cls, cfg: LSDConfig, world: World) -> LSD:
-        """Build from an ``LSDConfig`` and a world's ``A_env`` / ``T_max`` (for ``ε``)."""
+    def from_config(cls, cfg: LSDConfig, world: World, dt: float | None = None) -> LSD:
+        """Build from an ``LSDConfig`` and a world's ``A_env`` / ``T_max`` (for ``ε``).
+
+        ``dt`` (the control period, s) converts ``cfg.window`` when ``cfg.window_unit`` is
+        ``"steps"``; it is required then and ignored for ``"seconds"``.
+        """
         eps = epsilon(world.area_env, world.t_max, cfg.beta)
-        return cls(cfg.alpha, cfg.omega, cfg.window, eps, cfg.motion, cfg.rate)
+        return cls(cfg.alpha, cfg.omega, window_seconds(cfg, dt), eps, cfg.motion, cfg.rate)
 
     def reset(self) -> None:
         """Reset both detectors (call at every episode start)."""

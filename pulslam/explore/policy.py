@@ -212,7 +212,7 @@ class PolicyExplorer:
         """Start an episode on ``run``: fresh LSD detectors (their ``ε`` from ``run.world``)."""
         from pulslam.stagnation import LSD
 
-        self._lsd = LSD.from_config(self.policy.config.lsd, run.world)
+        self._lsd = LSD.from_config(self.policy.config.lsd, run.world, run.dt)
         self.termination_reason = None
         self.actions = []
         self._last_v = None
