@@ -359,3 +359,13 @@ def test_floored_increment() -> None:
         floored_increment(0.1, -1.0)
     with pytest.raises(ConfigError, match="increment_floor"):
         ExplorationEnv(two_rooms(), backend="oracle", overrides=["lsd.increment_floor=-1"])
+
+
+def test_lsd_window_in_steps_uses_the_env_control_period() -> None:
+    env = ExplorationEnv(two_rooms(), backend="oracle", seed=0, dt=0.1, overrides=[
+        "lsd.window=5", "lsd.window_unit=steps", "lsd.alpha=0.999999",
+        "lsd.increment_floor=1000"])
+    assert env.lsd.map.window == pytest.approx(0.5)  # 5 steps of 0.1 s
+    env.reset()
+    ends = [env.step(0)[2] for _ in range(5)]
+    assert ends == [False] * 4 + [True]

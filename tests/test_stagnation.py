@@ -249,3 +249,19 @@ def test_lsd_from_config_uses_world_area_and_t_max() -> None:
         0.9, 3, 5.0, "window")
     assert LSD.from_config(LSDConfig(), world).map.rate_rule == "window"
     assert LSD.from_config(LSDConfig(rate="step"), world).map.rate_rule == "step"
+
+
+def test_window_in_control_steps() -> None:
+    from pulslam.config import LSDConfig
+    from pulslam.sims import load_world
+
+    world = load_world("env1")
+    steps = LSDConfig(window_unit="steps")  # Table 1's T = 20, read like Ω in frames
+    assert LSD.from_config(steps, world, dt=0.2).map.window == pytest.approx(4.0)
+    assert LSD.from_config(LSDConfig(), world, dt=0.2).map.window == 20.0  # seconds: no dt
+    with pytest.raises(InvalidArgumentError, match="window_unit"):
+        LSD.from_config(steps, world)
+    # a stagnant map fires after T = 20 steps of 0.2 s, not 20 s
+    lsd = LSD.from_config(steps, world, dt=0.2)
+    fired = [lsd.map.update(0.0, 0.2, 0.2) for _ in range(20)]
+    assert fired == [False] * 19 + [True]
