@@ -180,7 +180,9 @@ def test_explorer_builds_the_free_coverage_ratio_like_the_env(run_dir: Path) -> 
 def test_paths_inside_the_shipped_policies_resolve_from_anywhere() -> None:
     from pulslam.explore.policy import POLICIES_DIR
 
-    assert resolve_model("full/best_model.zip") == POLICIES_DIR / "full" / "best_model.zip"
+    assert resolve_model("full/final_model.zip") == POLICIES_DIR / "full" / "final_model.zip"
+    assert resolve_model("full-literal/best_model.zip") == (
+        POLICIES_DIR / "full-literal" / "best_model.zip")
     assert resolve_model("full") == POLICIES_DIR / "full" / "model.zip"
 
 
@@ -213,6 +215,12 @@ def test_the_shipped_full_policy_is_the_default() -> None:
     assert loaded.source == folder / "model.zip"
     assert loaded.config.reward.kind == "pur" and loaded.config.lsd.enabled
     assert loaded.config.env.n_beams == 24 and loaded.config.train.hidden == [64, 64]
+    # the readings it was trained with (README): T = 20 control steps, a 0.05 m² noise
+    # floor on LSD's map increment, entropy bonus 0.01; the reward's Δc_t stays literal
+    lsd = loaded.config.lsd
+    assert (lsd.window, lsd.window_unit, lsd.increment_floor) == (20.0, "steps", 0.05)
+    assert loaded.config.reward.increment_floor == 0.0
+    assert loaded.config.train.ent_coef == pytest.approx(0.01)
     readme = (folder / "README.md").read_text()
     assert "pulslam train --world env1 --variant full" in readme
     assert (folder / "episodes.csv").is_file() and (folder / "training.png").is_file()
@@ -236,3 +244,16 @@ def test_the_shipped_entropy_policy_reproduces_its_documented_env1_episodes(
     assert result["termination_reason"] == reason
     assert result["steps"] == steps
     assert result["completeness"] > 0.995
+
+
+@pytest.mark.parametrize(("seed", "steps", "completeness"), [(0, 343, 0.99902), (6, 343, 0.99195)])
+def test_the_shipped_full_policy_reproduces_its_documented_env1_episodes(
+    seed: int, steps: int, completeness: float
+) -> None:
+    """Two of the ten greedy gtsam episodes in ``policies/full/README.md``, exactly."""
+    run = ExplorationRun("env1", "gtsam", load_config(), seed=seed)
+    run.reset(seed=seed)
+    result = run_episode(run, PolicyExplorer(load_policy()), max_time=1000.0).to_dict()
+    assert result["termination_reason"] == "map_stagnation"
+    assert result["steps"] == steps
+    assert result["completeness"] == pytest.approx(completeness, abs=5e-5)

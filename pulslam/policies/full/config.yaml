@@ -79,6 +79,10 @@ slam:
     degraded_inflation: 4.0
     relinearize_threshold: 0.01
     relinearize_skip: 1
+    wildfire_threshold: 0.001
+    large_graph_keyframes: 2000
+    large_relinearize_threshold: 0.05
+    large_wildfire_threshold: 0.01
     refresh_threshold: 0.02
     full_refresh_every: 100
     reuse_keyframes: true
@@ -86,6 +90,7 @@ slam:
     reuse_rotation: 0.3
     reuse_max_correction: 0.05
     reintegrate_threshold: 0.05
+    region_rebuild_fraction: 0.5
   loop_closure:
     enabled: true
     search_radius: 3.0
@@ -117,6 +122,7 @@ reward:
   idle_reward: 0.001
   terminal_reward: -100.0
   done_first: true
+  increment_floor: 0.0
   penalised_terminations:
   - collision
   - lidar_static
@@ -125,7 +131,9 @@ lsd:
   alpha: 0.9995
   omega: 10
   window: 20.0
+  window_unit: steps
   beta: 0.05
+  increment_floor: 0.05
   motion: now
   rate: window
   scan: observation
@@ -138,6 +146,8 @@ env:
   success_coverage: null
   start: world
   random_start_clearance: 0.4
+  coverage_ratio: known
+  collision_clearance: 0.0
 explore:
   planner:
     max_linear_speed: 0.2
@@ -186,10 +196,13 @@ train:
   batch_size: 64
   gamma: 0.99
   learning_rate: 0.0003
+  learning_rate_schedule: constant
   n_steps: 2048
   n_epochs: 10
   clip_range: 0.2
-  ent_coef: 0.0
+  ent_coef: 0.01
+  ent_coef_schedule: constant
+  ent_coef_final: 0.0
   gae_lambda: 0.95
   vf_coef: 0.5
   max_grad_norm: 0.5
@@ -198,6 +211,6 @@ train:
   - 64
   checkpoint_every: 10000
   keep_checkpoints: 3
-  eval_every: 5000
-  eval_episodes: 2
+  eval_every: 8192
+  eval_episodes: 6
   eval_max_steps: 2000
