@@ -37,9 +37,16 @@ def episode(model: str, seed: int, backend: str, complete: float) -> dict[str, A
     run = ExplorationRun("env1", backend, load_config(), seed=seed)
     run.reset(seed=seed)
     rows: list[tuple[float, float]] = []
-    result = run_episode(run, PolicyExplorer(policy), max_time=1000.0,
-                         on_step=lambda r, rep: rows.append((r.completeness(),
-                                                             rep.delta_area)))
+    seen_at_completion: list[np.ndarray] = []
+
+    def on_step(r: ExplorationRun, rep: object) -> None:
+        rows.append((r.completeness(), float(rep.delta_area)))  # type: ignore[attr-defined]
+        if not seen_at_completion and rows[-1][0] >= complete:
+            grid = r.backend.grid
+            seen_at_completion.append(grid.cell_to_world(np.argwhere(grid.observed_mask())))
+
+    result = run_episode(run, PolicyExplorer(policy), max_time=1000.0, on_step=on_step)
+    new_free, new_other = _new_cells(run, seen_at_completion)
     cell_area = run.backend.grid.resolution ** 2
     done = np.array([c for c, _ in rows]) >= complete
     cells = np.array([d for _, d in rows]) / cell_area
@@ -48,8 +55,23 @@ def episode(model: str, seed: int, backend: str, complete: float) -> dict[str, A
         "seed": seed, "termination_reason": result.termination_reason, "steps": len(rows),
         "completion_step": k if done.any() else None,
         "time_after_completion_s": (len(rows) - k) * run.dt if done.any() else None,
+        "new_cells_after_completion_in_free_space": new_free,
+        "new_cells_after_completion_in_walls_obstacles_or_outside": new_other,
         "before": cells[:k], "after": cells[k:],
     }
+
+
+def _new_cells(run: ExplorationRun, seen: list[np.ndarray]) -> tuple[int | None, int | None]:
+    """Cells observed after completion: (in the world's free space, elsewhere)."""
+    if not seen:
+        return None, None
+    grid = run.backend.grid
+    old = np.zeros(grid.shape, dtype=bool)
+    rc = grid.world_to_cell(seen[0])
+    old[rc[:, 0], rc[:, 1]] = True
+    centres = grid.cell_to_world(np.argwhere(grid.observed_mask() & ~old))
+    free = sum(run.world.is_free_pose(float(x), float(y), 0.0) for x, y in centres)
+    return int(free), int(len(centres) - free)
 
 
 def summary(cells: np.ndarray) -> dict[str, Any]:
@@ -86,7 +108,10 @@ def main() -> None:
     for e in episodes:
         print(f"seed {e['seed']}: {e['termination_reason']} after {e['steps']} steps; "
               f"complete at step {e['completion_step']}, "
-              f"then {e['time_after_completion_s']} s")
+              f"then {e['time_after_completion_s']} s; cells observed since: "
+              f"{e['new_cells_after_completion_in_free_space']} in free space, "
+              f"{e['new_cells_after_completion_in_walls_obstacles_or_outside']} in walls, "
+              "obstacles or outside")
     write_json(args.json, {
         "benchmark": "map_creep", "model": args.model, "backend": args.backend,
         "complete": args.complete, "exploring": before, "complete_map": after,
