@@ -18,7 +18,8 @@ All episodes end at ``max_time`` (reason ``"timeout"``) and at the first collisi
 
 Results folder layout (``out``):
 
-* ``run.json`` — the arguments; a re-run with other arguments is refused.
+* ``run.json`` — the arguments and each policy's :func:`policy_digest`; a re-run with other
+  arguments, or with other weights or configs behind the same policy names, is refused.
 * ``episodes.csv`` — one row per finished episode (rewritten atomically after each).
 * ``episodes/<world>/<method>/trial_<k>.npz`` — curves (time, path, coverage), true and
   estimated trajectories and the final SLAM map of each episode.
@@ -362,9 +363,9 @@ def _row_order(spec: EvalSpec) -> Callable[[dict[str, Any]], tuple[int, int, int
     return lambda r: (worlds[r["world"]], methods[r["method"]], int(r["trial"]))
 
 
-def _check_run_json(out: Path, spec: EvalSpec) -> None:
+def _check_run_json(out: Path, spec: EvalSpec, digests: dict[str, str]) -> None:
     path = out / "run.json"
-    wanted = spec.to_json()
+    wanted = {**spec.to_json(), "policy_digests": digests}
     if path.is_file():
         try:
             found = json.loads(path.read_text())
@@ -486,9 +487,9 @@ def evaluate(
     spec.validate()
     if jobs < 1:
         raise InvalidArgumentError(f"--jobs must be at least 1, got {jobs}")
-    _check_inputs(spec)
+    digests = _check_inputs(spec)
     out.mkdir(parents=True, exist_ok=True)
-    _check_run_json(out, spec)
+    _check_run_json(out, spec, digests)
     csv_path = out / "episodes.csv"
     rows = {
         (r["world"], r["method"], r["trial"]): r
@@ -513,19 +514,39 @@ def evaluate(
     return ordered
 
 
-def _check_inputs(spec: EvalSpec) -> None:
-    """Fail before running anything: unknown worlds, unreadable policies, a bad config."""
+def _check_inputs(spec: EvalSpec) -> dict[str, str]:
+    """Fail before running anything: unknown worlds, unreadable policies, a bad config.
+
+    Returns each policy method's :func:`policy_digest`, recorded in ``run.json``.
+    """
     from pulslam.config import load_config
-    from pulslam.explore.policy import load_policy
     from pulslam.sims import load_world
 
     load_config(spec.config_path, spec.overrides)
     for world in spec.worlds:
         load_world(world)
+    digests = {}
     for method in spec.methods:
         model = spec.model_for(method)
         if model is not None:
-            load_policy(model)
+            digests[method] = policy_digest(model)
+    return digests
+
+
+def policy_digest(model: str) -> str:
+    """SHA-256 of a policy's weights file and of the config it acts with (its LSD stop too).
+
+    ``run.json`` records it per policy method, so a results folder made with other weights
+    (say, before a shipped policy was retrained) is refused instead of silently resumed.
+    """
+    import hashlib
+
+    from pulslam.explore.policy import load_policy
+
+    loaded = load_policy(model)
+    h = hashlib.sha256(Path(loaded.source).read_bytes())
+    h.update(loaded.config.model_dump_json().encode())
+    return h.hexdigest()
 
 
 # ---------------------------------------------------------------------------------- report

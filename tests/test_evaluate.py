@@ -123,6 +123,35 @@ def test_folder_with_other_arguments_is_refused(
         evaluate(other, out, jobs=1)
 
 
+def test_folder_made_with_other_policy_weights_or_config_is_refused(tmp_path: Path) -> None:
+    import shutil
+
+    import yaml
+
+    from pulslam.explore.policy import POLICIES_DIR
+
+    folder = tmp_path / "policy"
+    shutil.copytree(POLICIES_DIR / "baseline", folder)
+    spec = EvalSpec(worlds=("env1",), methods=("dasl",), trials=1, seed=0, backend="oracle",
+                    max_time=1.0, policy_paths={"dasl": str(folder)})
+    out = tmp_path / "eval"
+    first = evaluate(spec, out, jobs=1)
+    assert evaluate(spec, out, jobs=1) == first  # same weights and config: resumed, not refused
+    # the same path, other weights (a retrained policy): refused, nothing rewritten
+    before = (out / "episodes.csv").read_bytes()
+    shutil.copy(POLICIES_DIR / "full-literal" / "model.zip", folder / "model.zip")
+    with pytest.raises(ResultsError, match="policy_digests"):
+        evaluate(spec, out, jobs=1)
+    assert (out / "episodes.csv").read_bytes() == before
+    # the original weights but another LSD stop in its config: refused too
+    shutil.copy(POLICIES_DIR / "baseline" / "model.zip", folder / "model.zip")
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())
+    cfg["lsd"]["window"] = 10.0
+    (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
+    with pytest.raises(ResultsError, match="policy_digests"):
+        evaluate(spec, out, jobs=1)
+
+
 def test_representative_trial_is_closest_to_mean() -> None:
     rows = [
         {"trial": 0, "time_s": 100.0, "path_m": 10.0, "completeness": 0.90},

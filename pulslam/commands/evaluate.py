@@ -133,7 +133,7 @@ def evaluate_cmd(
     """Run every method on every world for N trials; write the Table 2 and figures to OUT.
 
     Re-running with the same arguments skips finished episodes; a folder holding results of
-    other arguments is refused.
+    other arguments or other policy weights is refused.
     """
     from pulslam.evaluate import default_jobs
 
