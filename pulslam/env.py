@@ -21,7 +21,7 @@ from pulslam.observation import (
     check_sampling,
     coverage_observation,
 )
-from pulslam.reward import check_reward_kind, floored_increment, reward_from_config
+from pulslam.reward import check_reward_kind, reward_from_config
 from pulslam.run import ExplorationRun, StepReport, check_seed
 from pulslam.sims.world import random_free_pose
 from pulslam.slam.base import SlamBackend
@@ -229,7 +229,6 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self._coverage_ratio = cfg.env.coverage_ratio
         self._clearance = float(cfg.env.collision_clearance)
         self._footprint = float(cfg.sim.robot.radius)
-        self._lsd_floor = float(cfg.lsd.increment_floor)
 
     # ---------------------------------------------------------------------------- helpers
     def _lidar_vector(self, report: StepReport) -> FloatArray:
@@ -311,8 +310,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         lidar = self._lidar_vector(report)
         reason: str | None = None
         if self.lsd_enabled:
-            reason = self.lsd.update(self._lsd_vector(report, lidar),
-                                     floored_increment(report.delta_area, self._lsd_floor),
+            reason = self.lsd.update(self._lsd_vector(report, lidar), report.delta_area,
                                      self.dt, v)
         if report.collided or (self._clearance > 0 and self._too_close(report)):
             reason = COLLISION

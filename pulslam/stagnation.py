@@ -43,6 +43,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from pulslam.errors import InvalidArgumentError
+from pulslam.reward import floored_increment
 from pulslam.types import FloatArray
 
 if TYPE_CHECKING:
@@ -190,8 +191,11 @@ class MapUpdateStagnationDetector:
         window: float = 20.0,
         motion: MotionRule = "now",
         rate: RateRule = "window",
+        increment_floor: float = 0.0,
     ) -> None:
         self.epsilon = _check_positive("epsilon", epsilon, "minimum exploration rate ε, m²/s")
+        floored_increment(0.0, increment_floor)  # validates the floor
+        self.increment_floor = float(increment_floor)
         self.window = _check_positive("window", window, "stagnation window T, s")
         if motion not in ("now", "window"):
             raise InvalidArgumentError(f"motion must be 'now' or 'window', got {motion!r}")
@@ -219,7 +223,8 @@ class MapUpdateStagnationDetector:
         """Consume one step and return ``S(t)``.
 
         Args:
-            delta_area: ``Δc_t``, newly added map area this step, m².
+            delta_area: ``Δc_t``, newly added map area this step, m² (raw: the detector's
+                ``increment_floor`` is applied here).
             dt: ``Δt``, length of the step, s (> 0).
             commanded_speed: ``‖v‖`` of the velocity command of this step, m/s.
         """
@@ -227,6 +232,7 @@ class MapUpdateStagnationDetector:
         delta_area = float(delta_area)
         if math.isnan(delta_area):
             raise InvalidArgumentError("delta_area must be a number, got nan")
+        delta_area = floored_increment(delta_area, self.increment_floor)
         moving = abs(float(commanded_speed)) > 0.0
         if self.rate_rule == "step":
             self.rate = delta_area / dt
@@ -275,6 +281,7 @@ class LSD:
         window, epsilon: the map detector's ``T`` (s) and ``ε`` (m²/s).
         motion: the map detector's motion rule (``"now"`` | ``"window"``).
         rate: the map detector's rate rule (``"window"`` | ``"step"``).
+        increment_floor: the map detector's noise floor of ``Δc_t``, m² (0 = literal).
     """
 
     def __init__(
@@ -285,9 +292,10 @@ class LSD:
         epsilon: float = 1e-3,
         motion: MotionRule = "now",
         rate: RateRule = "window",
+        increment_floor: float = 0.0,
     ) -> None:
         self.lidar = LidarStaticDetector(alpha, omega)
-        self.map = MapUpdateStagnationDetector(epsilon, window, motion, rate)
+        self.map = MapUpdateStagnationDetector(epsilon, window, motion, rate, increment_floor)
 
     @classmethod
     def from_config(cls, cfg: LSDConfig, world: World, dt: float | None = None) -> LSD:
@@ -297,7 +305,8 @@ class LSD:
         ``"steps"``; it is required then and ignored for ``"seconds"``.
         """
         eps = epsilon(world.area_env, world.t_max, cfg.beta)
-        return cls(cfg.alpha, cfg.omega, window_seconds(cfg, dt), eps, cfg.motion, cfg.rate)
+        return cls(cfg.alpha, cfg.omega, window_seconds(cfg, dt), eps, cfg.motion, cfg.rate,
+                   cfg.increment_floor)
 
     def reset(self) -> None:
         """Reset both detectors (call at every episode start)."""

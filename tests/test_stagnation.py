@@ -265,3 +265,17 @@ def test_window_in_control_steps() -> None:
     lsd = LSD.from_config(steps, world, dt=0.2)
     fired = [lsd.map.update(0.0, 0.2, 0.2) for _ in range(20)]
     assert fired == [False] * 19 + [True]
+
+
+def test_map_detector_increment_floor() -> None:
+    # 0.005 m² per 0.2 s step = 0.025 m²/s, above ε = 0.01 m²/s: never stagnant, unless a
+    # 0.005 m² floor counts every such step as 0 — then stagnant once T = 0.4 s is covered
+    plain = MapUpdateStagnationDetector(0.01, window=0.4)
+    floored = MapUpdateStagnationDetector(0.01, window=0.4, increment_floor=0.005)
+    assert [plain.update(0.005, 0.2, 0.2) for _ in range(4)] == [False] * 4
+    assert [floored.update(0.005, 0.2, 0.2) for _ in range(3)] == [False, True, True]
+    assert floored.rate == 0.0
+    assert floored.update(0.0051, 0.2, 0.2) is False  # above the floor: counts again
+    with pytest.raises(InvalidArgumentError, match="floor"):
+        MapUpdateStagnationDetector(0.01, increment_floor=-0.1)
+    assert LSD(increment_floor=0.02).map.increment_floor == 0.02

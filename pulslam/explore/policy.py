@@ -30,7 +30,6 @@ from pulslam.config import PulslamConfig, load_config
 from pulslam.errors import CheckpointError, InvalidArgumentError
 from pulslam.explore.base import latest_scan, register_explorer
 from pulslam.observation import coverage_observation, sample_beams
-from pulslam.reward import floored_increment
 
 POLICIES_DIR = Path(__file__).resolve().parent.parent / "policies"
 """Shipped trained policies, one folder per variant (``full/``, ``baseline/``, …)."""
@@ -246,11 +245,8 @@ class PolicyExplorer:
         report = run.last
         if self._last_v is not None and int(report.step) != self._last_step:
             self._last_step = int(report.step)
-            delta_area = floored_increment(
-                float(report.delta_area), self.policy.config.lsd.increment_floor
-            )
             if "map_stagnation" in self.stop_on and self._lsd.map.update(
-                delta_area, float(run.dt), self._last_v
+                float(report.delta_area), float(run.dt), self._last_v
             ):
                 self.termination_reason = "map_stagnation"
                 return None
