@@ -98,18 +98,27 @@ def test_sampled_actions_are_reproducible_per_seed(run_dir: Path) -> None:
     assert int(np.argmax(probs)) == loaded.act(np.full(24, 0.5), 0.3)
 
 
-def test_map_stagnation_ends_the_episode(tmp_path: Path, run_dir: Path) -> None:
-    folder = tmp_path / "policy"
-    folder.mkdir()
+def _policy_with_lsd(folder: Path, run_dir: Path, **lsd: object) -> Path:
+    """``run_dir``'s model in ``folder`` with its config's ``lsd`` section updated."""
+    folder.mkdir(exist_ok=True)
     shutil.copy(run_dir / "model.zip", folder / "model.zip")
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
-    # ε = β·A_env/T_max so large that every step is stagnant; T = 2 steps of 0.2 s.
-    cfg["lsd"].update(beta=1e6, window=0.4)
+    cfg["lsd"].update(lsd)
     (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
+    return folder
+
+
+def _env1_run() -> ExplorationRun:
     run = ExplorationRun("env1", "oracle", load_config(), seed=2)
     run.reset(seed=2)
-    explorer = make_explorer("policy", model=folder)
-    result = run_episode(run, explorer, max_time=100.0)
+    return run
+
+
+def test_map_stagnation_ends_the_episode(tmp_path: Path, run_dir: Path) -> None:
+    # ε = β·A_env/T_max so large that every step is stagnant; T = 2 steps of 0.2 s.
+    folder = _policy_with_lsd(tmp_path / "policy", run_dir, beta=1e6, window=0.4)
+    run = _env1_run()
+    result = run_episode(run, make_explorer("policy", model=folder), max_time=100.0)
     assert result.termination_reason == "map_stagnation"
     assert run.steps == 2  # stagnant after step 1 (0.2 s) and step 2 (0.4 s = T) → stop
 
@@ -117,16 +126,10 @@ def test_map_stagnation_ends_the_episode(tmp_path: Path, run_dir: Path) -> None:
 def test_the_lsd_increment_floor_of_the_policy_config_reaches_lsd(
     tmp_path: Path, run_dir: Path
 ) -> None:
-    folder = tmp_path / "policy"
-    folder.mkdir()
-    shutil.copy(run_dir / "model.zip", folder / "model.zip")
-    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
-    cfg["lsd"]["window"] = 0.4
     for floor, steps in ((0.0, None), (1000.0, 2)):  # a floor above every step's Δc_t
-        cfg["lsd"]["increment_floor"] = floor
-        (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
-        run = ExplorationRun("env1", "oracle", load_config(), seed=2)
-        run.reset(seed=2)
+        folder = _policy_with_lsd(tmp_path / "policy", run_dir, window=0.4,
+                                  increment_floor=floor)
+        run = _env1_run()
         result = run_episode(run, make_explorer("policy", model=folder), max_time=4.0)
         if steps is None:  # the map grows every step of the first 4 s: no stagnation
             assert result.termination_reason != "map_stagnation" and run.steps == 20
@@ -137,17 +140,10 @@ def test_the_lsd_increment_floor_of_the_policy_config_reaches_lsd(
 def test_lidar_static_compares_the_full_scan_when_trained_so(
     tmp_path: Path, run_dir: Path
 ) -> None:
-    folder = tmp_path / "policy"
-    folder.mkdir()
-    shutil.copy(run_dir / "model.zip", folder / "model.zip")
-    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
-    cfg["lsd"]["scan"] = "full"
-    (folder / "config.yaml").write_text(yaml.safe_dump(cfg))
+    folder = _policy_with_lsd(tmp_path / "policy", run_dir, scan="full")
     scans: list[np.ndarray] = []
-    run = ExplorationRun("env1", "oracle", load_config(), seed=2)
-    run.reset(seed=2)
     explorer = PolicyExplorer(load_policy(folder), stop_on=("lidar_static",))
-    run_episode(run, explorer, max_time=1.0,
+    run_episode(_env1_run(), explorer, max_time=1.0,
                 on_step=lambda r, rep: scans.append(np.asarray(rep.scan.ranges)))
     # the 1.0 s time cap ends the episode after step 5, so the detector last compared the
     # scans of steps 3 and 4, all 360 beams
