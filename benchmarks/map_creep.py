@@ -10,7 +10,7 @@ floors, and the simulated time from completion to the episode's end. This is the
 behind ``reward.increment_floor`` / ``lsd.increment_floor`` (docs/paper-choices.md).
 
     python benchmarks/map_creep.py [--model full-ent] [--seeds 3] [--backend gtsam]
-        [--json benchmarks/results/map_creep.json]
+        [--set key=value …] [--json benchmarks/results/map_creep.json]
 """
 
 from __future__ import annotations
@@ -31,10 +31,11 @@ PERCENTILES = (50, 75, 90, 95, 99)
 FLOORS_CELLS = (0, 2, 5, 10, 20)
 
 
-def episode(model: str, seed: int, backend: str, complete: float) -> dict[str, Any]:
+def episode(model: str, seed: int, backend: str, complete: float,
+            overrides: tuple[str, ...] = ()) -> dict[str, Any]:
     """One greedy env1 episode: Δc_t per step (cells) before and after completion."""
     policy = load_policy(model)
-    run = ExplorationRun("env1", backend, load_config(), seed=seed)
+    run = ExplorationRun("env1", backend, load_config(overrides=overrides), seed=seed)
     run.reset(seed=seed)
     rows: list[tuple[float, float]] = []
     seen_at_completion: list[np.ndarray] = []
@@ -92,9 +93,13 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=3)
     parser.add_argument("--backend", default="gtsam")
     parser.add_argument("--complete", type=float, default=0.995)
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        help="config override of the runs, e.g. sim.lidar.noise=gaussian")
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/map_creep.json"))
     args = parser.parse_args()
-    episodes = [episode(args.model, s, args.backend, args.complete) for s in range(args.seeds)]
+    overrides = tuple(args.overrides)
+    episodes = [episode(args.model, s, args.backend, args.complete, overrides)
+                for s in range(args.seeds)]
     before = summary(np.concatenate([e["before"] for e in episodes]))
     after = summary(np.concatenate([e["after"] for e in episodes]))
     for name, s in (("exploring", before), (f"complete (>= {args.complete})", after)):
@@ -114,6 +119,7 @@ def main() -> None:
               "obstacles or outside")
     write_json(args.json, {
         "benchmark": "map_creep", "model": args.model, "backend": args.backend,
+        "overrides": list(overrides),
         "complete": args.complete, "exploring": before, "complete_map": after,
         "episodes": [{k: v for k, v in e.items() if k not in ("before", "after")}
                      for e in episodes],

@@ -41,8 +41,8 @@ class RewardConfig(BaseModel):
     increment_floor: float = Field(
         0.0, ge=0,
         description="noise floor of Δc_t in eq. 1-2, m²: a step's map increment within ±floor "
-        "counts as 0 (0 = the paper's literal Δc_t > 0; lidar range noise keeps adding single "
-        "wall cells to a finished map, docs/paper-choices.md)",
+        "counts as 0 (0 = the paper's literal Δc_t > 0; sensor noise keeps adding single "
+        "cells to a finished map, docs/paper-choices.md)",
     )
     penalised_terminations: list[Literal["collision", "lidar_static", "map_stagnation"]] = Field(
         default_factory=lambda: ["collision", "lidar_static"],

@@ -89,8 +89,8 @@ def floored_increment(delta_area: float, floor: float) -> float:
     """``Δc_t`` with a noise floor: a ``delta_area`` (m²) within ``±floor`` counts as 0.
 
     ``floor = 0`` (the default of ``reward.increment_floor`` and ``lsd.increment_floor``)
-    keeps the paper's literal ``Δc_t``. A positive floor stops the single cells that lidar
-    range noise keeps revealing (wall cells hit a little deeper, cells behind cylinders) from
+    keeps the paper's literal ``Δc_t``. A positive floor stops the single cells that sensor
+    noise keeps revealing (wall cells hit a little deeper, free cells at the known area's edge) from
     counting as exploration progress once the map is complete: with the LDS-01 noise model
     they add 2 cells (0.005 m²) per step on average, 10 at the 99th percentile, while real
     exploration adds a median of 42. The band is symmetric: a map re-rendered after a loop
