@@ -23,7 +23,7 @@ import numpy as np
 
 from pulslam.atomic import write_json
 from pulslam.config import load_config
-from pulslam.explore.policy import PolicyExplorer, load_policy
+from pulslam.explore.policy import LoadedPolicy, PolicyExplorer, load_policy
 from pulslam.explore.runner import run_episode
 from pulslam.run import ExplorationRun
 
@@ -31,10 +31,9 @@ PERCENTILES = (50, 75, 90, 95, 99)
 FLOORS_CELLS = (0, 2, 5, 10, 20)
 
 
-def episode(model: str, seed: int, backend: str, complete: float,
+def episode(policy: LoadedPolicy, seed: int, backend: str, complete: float,
             overrides: tuple[str, ...] = ()) -> dict[str, Any]:
     """One greedy env1 episode: Δc_t per step (cells) before and after completion."""
-    policy = load_policy(model)
     run = ExplorationRun("env1", backend, load_config(overrides=overrides), seed=seed)
     run.reset(seed=seed)
     rows: list[tuple[float, float]] = []
@@ -98,7 +97,8 @@ def main() -> None:
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/map_creep.json"))
     args = parser.parse_args()
     overrides = tuple(args.overrides)
-    episodes = [episode(args.model, s, args.backend, args.complete, overrides)
+    policy = load_policy(args.model)
+    episodes = [episode(policy, s, args.backend, args.complete, overrides)
                 for s in range(args.seeds)]
     before = summary(np.concatenate([e["before"] for e in episodes]))
     after = summary(np.concatenate([e["after"] for e in episodes]))

@@ -96,11 +96,16 @@ def floored_increment(delta_area: float, floor: float) -> float:
     exploration adds a median of 42. The band is symmetric: a map re-rendered after a loop
     closure can lose a few cells, the same noise with the other sign.
     """
+    return 0.0 if abs(delta_area) <= check_increment_floor(floor) else delta_area
+
+
+def check_increment_floor(floor: float) -> float:
+    """``floor`` as a float if it is a finite number >= 0 (m²), else a clear error."""
     if floor < 0.0 or not math.isfinite(floor):
         raise InvalidArgumentError(
             f"map increment floor must be a finite number >= 0, got {floor!r}"
         )
-    return 0.0 if abs(delta_area) <= floor else delta_area
+    return float(floor)
 
 
 def efficiency(delta_area: float, distance: float) -> float:

@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from pulslam.errors import InvalidArgumentError
-from pulslam.reward import floored_increment
+from pulslam.reward import check_increment_floor, floored_increment
 from pulslam.types import FloatArray
 
 if TYPE_CHECKING:
@@ -194,8 +194,7 @@ class MapUpdateStagnationDetector:
         increment_floor: float = 0.0,
     ) -> None:
         self.epsilon = _check_positive("epsilon", epsilon, "minimum exploration rate ε, m²/s")
-        floored_increment(0.0, increment_floor)  # validates the floor
-        self.increment_floor = float(increment_floor)
+        self.increment_floor = check_increment_floor(increment_floor)
         self.window = _check_positive("window", window, "stagnation window T, s")
         if motion not in ("now", "window"):
             raise InvalidArgumentError(f"motion must be 'now' or 'window', got {motion!r}")
