@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "evaluate",
     "demo",
     "record",
+    "ros2",
 )
 
 app = typer.Typer(
