@@ -201,7 +201,10 @@ def map_completeness(
             ``world.cell_to_world(np.argwhere(world.free_mask))``.
         mode: ``"observed"`` (known: free or occupied) or ``"free"`` (marked free).
     """
-    state = np.frombuffer(bytes(np.asarray(data, dtype=np.int8).tobytes()), dtype=np.int8)
+    if isinstance(data, bytes | bytearray | memoryview):
+        state = np.frombuffer(data, dtype=np.int8)
+    else:
+        state = np.asarray(data, dtype=np.int8)
     state = state.reshape(int(height), int(width))
     known = state != -1 if mode == "observed" else state == 0
     pts = np.asarray(free_centres, dtype=np.float64)

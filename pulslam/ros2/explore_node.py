@@ -244,6 +244,9 @@ class ExploreNode(Node):
             self._step(scan, odom_pose)
         except PulslamError as err:
             self.fail(err)
+        except Exception as err:  # a bug must still stop the robot, not leave it driving
+            self.get_logger().error(f"{type(err).__name__} while stepping: {err}")
+            self.fail(err)
 
     def _step(self, sensor: Scan, odom_pose: np.ndarray) -> None:
         lid = self.config.sim.lidar
@@ -296,8 +299,6 @@ class ExploreNode(Node):
         s.steps, s.time_s = int(report.step), float(report.time)
         s.known_area_m2, s.coverage = self.run.known_area, float(report.coverage)
         s.d_opt, s.slam_status = float(report.d_opt), str(report.estimate.status)
-        if self._world_free is not None:
-            s.completeness = self.completeness()
 
     def completeness(self) -> float | None:
         """Share of the known floor plan's free cells the SLAM map knows (``None`` without
@@ -324,6 +325,7 @@ class ExploreNode(Node):
         if self.run.started:
             self.map_pub.publish(messages.occupancy_grid(
                 self.run.grid, self.run.last.stamp, str(self.params["map_frame"])))
+            self.status.completeness = self.completeness()
 
     def write_results(self, out: Path) -> None:
         """``summary.json`` (the final status) and ``map.pgm`` + ``map.yaml`` into ``out``."""
