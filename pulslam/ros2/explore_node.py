@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -137,6 +138,7 @@ class ExploreNode(Node):
         self._last_step_wall = time.monotonic()
         self._stale = False
         self.recorder: Any = None
+        self._logged: dict[str, float] = {}
         self.cmd_pub = self.create_publisher(Twist, "cmd_vel", COMMAND_QOS)
         self.map_pub = self.create_publisher(OccupancyGrid, "map", LATCHED_QOS)
         self.pose_pub = self.create_publisher(PoseWithCovarianceStamped,
@@ -179,8 +181,13 @@ class ExploreNode(Node):
 
     # ------------------------------------------------------------------------- callbacks
     def _reject(self, err: PulslamError) -> None:
+        """Log a bad message (the same kind at most once a second), stop the robot."""
         self.status.errors += 1
-        self.get_logger().error(str(err), throttle_duration_sec=1.0)
+        kind = re.sub(r"[-+0-9.e]+", "#", str(err))
+        now = time.monotonic()
+        if now - self._logged.get(kind, -math.inf) >= 1.0:
+            self._logged[kind] = now
+            self.get_logger().error(str(err))
         self.stop_robot()
 
     def _on_scan(self, msg: LaserScan) -> None:

@@ -1,0 +1,224 @@
+"""The ROS 2 nodes in separate processes over real DDS (localhost, one domain per test).
+
+``pulslam ros2 sim`` plays the robot, ``pulslam ros2 explore`` explores, and a probe node in
+the test process reads ``/map``, ``/cmd_vel``, ``/pulslam/status`` (see ``conftest.py``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+
+import numpy as np
+import pytest
+
+from pulslam.ros2.convert import map_completeness, stamp_seconds
+
+TIME_OFFSET = 1.0  # the sim's default time_offset: stamps = 1 s + simulated time
+
+
+def free_centres(world):
+    return world.cell_to_world(np.argwhere(world.free_mask))
+
+
+def message_completeness(msg, centres, mode="observed"):
+    info = msg.info
+    origin = (info.origin.position.x, info.origin.position.y)
+    return map_completeness(msg.data, info.width, info.height, info.resolution, origin,
+                            centres, mode)
+
+
+def free_cells_in_obstacles(msg, world):
+    """Share of the message's free cells whose centre lies in an obstacle of the world."""
+    info = msg.info
+    state = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
+    rows, cols = np.nonzero(state == 0)
+    x = info.origin.position.x + (cols + 0.5) * info.resolution
+    y = info.origin.position.y + (rows + 0.5) * info.resolution
+    rc = world.world_to_cell(np.stack((x, y), axis=-1))
+    h, w = world.occupancy.shape
+    inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
+    blocked = np.zeros(rows.size, dtype=bool)
+    blocked[inside] = world.occupancy[rc[inside, 0], rc[inside, 1]]
+    blocked[~inside] = True
+    return float(np.count_nonzero(blocked)) / max(rows.size, 1)
+
+
+def in_process_frontier_time(world, target: float) -> float:
+    """Simulated seconds the in-process frontier needs to reach ``target`` completeness."""
+    from pulslam.explore.base import make_explorer
+    from pulslam.run import ExplorationRun
+
+    run = ExplorationRun(world, backend="gtsam", seed=0)
+    run.reset(seed=0)
+    explorer = make_explorer("frontier", run.config, seed=0)
+    explorer.reset(run)
+    while run.time < 1000.0:
+        cmd = explorer.command(run)
+        if cmd is None:
+            break
+        run.step(*cmd)
+        if run.steps % 10 == 0 and run.completeness() >= target:
+            break
+    assert run.completeness() >= target
+    return run.time
+
+
+def last_status(probe):
+    return json.loads(probe.status[-1]) if probe.status else {}
+
+
+def test_frontier_over_dds_maps_env2_like_the_in_process_harness(ros_domain):
+    from pulslam.sims import load_world
+
+    procs, probe = ros_domain
+    world = load_world("env2")
+    t_ref = in_process_frontier_time(world, 0.95)
+    procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
+    explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2",
+                          "--ros-args", "-p", "use_sim_time:=true")
+    centres = free_centres(world)
+    reached: list[float] = []
+
+    def mapped() -> bool:
+        if probe.maps and not reached:
+            msg = probe.maps[-1]
+            if message_completeness(msg, centres) >= 0.95:
+                reached.append(stamp_seconds(msg.header.stamp) - TIME_OFFSET)
+        return bool(reached) or explore.poll() is not None
+
+    probe.spin_until(mapped, timeout=1.5 * t_ref / 5 + 40)
+    log = procs.log(explore)
+    assert reached, f"/map never reached 95 % (last status {last_status(probe)}):\n{log[-2000:]}"
+    assert reached[0] <= 1.5 * t_ref, (reached[0], t_ref)
+    # the map's free cells lie in the world's free space (5 cm cells straddle wall faces)
+    assert free_cells_in_obstacles(probe.maps[-1], world) < 0.02
+    assert "Traceback" not in log
+
+
+def test_pul_with_the_shipped_policy_runs_end_to_end_and_stops_by_itself(ros_domain, tmp_path):
+    from pulslam.interop.rosbag import read_scan_odometry
+    from pulslam.sims import load_world
+
+    procs, probe = ros_domain
+    bag = tmp_path / "run.bag"
+    procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
+    explore = procs.start("ros2", "explore", "--method", "pul", "--world", "env2",
+                          "--record", str(bag), "--out", str(tmp_path / "out"))
+    probe.spin_until(lambda: explore.poll() is not None, timeout=150)
+    probe.spin_until(lambda: False, timeout=0.5)
+    log = procs.log(explore)
+    assert explore.returncode == 0, log[-2000:]
+    final = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert final["termination_reason"] == "map_stagnation"
+    assert final["method"] == "pul" and final["steps"] > 20
+    assert any(v != 0.0 for _, v, _ in probe.cmds)
+    assert probe.cmds[-1][1:] == (0.0, 0.0)
+    # the latched /map a subscriber holds agrees with the node's own completeness
+    assert probe.maps
+    got = message_completeness(probe.maps[-1], free_centres(load_world("env2")))
+    assert got == pytest.approx(final["completeness"], abs=1e-9)
+    # the recording reads back as scans paired with odometry
+    pairs = read_scan_odometry(bag)
+    assert len(pairs) >= final["steps"]
+    assert pairs[0][0].ranges.shape == (360,)
+
+
+def test_watchdog_stops_the_robot_when_scans_stop(ros_domain):
+    procs, probe = ros_domain
+    explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2")
+    # the idle node already publishes zero commands: wait until it is up and discovered
+    assert probe.spin_until(lambda: len(probe.cmds) > 0, timeout=40), procs.log(explore)
+    sim = procs.start("ros2", "sim", "--world", "env2", "--rate", "5", "--max-time", "12")
+    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds), timeout=40), (
+        procs.log(explore))
+    assert probe.spin_until(lambda: sim.poll() is not None, timeout=30)
+    probe.spin_until(lambda: False, timeout=1.5)
+    last_scan = probe.scans[-1]
+    after = [c for c in probe.cmds if c[0] > last_scan]
+    zero = next(c for c in after if c[1:] == (0.0, 0.0))
+    assert zero[0] - last_scan < 1.0
+    assert probe.cmds[-1][1:] == (0.0, 0.0)
+    assert explore.poll() is None  # still waiting for scans, not crashed
+
+
+def test_sigint_leaves_a_zero_command_last(ros_domain):
+    procs, probe = ros_domain
+    explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2")
+    procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
+    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds), timeout=60), (
+        procs.log(explore))
+    explore.send_signal(signal.SIGINT)
+    probe.spin_until(lambda: explore.poll() is not None, timeout=10)
+    probe.spin_until(lambda: False, timeout=1.0)
+    log = procs.log(explore)
+    assert explore.returncode == 130, log[-2000:]
+    assert probe.cmds[-1][1:] == (0.0, 0.0)
+    assert "pulslam: interrupted" in log and "Traceback" not in log
+
+
+def _scan_msg(ranges, t):
+    from sensor_msgs.msg import LaserScan
+
+    from pulslam.ros2 import messages
+
+    msg = LaserScan()
+    msg.header.stamp = messages.stamp(t)
+    msg.header.frame_id = "base_scan"
+    msg.angle_increment = 2 * math.pi / max(len(ranges), 1)
+    msg.range_min, msg.range_max = 0.12, 3.5
+    msg.ranges = [float(r) for r in ranges]
+    return msg
+
+
+def test_bad_input_is_logged_answered_by_a_zero_command_and_survived(ros_domain):
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import LaserScan
+
+    from pulslam.ros2 import messages
+
+    procs, probe = ros_domain
+    explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2",
+                          "--ros-args", "-p", "watchdog_timeout:=600.0")
+    scan_pub = probe.node.create_publisher(LaserScan, "/scan", 10)
+    odom_pub = probe.node.create_publisher(Odometry, "/odom", 10)
+    assert probe.spin_until(lambda: scan_pub.get_subscription_count() > 1
+                            and odom_pub.get_subscription_count() > 0, timeout=40)
+    probe.spin_until(lambda: False, timeout=1.0)
+
+    def send_and_expect_zero(pub, msg, words):
+        before = len(probe.cmds)
+        pub.publish(msg)
+        ok = probe.spin_until(lambda: len(probe.cmds) > before
+                              and words in procs.log(explore), timeout=10)
+        assert ok, (words, procs.log(explore)[-2000:])
+        assert probe.cmds[-1][1:] == (0.0, 0.0)
+
+    send_and_expect_zero(scan_pub, _scan_msg([], 2.0), "has 0 beams")
+    send_and_expect_zero(scan_pub, _scan_msg([math.nan] * 360, 2.2), "ranges are NaN")
+    odom = [messages.odometry(np.array([1.0, 2.0, 0.0]), np.zeros(3), np.zeros((3, 3)), t,
+                              "odom", "base_footprint") for t in (5.0, 4.0)]
+    odom_pub.publish(odom[0])
+    send_and_expect_zero(odom_pub, odom[1], "went backwards in time")
+    assert explore.poll() is None
+    # a good scan afterwards is mapped: the node goes on
+    odom_pub.publish(messages.odometry(np.array([1.0, 2.0, 0.0]), np.zeros(3),
+                                       np.zeros((3, 3)), 6.0, "odom", "base_footprint"))
+    scan_pub.publish(_scan_msg([1.0] * 360, 6.0))
+    assert probe.spin_until(lambda: bool(probe.status), timeout=10), procs.log(explore)
+    assert last_status(probe)["errors"] == 3
+    assert "Traceback" not in procs.log(explore)
+
+
+def test_a_policy_file_that_is_not_one_is_refused_with_a_zero_command(ros_domain, tmp_path):
+    procs, probe = ros_domain
+    bad = tmp_path / "bad.zip"
+    bad.write_bytes(b"not a zip")
+    explore = procs.start("ros2", "explore", "--method", "pul", "--policy", str(bad),
+                          "--world", "env2", "--ros-args", "-p", "exit_linger:=3.0")
+    probe.spin_until(lambda: explore.poll() is not None and bool(probe.cmds), timeout=60)
+    log = procs.log(explore)
+    assert explore.returncode == 2, log[-2000:]
+    assert probe.cmds and probe.cmds[-1][1:] == (0.0, 0.0)
+    assert "pulslam: error:" in log and "bad.zip" in log and "Traceback" not in log
