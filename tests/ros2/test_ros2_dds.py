@@ -130,7 +130,7 @@ def test_watchdog_stops_the_robot_when_scans_stop(ros_domain):
     explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2")
     # the idle node already publishes zero commands: wait until it is up and discovered
     assert probe.spin_until(lambda: len(probe.cmds) > 0, timeout=40), procs.log(explore)
-    sim = procs.start("ros2", "sim", "--world", "env2", "--rate", "5", "--max-time", "12")
+    sim = procs.start("ros2", "sim", "--world", "env2", "--rate", "5", "--max-time", "40")
     assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds), timeout=40), (
         procs.log(explore))
     assert probe.spin_until(lambda: sim.poll() is not None, timeout=30)
