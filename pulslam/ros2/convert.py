@@ -172,7 +172,8 @@ def covariance_to_ros(cov3: FloatArray) -> list[float]:
 def grid_to_map_fields(grid: Any) -> dict[str, Any]:
     """The fields of a ``nav_msgs/OccupancyGrid`` for an occupancy grid.
 
-    Returns ``width``, ``height`` (cells), ``resolution`` (m), ``origin`` ``(x, y)`` of cell
+    Returns ``width``, ``height`` (cells), ``resolution`` (m, rounded to float32 as the
+    message stores it), ``origin`` ``(x, y)`` of cell
     (0, 0)'s lower-left corner (m) and ``data``: ``bytes`` of int8, row-major from that
     corner, −1 unknown, 0 free, 100 occupied (``map_server``'s trinary values).
     """
@@ -181,7 +182,8 @@ def grid_to_map_fields(grid: Any) -> dict[str, Any]:
     return {
         "width": int(width),
         "height": int(height),
-        "resolution": float(grid.resolution),
+        # the message holds float32: what subscribers see (and compute completeness with)
+        "resolution": float(np.float32(grid.resolution)),
         "origin": (float(grid.origin[0]), float(grid.origin[1])),
         "data": state.tobytes(),
     }

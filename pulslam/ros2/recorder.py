@@ -16,7 +16,7 @@ from typing import Any
 
 from rclpy.serialization import serialize_message
 
-from pulslam.errors import ResultsError
+from pulslam.errors import InvalidArgumentError, ResultsError
 
 
 class BagRecorder:
@@ -33,6 +33,10 @@ class BagRecorder:
         from rosbags.typesys import Stores, get_typestore
 
         self.path = Path(path)
+        if self.path.suffix == ".bag":
+            raise InvalidArgumentError(
+                f"{self.path}: a ROS 2 bag is a folder; readers take a name ending in .bag for "
+                "a ROS 1 bag file, so choose a name without it")
         if self.path.exists() and not force:
             raise ResultsError(f"{self.path}: exists; pass --force to overwrite")
         self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -102,7 +102,7 @@ def test_pul_with_the_shipped_policy_runs_end_to_end_and_stops_by_itself(ros_dom
     from pulslam.sims import load_world
 
     procs, probe = ros_domain
-    bag = tmp_path / "run.bag"
+    bag = tmp_path / "run"
     procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
     explore = procs.start("ros2", "explore", "--method", "pul", "--world", "env2",
                           "--record", str(bag), "--out", str(tmp_path / "out"))
@@ -125,7 +125,7 @@ def test_pul_with_the_shipped_policy_runs_end_to_end_and_stops_by_itself(ros_dom
     assert pairs[0][0].ranges.shape == (360,)
 
 
-def test_watchdog_stops_the_robot_when_scans_stop(ros_domain):
+def test_watchdog_stops_the_robot_when_scans_stop_and_sigint_leaves_zero_last(ros_domain):
     procs, probe = ros_domain
     explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2")
     # the idle node already publishes zero commands: wait until it is up and discovered
@@ -133,21 +133,18 @@ def test_watchdog_stops_the_robot_when_scans_stop(ros_domain):
     sim = procs.start("ros2", "sim", "--world", "env2", "--rate", "5", "--max-time", "40")
     assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds), timeout=40), (
         procs.log(explore))
+    # the sim ends: scans stop → a zero command within 1 s of the last scan
     assert probe.spin_until(lambda: sim.poll() is not None, timeout=30)
     probe.spin_until(lambda: False, timeout=1.5)
     last_scan = probe.scans[-1]
     after = [c for c in probe.cmds if c[0] > last_scan]
     zero = next(c for c in after if c[1:] == (0.0, 0.0))
     assert zero[0] - last_scan < 1.0
-    assert probe.cmds[-1][1:] == (0.0, 0.0)
     assert explore.poll() is None  # still waiting for scans, not crashed
-
-
-def test_sigint_leaves_a_zero_command_last(ros_domain):
-    procs, probe = ros_domain
-    explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2")
+    # a second sim drives it again; SIGINT then ends the node with a zero command last
     procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
-    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds), timeout=60), (
+    n = len(probe.cmds)
+    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds[n:]), timeout=60), (
         procs.log(explore))
     explore.send_signal(signal.SIGINT)
     probe.spin_until(lambda: explore.poll() is not None, timeout=10)
