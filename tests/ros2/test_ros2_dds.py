@@ -130,19 +130,22 @@ def test_watchdog_stops_the_robot_when_scans_stop_and_sigint_leaves_zero_last(ro
     explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2")
     # the idle node already publishes zero commands: wait until it is up and discovered
     assert probe.spin_until(lambda: len(probe.cmds) > 0, timeout=40), procs.log(explore)
-    sim = procs.start("ros2", "sim", "--world", "env2", "--rate", "5", "--max-time", "40")
-    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds), timeout=40), (
-        procs.log(explore))
+    sim = procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
+    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds), timeout=60), (
+        procs.log(explore), procs.log(sim))
     # the sim ends: scans stop → a zero command within 1 s of the last scan
-    assert probe.spin_until(lambda: sim.poll() is not None, timeout=30)
+    sim.send_signal(signal.SIGINT)
+    assert probe.spin_until(lambda: sim.poll() is not None, timeout=10)
     probe.spin_until(lambda: False, timeout=1.5)
     last_scan = probe.scans[-1]
     after = [c for c in probe.cmds if c[0] > last_scan]
     zero = next(c for c in after if c[1:] == (0.0, 0.0))
     assert zero[0] - last_scan < 1.0
     assert explore.poll() is None  # still waiting for scans, not crashed
-    # a second sim drives it again; SIGINT then ends the node with a zero command last
-    procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
+    # a second sim (its clock later than the first's) drives it again; SIGINT then ends the
+    # node with a zero command last
+    procs.start("ros2", "sim", "--world", "env2", "--rate", "5",
+                "--ros-args", "-p", "time_offset:=1000.0")
     n = len(probe.cmds)
     assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds[n:]), timeout=60), (
         procs.log(explore))
