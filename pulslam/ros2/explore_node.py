@@ -112,11 +112,13 @@ class ExploreNode(Node):
         world: a known floor plan (simulation), for completeness and the site numbers; on a
             robot ``None``, and the site comes from the parameters.
         node_name: the ROS node name.
+        context: an ``rclpy`` context (default: the global one).
     """
 
     def __init__(self, config: PulslamConfig, backend: Any, method: str, backend_name: str,
-                 world: Any = None, node_name: str = "pulslam_explore") -> None:
-        super().__init__(node_name)
+                 world: Any = None, node_name: str = "pulslam_explore",
+                 context: Any = None) -> None:
+        super().__init__(node_name, context=context)
         for name, default in PARAMETERS.items():
             self.declare_parameter(name, default)
         p = {name: self.get_parameter(name).value for name in PARAMETERS}

@@ -47,11 +47,12 @@ class SimNode(Node):
         rate: simulated seconds per wall second (1 = real time).
         start: start pose ``(x, y, θ)`` or ``None`` (the world's first start pose).
         node_name: the ROS node name.
+        context: an ``rclpy`` context (default: the global one).
     """
 
     def __init__(self, sim: Any, rate: float = 1.0, start: Any = None,
-                 node_name: str = "pulslam_sim") -> None:
-        super().__init__(node_name)
+                 node_name: str = "pulslam_sim", context: Any = None) -> None:
+        super().__init__(node_name, context=context)
         if not (math.isfinite(rate) and rate > 0):
             raise InvalidArgumentError(f"rate must be a positive number, got {rate!r}")
         for name, default in PARAMETERS.items():
@@ -69,9 +70,12 @@ class SimNode(Node):
         self.truth_pub = self.create_publisher(Odometry, "ground_truth", COMMAND_QOS)
         self.tf = TransformOutput(self, "pulslam/odom_to_base")
         self.create_subscription(Twist, "cmd_vel", self._on_cmd, SENSOR_QOS)
-        first = sim.reset(pose=start)
-        self._odom_pose = np.asarray(first.true_pose, dtype=np.float64).copy()
-        self._publish(first, np.zeros(3), np.eye(3) * 1e-9)
+        self._first = sim.reset(pose=start)
+        self._odom_pose = np.asarray(self._first.true_pose, dtype=np.float64).copy()
+
+    def publish_start(self) -> None:
+        """Publish the outputs at the start pose (before the first step)."""
+        self._publish(self._first, np.zeros(3), np.eye(3) * 1e-9)
 
     def _on_cmd(self, msg: Twist) -> None:
         v, omega = float(msg.linear.x), float(msg.angular.z)
@@ -115,6 +119,7 @@ def run_sim(node: SimNode, max_time: float | None = None) -> None:
     """Step ``node`` at its pace until ``max_time`` simulated seconds (``None``: forever)."""
     import rclpy
 
+    node.publish_start()
     next_step = time.monotonic() + node.period
     while rclpy.ok() and (max_time is None or node.time < max_time - 1e-9):
         now = time.monotonic()

@@ -1,0 +1,92 @@
+"""The two nodes wired to each other directly (no DDS), one simulator step per command.
+
+In lockstep the ROS path — LaserScan/Odometry messages (float32 ranges), the scan/odometry
+pairing by stamp, the robot-side run, the explorer — must explore like the in-process harness
+(:func:`pulslam.explore.runner.run_episode`) on the same world and seed.
+"""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+from conftest import ros_available
+
+
+class Forward:
+    """Stands in for a publisher: hands each message to a callback of the other node."""
+
+    def __init__(self, callback):
+        self.callback = callback
+        self.sent = []
+
+    def publish(self, msg):
+        self.sent.append(msg)
+        if self.callback is not None:
+            self.callback(msg)
+
+
+@pytest.fixture
+def context():
+    reason = ros_available()
+    if reason is not None:
+        pytest.skip(f"ROS 2 not installed (pip install 'pulslam[ros2]'): {reason}")
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=random.SystemRandom().randint(101, 200))
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def lockstep(context, method: str, max_steps: int = 3000):
+    from pulslam.config import PulslamConfig
+    from pulslam.evaluate import make_method_explorer
+    from pulslam.ros2.explore_node import ExploreNode
+    from pulslam.ros2.sim_node import SimNode
+    from pulslam.sims import Simulator, load_world
+    from pulslam.slam.base import make_backend
+
+    cfg = PulslamConfig()
+    world = load_world("env2")
+    explore = ExploreNode(cfg, make_backend("gtsam", cfg.slam), method, "gtsam", world=world,
+                          context=context)
+    explore.set_explorer(make_method_explorer(method, cfg, seed=0))
+    sim = SimNode(Simulator(world, cfg.sim, seed=0), rate=1.0, context=context)
+    cmds = Forward(sim._on_cmd)
+    explore.cmd_pub = cmds
+    sim.scan_pub, sim.odom_pub = Forward(explore._on_scan), Forward(explore._on_odom)
+    sim.publish_start()
+    while not explore.done and sim.sim._steps < max_steps:
+        sim.step()
+    return explore, sim, cmds
+
+
+def in_process(method: str):
+    from pulslam.evaluate import make_method_explorer
+    from pulslam.explore.runner import run_episode
+    from pulslam.run import ExplorationRun
+
+    run = ExplorationRun("env2", backend="gtsam", seed=0)
+    run.reset(seed=0)
+    result = run_episode(run, make_method_explorer(method, run.config, seed=0), max_time=1000)
+    return result, run
+
+
+def test_pul_in_lockstep_explores_like_the_in_process_harness(context):
+    explore, sim, cmds = lockstep(context, "pul")
+    result, run = in_process("pul")
+    status = explore.status
+    assert status.termination_reason == result.termination_reason == "map_stagnation"
+    assert status.completeness == pytest.approx(result.metrics.completeness, abs=0.02)
+    assert status.time_s == pytest.approx(result.metrics.time_s, abs=5 * run.dt)
+    # the commands were the policy's actions, and the last one stopped the robot
+    speeds = {(round(m.linear.x, 6), round(m.angular.z, 6)) for m in cmds.sent[:-1]}
+    assert speeds <= {(0.2, 0.0), (0.2, 0.4), (0.2, -0.4)}
+    assert (cmds.sent[-1].linear.x, cmds.sent[-1].angular.z) == (0.0, 0.0)
+    # the pose published last is the SLAM estimate, with its covariance in the map's axes
+    est = explore.run.estimate
+    assert np.all(np.isfinite(est.covariance))
+    explore.destroy_node()
+    sim.destroy_node()
