@@ -79,6 +79,9 @@ def explore(
     from pulslam.sims import load_world
     from pulslam.slam.base import make_backend
 
+    if backend == "oracle":
+        raise InvalidArgumentError("--backend oracle needs the simulator's true pose, which a "
+                                   "ROS topic does not carry; use gtsam or odometry")
     floor_plan = load_world(world) if world is not None else None
     slam = make_backend(backend, cfg.slam)
     summary = run_explore_node(cfg, slam, method, backend, policy, seed, floor_plan,

@@ -180,3 +180,34 @@ def test_robot_run_maps_scans_and_reports_map_to_odom():
 def test_site_refuses_non_positive_numbers():
     with pytest.raises(Exception, match="free_area must be a positive number"):
         Site("robot", free_area=0.0, area_env=1.0, t_max=1.0)
+
+
+def run_cli(args, capsys):
+    from pulslam.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(args)
+    return exc.value.code, capsys.readouterr().err
+
+
+def test_without_ros_the_commands_say_what_to_install(monkeypatch, capsys):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "rclpy", None)  # import rclpy → ImportError
+    for args in (["ros2", "sim", "--world", "env2"], ["ros2", "explore", "--method", "frontier"]):
+        code, err = run_cli(args, capsys)
+        assert code == 2
+        assert err.startswith("pulslam: error: the ROS 2 commands need rclpy")
+        assert "pip install 'pulslam[ros2]'" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["ros2", "explore", "--method", "nope"], "--method 'nope': choose one of"),
+    (["ros2", "explore", "--method", "frontier", "--policy", "full"], "--policy applies"),
+    (["ros2", "explore", "--method", "frontier", "stray"], "ROS arguments go after --ros-args"),
+    (["ros2", "explore", "--backend", "oracle"], "--backend oracle needs the simulator"),
+    (["ros2", "sim", "--rate", "0"], "--rate 0.0: must be a positive number"),
+])
+def test_bad_command_lines_are_refused_in_one_line(args, words, capsys):
+    code, err = run_cli(args, capsys)
+    assert code == 2 and words in err and err.count("\n") == 1

@@ -28,11 +28,13 @@ class Forward:
 
 
 @pytest.fixture
-def context():
+def context(monkeypatch):
     reason = ros_available()
     if reason is not None:
         pytest.skip(f"ROS 2 not installed (pip install 'pulslam[ros2]'): {reason}")
     import rclpy
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")  # no traffic off this host
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=random.SystemRandom().randint(101, 200))
