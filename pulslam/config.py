@@ -44,6 +44,12 @@ class RewardConfig(BaseModel):
         "counts as 0 (0 = the paper's literal Δc_t > 0; sensor noise keeps adding single "
         "cells to a finished map, docs/paper-choices.md)",
     )
+    uncertainty_scale: float = Field(
+        1.0, gt=0,
+        description="f_ref of the uncertainty term tanh(η·f_ref / f(Σ)), in the units of f(Σ) "
+        "(1 = eq. 1 literally; a D-optimality of a few mm² makes the literal term 1.0 on every "
+        "step, docs/paper-choices.md)",
+    )
     penalised_terminations: list[Literal["collision", "lidar_static", "map_stagnation"]] = Field(
         default_factory=lambda: ["collision", "lidar_static"],
         description="termination reasons that take eq. 1's −100 branch; the others end the "
@@ -86,6 +92,25 @@ class LSDConfig(BaseModel):
         "('window': the map grew by less than ε·T in T seconds) or the per-step rate ċ_τ of "
         "eq. 11 ('step': every single step of the window below ε)",
     )
+    lidar_detector: bool = Field(
+        True,
+        description="end episodes by the lidar static anomaly (eq. 6-10); with 24 beams a "
+        "4 cm forward step and a standing robot give the same similarity (0.9993-0.9998 in "
+        "env1-env4), so in the simulator, where a stuck robot is a collision, it only fires "
+        "falsely (docs/paper-choices.md)",
+    )
+    reference: Literal["map", "frontier"] = Field(
+        "map",
+        description="what map stagnation (eq. 11-12) is judged against: the map's growth alone "
+        "('map', literal) or also the progress along the path to the nearest reachable "
+        "frontier ('frontier': no stagnation while that path shrinks or a new frontier is "
+        "chosen, and the episode ends as 'explored' when no reachable frontier is left)",
+    )
+    progress_distance: float = Field(
+        0.3, gt=0,
+        description="reference='frontier': metres the path to the frontier must shrink within "
+        "the window T to count as progress",
+    )
     scan: Literal["observation", "full"] = Field(
         "observation",
         description="vector compared by eq. 6: the N-beam observation ŝ_t or the full "
@@ -100,8 +125,28 @@ class EnvConfig(BaseModel):
 
     n_beams: int = Field(24, ge=1, le=360, description="N lidar samples in the observation")
     beam_sampling: Literal["uniform", "min"] = "uniform"
+    observation: Literal["paper", "frontier"] = Field(
+        "paper",
+        description="'paper': [ŝ_t, c_t] (eq. 3); 'frontier': also the bearing and path "
+        "distance to the nearest reachable frontier of the SLAM grid (pulslam.guide)",
+    )
+    actions: Literal["paper", "extended"] = Field(
+        "paper",
+        description="'paper': forward, left arc, right arc at forward_speed (Table 1); "
+        "'extended': also turning in place left/right at spin_rate",
+    )
     forward_speed: float = Field(0.2, gt=0, description="m/s of every action")
     turn_rate: float = Field(0.4, gt=0, description="rad/s of the turn actions")
+    spin_rate: float = Field(
+        0.8, gt=0, description="rad/s of the in-place turns of actions='extended'"
+    )
+    guide_lookahead: float = Field(
+        0.6, gt=0, description="observation='frontier': m along the path to the bearing point"
+    )
+    guide_range: float = Field(
+        5.0, gt=0,
+        description="observation='frontier': path distance (m) that maps to 1 in the observation",
+    )
     max_episode_steps: int = Field(5000, ge=1, description="TimeLimit (Table 1)")
     success_coverage: float | None = Field(None, gt=0, le=1, description="off, as in the paper")
     start: Literal["world", "random"] = Field(
@@ -182,6 +227,11 @@ class TrainConfig(BaseModel):
         10_000, ge=0,
         description="env steps between greedy evaluations in the training world (taken at "
         "rollout boundaries; best one kept as best_model.zip); 0 = off",
+    )
+    eval_world: str | None = Field(
+        None,
+        description="world (or world source, e.g. 'generated:all:validation') of the greedy "
+        "evaluations; None = the training world",
     )
     eval_episodes: int = Field(2, ge=1, description="greedy episodes per evaluation")
     eval_max_steps: int = Field(2000, ge=1, description="step cap of one evaluation episode")

@@ -11,33 +11,23 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
+from pulslam.agent import COLLISION, EXPLORED, SUCCESS, Agent
 from pulslam.config import PulslamConfig, load_config
 from pulslam.errors import InvalidArgumentError
-from pulslam.observation import (
-    BeamSampler,
-    check_n_beams,
-    check_sampling,
-    coverage_observation,
-)
-from pulslam.reward import check_reward_kind, reward_from_config
-from pulslam.run import ExplorationRun, StepReport, check_seed
+from pulslam.run import ExplorationRun, check_seed
 from pulslam.sims.world import random_free_pose
 from pulslam.slam.base import SlamBackend
-from pulslam.stagnation import LSD
-from pulslam.types import FloatArray, Pose
+from pulslam.types import Pose
+from pulslam.worldsource import resolve_world_source
 
 ENV_ID = "pulslam/Explore-v0"
 """Gymnasium id under which :class:`ExplorationEnv` is registered."""
 
-COLLISION = "collision"
-"""Termination reason of a collision (the −100 branch of eq. 1)."""
-SUCCESS = "success"
-"""Termination reason when ``success_coverage`` is reached (no penalty)."""
-
 ACTION_NAMES = ("forward", "left", "right")
-"""Meaning of the discrete actions 0, 1, 2."""
+"""Meaning of the paper's discrete actions 0, 1, 2 (``env.actions = "paper"``)."""
+
+__all__ = ["COLLISION", "ENV_ID", "EXPLORED", "SUCCESS", "ExplorationEnv", "register"]
 
 
 class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
@@ -179,167 +169,84 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
                 update={"sim": cfg.sim.model_copy(update={"dt": float(dt)})}, deep=True
             )
         self.config = cfg
-        self.reward_kind = check_reward_kind(cfg.reward.kind if reward is None else reward)
-        self.lsd_enabled = bool(cfg.lsd.enabled if lsd is None else lsd)
-        self.n_beams = check_n_beams(cfg.env.n_beams if n_beams is None else n_beams,
-                                     cfg.sim.lidar.n_beams)
-        self.beam_sampling = check_sampling(
-            cfg.env.beam_sampling if beam_sampling is None else beam_sampling
-        )
-        cov = cfg.env.success_coverage if success_coverage is None else success_coverage
-        if cov is not None and not (isinstance(cov, int | float) and 0 < cov <= 1):
-            raise InvalidArgumentError(
-                f"success_coverage must be in (0, 1] or None, got {success_coverage!r}"
-            )
-        self.success_coverage = None if cov is None else float(cov)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
             )
         self.render_mode = render_mode
-        v, w = cfg.env.forward_speed, cfg.env.turn_rate
-        self._commands = ((v, 0.0), (v, w), (v, -w))
-
-        self.run = ExplorationRun(world, backend, cfg, seed=seed, start=start)
+        self.source = resolve_world_source(world)
+        first = self.source.first() if self.source.is_distribution else self.source.world
+        self._backend = backend
+        self.run = ExplorationRun(first, backend, cfg, seed=seed, start=start)
         self.world = self.run.world
         self.dt = self.run.dt
         self._seed = seed
         self._fixed_start = start
         self._first_reset = True
-        self.lsd = LSD.from_config(cfg.lsd, self.world, self.dt)
-        lidar_cfg = cfg.sim.lidar
-        self._sampler = BeamSampler(lidar_cfg.n_beams, self.n_beams, self.beam_sampling,
-                                    lidar_cfg.range_max)
-        self._full_sampler = (
-            BeamSampler(lidar_cfg.n_beams, lidar_cfg.n_beams, "uniform", lidar_cfg.range_max)
-            if cfg.lsd.scan == "full" else None
-        )
-
-        self.action_space = spaces.Discrete(3)
-        self.observation_space = spaces.Dict(  # type: ignore[assignment]
-            {
-                "lidar": spaces.Box(0.0, 1.0, shape=(self.n_beams,), dtype=np.float32),
-                "coverage": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
-            }
-        )
-        self._lidar: FloatArray = np.ones(self.n_beams)
+        self.agent = Agent(cfg, self.world, self.dt, reward_kind=reward, lsd_enabled=lsd,
+                           n_beams=n_beams, beam_sampling=beam_sampling,
+                           success_coverage=success_coverage)
+        self.reward_kind = self.agent.reward_kind
+        self.lsd_enabled = self.agent.lsd_enabled
+        self.n_beams = self.agent.n_beams
+        self.beam_sampling = self.agent.beam_sampling
+        self.success_coverage = self.agent.success_coverage
+        self.lsd = self.agent.lsd
+        self.action_space = self.agent.action_space
+        self.observation_space = self.agent.observation_space  # type: ignore[assignment]
         self._reason: str | None = None
-        self._penalised = frozenset(cfg.reward.penalised_terminations)
-        self._coverage_ratio = cfg.env.coverage_ratio
-        self._clearance = float(cfg.env.collision_clearance)
-        self._footprint = float(cfg.sim.robot.radius)
-
-    # ---------------------------------------------------------------------------- helpers
-    def _lidar_vector(self, report: StepReport) -> FloatArray:
-        return self._sampler(report.scan.ranges)
-
-    def _lsd_vector(self, report: StepReport, lidar: FloatArray) -> FloatArray:
-        if self._full_sampler is None:
-            return lidar
-        return self._full_sampler(report.scan.ranges)
-
-    def _observation(self, lidar: FloatArray, coverage: float) -> dict[str, np.ndarray]:
-        return {
-            "lidar": lidar.astype(np.float32),
-            "coverage": np.array([coverage], dtype=np.float32),
-        }
-
-    def _info(self, report: StepReport) -> dict[str, Any]:
-        est = report.estimate
-        return {
-            "termination_reason": self._reason,
-            "coverage": report.coverage,
-            "delta_area": report.delta_area,
-            "distance": report.distance,
-            "d_opt": report.d_opt,
-            "collided": report.collided,
-            "true_pose": report.true_pose.copy(),
-            "estimated_pose": np.asarray(est.pose, dtype=np.float64).copy(),
-            "covariance": np.asarray(est.covariance, dtype=np.float64).copy(),
-            "time": report.time,
-            "step": report.step,
-            "lsd_similarity": self.lsd.lidar.similarity,
-            "lsd_counter": self.lsd.lidar.counter,
-            "lsd_stagnant_time": self.lsd.map.stagnant_time,
-        }
 
     # ---------------------------------------------------------------------------- gym API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        """Start an episode; ``options={"start": (x, y, θ)}`` fixes the start pose."""
+        """Start an episode; ``options={"start": (x, y, θ)}`` fixes the start pose.
+
+        With a world distribution (``generated:<family>``) every reset draws a new world
+        from the env's ``np_random``; its name is ``info["world"]``.
+        """
         check_seed(seed)
         seed = None if seed is None else int(seed)  # gymnasium refuses numpy integers
         if seed is None and self._first_reset:
             seed = self._seed
         super().reset(seed=seed)  # seeds np_random (random starts) on the first reset too
         self._first_reset = False
+        if self.source.is_distribution:
+            world = self.source.sample(self.np_random)
+            sim_seed = int(self.np_random.integers(2**31 - 1)) if seed is None else seed
+            self.run = ExplorationRun(world, self._backend, self.config, seed=sim_seed,
+                                      start=self._fixed_start)
+            self.world = self.run.world
+            self.agent.set_world(self.world)
+            self.lsd = self.agent.lsd
+            seed = sim_seed
         start = None if options is None else options.get("start")
         if start is None and self._fixed_start is None and self.config.env.start == "random":
             start = random_free_pose(self.world, self.config.env.random_start_clearance,
                                      self.np_random)
-        report = self.run.reset(seed=seed, start=start)
-        self.lsd.reset()
+        self.run.reset(seed=seed, start=start)
         self._reason = None
-        lidar = self._lidar_vector(report)
-        if self.lsd_enabled:  # the first frame primes the lidar detector (I = 0)
-            self.lsd.lidar.update(self._lsd_vector(report, lidar))
-        self._lidar = lidar
-        info = self._info(report)
-        return self._observation(lidar, self._coverage_obs()), info
+        outcome = self.agent.reset(self.run)
+        return outcome.observation, self._with_context(outcome.info)
 
     def step(
         self, action: Any
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Apply one action for ``dt`` seconds; see the class docstring."""
-        if type(action) is int or isinstance(action, np.integer):  # fast path
-            ok = 0 <= action < 3
-        else:
-            try:
-                ok = self.action_space.contains(action)
-            except (TypeError, ValueError):
-                ok = False
-        if not ok:
-            raise InvalidArgumentError(
-                f"action must be 0 (forward), 1 (left) or 2 (right), got {action!r}"
-            )
-        a = int(action)
-        v, w = self._commands[a]
+        v, w = self.agent.command(action)
         report = self.run.step(v, w)
-        lidar = self._lidar_vector(report)
-        reason: str | None = None
-        if self.lsd_enabled:
-            reason = self.lsd.update(self._lsd_vector(report, lidar), report.delta_area,
-                                     self.dt, v)
-        if report.collided or (self._clearance > 0 and self._too_close(report)):
-            reason = COLLISION
-        if (reason is None and self.success_coverage is not None
-                and report.coverage >= self.success_coverage):
-            reason = SUCCESS
-        self._reason = reason
-        penalised = reason is not None and reason in self._penalised
-        terms = reward_from_config(self.reward_kind, report.delta_area, report.distance,
-                                   report.d_opt, penalised, self.config.reward)
-        self._lidar = lidar
-        info = self._info(report)
-        info.update(
-            reward_base=terms.base,
-            reward_uncertainty=terms.uncertainty,
-            path_penalty=terms.path_penalty,
-            efficiency=terms.efficiency,
-            reward_branch=terms.branch,
-            action_name=ACTION_NAMES[a],
-        )
-        obs = self._observation(lidar, self._coverage_obs())
-        return obs, float(terms.total), reason is not None, False, info
+        outcome = self.agent.step(self.run, report, int(action))
+        self._reason = outcome.reason
+        assert outcome.terms is not None
+        info = self._with_context(outcome.info)
+        return (outcome.observation, float(outcome.terms.total), outcome.reason is not None,
+                False, info)
 
-    def _coverage_obs(self) -> float:
-        return coverage_observation(self.run, self._coverage_ratio)
-
-    def _too_close(self, report: StepReport) -> bool:
-        x, y = float(report.true_pose[0]), float(report.true_pose[1])
-        return not self.world.is_free_pose(x, y, self._footprint + self._clearance)
+    def _with_context(self, info: dict[str, Any]) -> dict[str, Any]:
+        info["termination_reason"] = self._reason
+        info["world"] = self.world.name
+        return info
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """``(H, W, 3) uint8`` image of the SLAM map, paths and scan (``rgb_array`` mode)."""

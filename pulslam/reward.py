@@ -268,13 +268,16 @@ def reward_from_config(
 ) -> RewardTerms:
     """Evaluate the reward named ``kind`` (``"pur"`` | ``"dasl"``) with ``config``'s constants.
 
-    ``delta_area`` is the raw map increment; ``config.increment_floor`` is applied here.
+    ``delta_area`` is the raw map increment; ``config.increment_floor`` is applied here, and
+    ``config.uncertainty_scale`` ``f_ref`` multiplies ``η`` (``tanh(η·f_ref / f(Σ))``).
     """
     check_reward_kind(kind)
     delta_area = floored_increment(delta_area, config.increment_floor)
+    # tanh(η·f_ref / f(Σ)): f_ref = 1 is eq. 1 literally
+    eta = config.eta * config.uncertainty_scale
     if kind == "pur":
         return pur_reward(
-            delta_area, distance, d_opt, done, config.eta,
+            delta_area, distance, d_opt, done, eta,
             threshold=config.efficiency_threshold,
             weight=config.penalty_weight,
             distance_threshold=config.distance_threshold,
@@ -283,7 +286,7 @@ def reward_from_config(
             done_first=config.done_first,
         )
     return dasl_reward(
-        delta_area, d_opt, done, config.eta, distance=distance,
+        delta_area, d_opt, done, eta, distance=distance,
         idle_reward=config.idle_reward,
         terminal_reward=config.terminal_reward,
         done_first=config.done_first,

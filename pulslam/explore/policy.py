@@ -26,10 +26,11 @@ from typing import Any
 
 import numpy as np
 
+from pulslam.agent import COLLISION, EXPLORED, SUCCESS, Agent, action_commands, observation_space
 from pulslam.config import PulslamConfig, load_config
 from pulslam.errors import CheckpointError, InvalidArgumentError
-from pulslam.explore.base import latest_scan, register_explorer
-from pulslam.observation import coverage_observation, sample_beams
+from pulslam.explore.base import register_explorer
+from pulslam.stagnation import LIDAR_STATIC, MAP_STAGNATION
 
 POLICIES_DIR = Path(__file__).resolve().parent.parent / "policies"
 """Shipped trained policies, one folder per variant (``full/``, ``baseline/``, …)."""
@@ -39,7 +40,8 @@ DEFAULT_POLICY = "full"
 
 MODEL_FILE = "model.zip"
 CONFIG_FILE = "config.yaml"
-STOP_REASONS: tuple[str, ...] = ("map_stagnation", "lidar_static")
+STOP_REASONS: tuple[str, ...] = (MAP_STAGNATION, LIDAR_STATIC, EXPLORED, COLLISION, SUCCESS)
+"""Termination reasons of the agent a policy explorer may stop on."""
 
 
 @dataclass
@@ -56,25 +58,20 @@ class LoadedPolicy:
     config: PulslamConfig
     source: Path
 
-    def act(self, lidar: np.ndarray, coverage: float) -> int:
-        """The greedy action (0 forward, 1 left, 2 right) for one observation."""
-        obs = {
-            "lidar": np.asarray(lidar, dtype=np.float32).reshape(1, -1),
-            "coverage": np.array([[coverage]], dtype=np.float32),
-        }
-        action, _ = self.policy.predict(obs, deterministic=True)
+    def act(self, observation: dict[str, np.ndarray]) -> int:
+        """The greedy action for one observation (as :meth:`Agent.reset`/``step`` give it)."""
+        batch = {k: np.asarray(v, dtype=np.float32)[None, ...] for k, v in observation.items()}
+        action, _ = self.policy.predict(batch, deterministic=True)
         return int(np.asarray(action).reshape(-1)[0])
 
-    def probabilities(self, lidar: np.ndarray, coverage: float) -> np.ndarray:
-        """``(3,) float64`` action probabilities of the policy head for one observation."""
+    def probabilities(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        """``(A,) float64`` action probabilities of the policy head for one observation."""
         import torch
 
-        obs = {
-            "lidar": torch.as_tensor(np.asarray(lidar, dtype=np.float32).reshape(1, -1)),
-            "coverage": torch.tensor([[coverage]], dtype=torch.float32),
-        }
+        batch = {k: torch.as_tensor(np.asarray(v, dtype=np.float32)[None, ...])
+                 for k, v in observation.items()}
         with torch.no_grad():
-            probs = self.policy.get_distribution(obs).distribution.probs
+            probs = self.policy.get_distribution(batch).distribution.probs
         return probs.numpy().astype(np.float64).reshape(-1)
 
 
@@ -141,14 +138,9 @@ def load_policy(model: str | Path | None = None) -> LoadedPolicy:
     except Exception as err:  # torch raises several types for a corrupt / unsafe pickle
         raise CheckpointError(f"{path}: policy.pth cannot be read as weights ({err})") from None
     n = cfg.env.n_beams
-    obs_space = spaces.Dict(
-        {
-            "lidar": spaces.Box(0.0, 1.0, shape=(n,), dtype=np.float32),
-            "coverage": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
-        }
-    )
     policy = MultiInputActorCriticPolicy(
-        obs_space, spaces.Discrete(3), lambda _: 0.0, **paper_policy_kwargs(cfg.train.hidden)
+        observation_space(cfg), spaces.Discrete(len(action_commands(cfg))), lambda _: 0.0,
+        **paper_policy_kwargs(cfg.train.hidden),
     )
     try:
         policy.load_state_dict(state, strict=True)
@@ -164,10 +156,15 @@ def load_policy(model: str | Path | None = None) -> LoadedPolicy:
 class PolicyExplorer:
     """Drive an ``ExplorationRun`` with a trained policy (see the module notes).
 
+    Observation, action → command and LSD are the :class:`pulslam.agent.Agent` the
+    environment uses, built from the policy's training config, so an episode here equals the
+    same episode through :class:`pulslam.env.ExplorationEnv` step by step.
+
     Args:
         policy: a :class:`LoadedPolicy` (see :func:`load_policy`).
-        stop_on: LSD detectors that end the episode: ``"map_stagnation"`` (default, eq.
-            11–12) and/or ``"lidar_static"`` (eq. 6–10).
+        stop_on: termination reasons that end the episode; ``None`` (default) = every reason
+            the environment ends an episode on (LSD's, ``"explored"``, ``"collision"``,
+            ``"success"``).
         sample: ``False`` (default): the most probable action, so the same observation always
             gives the same action. ``True``: sample from the policy's action distribution, as
             during training, with a NumPy generator seeded by ``seed`` (reproducible: equal
@@ -176,95 +173,69 @@ class PolicyExplorer:
 
     Attributes:
         termination_reason: set when :meth:`command` returns ``None``.
-        actions: the actions taken this episode (0 forward, 1 left, 2 right).
+        actions: the actions taken this episode.
+        agent: the episode's :class:`~pulslam.agent.Agent`.
     """
 
     def __init__(
         self,
         policy: LoadedPolicy,
-        stop_on: tuple[str, ...] = ("map_stagnation",),
+        stop_on: tuple[str, ...] | None = None,
         sample: bool = False,
         seed: int | None = None,
     ) -> None:
-        unknown = [s for s in stop_on if s not in STOP_REASONS]
-        if unknown:
-            raise InvalidArgumentError(
-                f"stop_on: unknown LSD detector(s) {unknown}; choose from {list(STOP_REASONS)}"
-            )
+        if stop_on is not None:
+            unknown = [s for s in stop_on if s not in STOP_REASONS]
+            if unknown:
+                raise InvalidArgumentError(
+                    f"stop_on: unknown reason(s) {unknown}; choose from {list(STOP_REASONS)}"
+                )
         self.policy = policy
-        self.stop_on = tuple(stop_on)
+        self.stop_on = None if stop_on is None else tuple(stop_on)
         self.sample = bool(sample)
         self._rng = np.random.default_rng(seed)
-        env = policy.config.env
-        self.commands = (
-            (env.forward_speed, 0.0),
-            (env.forward_speed, env.turn_rate),
-            (env.forward_speed, -env.turn_rate),
-        )
+        self.commands = action_commands(policy.config)
         self.termination_reason: str | None = None
         self.actions: list[int] = []
-        self._lsd: Any = None
-        self._last_v: float | None = None
+        self.agent: Agent | None = None
+        self._observation: dict[str, np.ndarray] | None = None
+        self._last_action: int | None = None
         self._last_step = -1
 
     def reset(self, run: Any) -> None:
-        """Start an episode on ``run``: fresh LSD detectors (their ``ε`` from ``run.world``)."""
-        from pulslam.stagnation import LSD
-
-        self._lsd = LSD.from_config(self.policy.config.lsd, run.world, run.dt)
+        """Start an episode on ``run``: a fresh agent (LSD's ``ε`` from ``run.world``)."""
+        self.agent = Agent(self.policy.config, run.world, run.dt)
+        outcome = self.agent.reset(run)
+        self._observation = outcome.observation
         self.termination_reason = None
         self.actions = []
-        self._last_v = None
-        self._last_step = -1
-        if "lidar_static" in self.stop_on:
-            lidar = self._lidar(run)
-            self._lsd.lidar.update(self._lsd_vector(run, lidar))
-
-    @staticmethod
-    def _scan(run: Any) -> Any:
-        scan = latest_scan(run)
-        return run.last.scan if scan is None else scan
-
-    def _lidar(self, run: Any) -> np.ndarray:
-        scan = self._scan(run)
-        env = self.policy.config.env
-        return sample_beams(np.asarray(scan.ranges), env.n_beams, env.beam_sampling,
-                            float(scan.range_max))
-
-    def _lsd_vector(self, run: Any, lidar: np.ndarray) -> np.ndarray:
-        """What eq. 6 compares, as in the env: ``ŝ_t`` or (``lsd.scan = full``) every beam."""
-        if self.policy.config.lsd.scan != "full":
-            return lidar
-        scan = self._scan(run)
-        ranges = np.asarray(scan.ranges)
-        return sample_beams(ranges, ranges.size, "uniform", float(scan.range_max))
+        self._last_action = None
+        self._last_step = int(run.last.step)
 
     def command(self, run: Any) -> tuple[float, float] | None:
-        """``(v, ω)`` of the policy's action, or ``None`` when LSD declares stagnation."""
-        lidar = self._lidar(run)
+        """``(v, ω)`` of the policy's action, or ``None`` when the agent ends the episode."""
+        agent = self.agent
+        if agent is None:
+            raise InvalidArgumentError("PolicyExplorer.command() called before reset()")
         report = run.last
-        if self._last_v is not None and int(report.step) != self._last_step:
+        if self._last_action is not None and int(report.step) != self._last_step:
             self._last_step = int(report.step)
-            if "map_stagnation" in self.stop_on and self._lsd.map.update(
-                float(report.delta_area), float(run.dt), self._last_v
+            outcome = agent.step(run, report, self._last_action)
+            self._observation = outcome.observation
+            if outcome.reason is not None and (
+                self.stop_on is None or outcome.reason in self.stop_on
             ):
-                self.termination_reason = "map_stagnation"
+                self.termination_reason = outcome.reason
                 return None
-            if "lidar_static" in self.stop_on and self._lsd.lidar.update(
-                self._lsd_vector(run, lidar)
-            ):
-                self.termination_reason = "lidar_static"
-                return None
-        coverage = coverage_observation(run, self.policy.config.env.coverage_ratio)
+        assert self._observation is not None
         if self.sample:
-            probs = self.policy.probabilities(lidar, coverage)
+            probs = self.policy.probabilities(self._observation)
             action = int(self._rng.choice(len(probs), p=probs / probs.sum()))
         else:
-            action = self.policy.act(lidar, coverage)
+            action = self.policy.act(self._observation)
         self.actions.append(action)
-        v, omega = self.commands[action]
-        self._last_v = float(v)
-        self._last_step = int(report.step)
+        self._last_action = action
+        v, omega = agent.command(action)
         return float(v), float(omega)
 
 
@@ -273,11 +244,12 @@ def make_policy_explorer(
     config: Any = None,
     seed: int | None = None,
     model: str | Path | None = None,
-    stop_on: tuple[str, ...] = ("map_stagnation",),
+    stop_on: tuple[str, ...] | None = None,
     sample: bool = False,
 ) -> PolicyExplorer:
     """Factory of ``--method policy``: ``model`` = shipped name, run folder or zip (default
     the shipped ``full`` policy); greedy actions unless ``sample`` (then seeded by ``seed``).
     ``config`` is unused: the policy acts with its own training config."""
     del config
-    return PolicyExplorer(load_policy(model), stop_on=tuple(stop_on), sample=sample, seed=seed)
+    return PolicyExplorer(load_policy(model), stop_on=None if stop_on is None else tuple(stop_on),
+                          sample=sample, seed=seed)

@@ -77,6 +77,7 @@ class EpisodeStats(gym.Wrapper):
                 "coverage": float(info.get("coverage", float("nan"))),
                 "reward": self.total_reward,
                 "termination_reason": str(reason) if reason else "unknown",
+                "world": str(info.get("world", "")),
             }
         return obs, reward, terminated, truncated, info
 
@@ -117,13 +118,15 @@ def build_env(spec: EnvSpec) -> gym.Env:
 
 
 def build_eval_env(spec: EnvSpec) -> gym.Env:
-    """The env of greedy evaluations: the training env from the world's own start
-    pose (``env.start = "world"``), ended by ``env.max_episode_steps`` like training."""
+    """The env of greedy evaluations: the training env (or ``train.eval_world``) from the
+    world's own start pose (``env.start = "world"``), ended by ``env.max_episode_steps``
+    like training."""
     cfg = spec.config
     if cfg.env.start != "world":
         cfg = cfg.model_copy(update={"env": cfg.env.model_copy(update={"start": "world"})},
                              deep=True)
-    return build_env(EnvSpec(world=spec.world, backend=spec.backend, config=cfg,
+    world = spec.world if cfg.train.eval_world is None else cfg.train.eval_world
+    return build_env(EnvSpec(world=world, backend=spec.backend, config=cfg,
                              factory=spec.factory))
 
 
