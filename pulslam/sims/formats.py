@@ -407,10 +407,12 @@ def load_world(
     resolution: float | None = None,
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
 ) -> World:
-    """Load a built-in world by name (``env1`` … ``env4``, ``lab``, ``tb3_house``) or a file.
+    """Load a built-in world by name (``env1`` … ``env4``, ``lab``, ``tb3_house``), a
+    generated world (``generated:rooms/17``, see :mod:`pulslam.sims.procgen`) or a file.
 
     Args:
-        name_or_path: a built-in name, a world YAML, a ROS map YAML, or a map image.
+        name_or_path: a built-in name, a generated world's name, a world YAML, a ROS map
+            YAML, or a map image.
         resolution: metres per pixel; required for a plain image, ignored otherwise.
         robot_radius: footprint radius (m) for the free region and start-pose checks.
 
@@ -419,6 +421,10 @@ def load_world(
         WorldError: a missing, malformed or invalid file (the message names file and field).
     """
     text = str(name_or_path)
+    if isinstance(name_or_path, str) and text.startswith("generated:"):
+        from pulslam.sims.procgen.sources import load_generated  # generated:<family>/<seed>
+
+        return load_generated(text, robot_radius=robot_radius)
     is_name = isinstance(name_or_path, str) and "/" not in text and "." not in text
     path = Path(text)
     if is_name and not path.is_file():  # a folder called "env1" must not shadow the world
