@@ -155,6 +155,11 @@ class EnvConfig(BaseModel):
         "a uniformly random free pose and heading ('random', domain randomisation for "
         "training), seeded by reset(seed=)",
     )
+    world_episodes: int = Field(
+        1, ge=1,
+        description="with a world distribution: consecutive episodes on each drawn world "
+        "(each with its own start); > 1 spreads the cost of generating a world",
+    )
     random_start_clearance: float = Field(
         0.4, gt=0, description="'random' starts keep at least this many metres from obstacles"
     )

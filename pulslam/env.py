@@ -196,6 +196,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self.action_space = self.agent.action_space
         self.observation_space = self.agent.observation_space  # type: ignore[assignment]
         self._reason: str | None = None
+        self._episodes_on_world = self.config.env.world_episodes  # draw at the first reset
 
     # ---------------------------------------------------------------------------- gym API
     def reset(
@@ -203,8 +204,9 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Start an episode; ``options={"start": (x, y, θ)}`` fixes the start pose.
 
-        With a world distribution (``generated:<family>``) every reset draws a new world
-        from the env's ``np_random``; its name is ``info["world"]``.
+        With a world distribution (``generated:<family>``) a reset draws a new world from
+        the env's ``np_random`` every ``env.world_episodes`` episodes and at every seeded
+        reset; its name is ``info["world"]``.
         """
         check_seed(seed)
         seed = None if seed is None else int(seed)  # gymnasium refuses numpy integers
@@ -212,7 +214,10 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
             seed = self._seed
         super().reset(seed=seed)  # seeds np_random (random starts) on the first reset too
         self._first_reset = False
-        if self.source.is_distribution:
+        if self.source.is_distribution and (
+            self._episodes_on_world >= self.config.env.world_episodes or seed is not None
+        ):
+            self._episodes_on_world = 0
             world = self.source.sample(self.np_random)
             sim_seed = int(self.np_random.integers(2**31 - 1)) if seed is None else seed
             self.run = ExplorationRun(world, self._backend, self.config, seed=sim_seed,
@@ -221,6 +226,7 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
             self.agent.set_world(self.world)
             self.lsd = self.agent.lsd
             seed = sim_seed
+        self._episodes_on_world += 1
         start = None if options is None else options.get("start")
         if start is None and self._fixed_start is None and self.config.env.start == "random":
             start = random_free_pose(self.world, self.config.env.random_start_clearance,

@@ -90,7 +90,8 @@ def test_policy_loader_never_unpickles_a_raw_pickle_data_entry(policy_dir: Path,
     assert not marker.exists()
     genuine = load_policy(policy_dir)
     lidar = np.linspace(0.1, 1.0, 24)
-    assert loaded.act(lidar, 0.3) == genuine.act(lidar, 0.3)  # same weights, still usable
+    single = {"lidar": lidar, "coverage": np.array([0.3])}
+    assert loaded.act(single) == genuine.act(single)  # same weights, still usable
 
 
 def test_policy_loader_ignores_an_sb3_serialized_payload_that_sb3_would_run(

@@ -38,8 +38,9 @@ def test_weights_only_load_matches_sb3_load(run_dir: Path) -> None:
         cov = float(rng.uniform(0, 1))
         obs = {"lidar": lidar[None], "coverage": np.array([[cov]], np.float32)}
         expected, _ = model.predict(obs, deterministic=True)
-        assert loaded.act(lidar, cov) == int(expected[0])
-        assert loaded.act(lidar, cov) == loaded.act(lidar, cov)  # same obs → same action
+        single = {"lidar": lidar, "coverage": np.array([cov], np.float32)}
+        assert loaded.act(single) == int(expected[0])
+        assert loaded.act(single) == loaded.act(single)  # same obs → same action
     for name, tensor in model.policy.state_dict().items():
         assert np.array_equal(tensor.numpy(), loaded.policy.state_dict()[name].numpy()), name
 
@@ -51,13 +52,13 @@ def test_observation_equals_the_envs(run_dir: Path) -> None:
     explorer = PolicyExplorer(loaded)
     explorer.reset(env.run)
     for _ in range(25):
-        lidar = explorer._lidar(env.run)
-        np.testing.assert_array_equal(lidar.astype(np.float32), obs["lidar"])
-        assert float(obs["coverage"][0]) == pytest.approx(env.run.last.coverage)
         v, omega = explorer.command(env.run)
+        for key, value in obs.items():
+            np.testing.assert_array_equal(explorer._observation[key], value)
+        assert float(obs["coverage"][0]) == pytest.approx(env.run.last.coverage)
         action = explorer.actions[-1]
         assert (v, omega) == explorer.commands[action]
-        assert action == loaded.act(obs["lidar"], float(obs["coverage"][0]))
+        assert action == loaded.act(obs)
         obs, _, terminated, _, _ = env.step(action)
         if terminated:
             break
@@ -93,9 +94,10 @@ def test_sampled_actions_are_reproducible_per_seed(run_dir: Path) -> None:
     assert a == b
     assert a != c  # a 128-step policy is close to uniform: 3^50 sequences
     loaded = load_policy(run_dir)
-    probs = loaded.probabilities(np.full(24, 0.5), 0.3)
+    single = {"lidar": np.full(24, 0.5), "coverage": np.array([0.3])}
+    probs = loaded.probabilities(single)
     assert probs.shape == (3,) and probs.sum() == pytest.approx(1.0)
-    assert int(np.argmax(probs)) == loaded.act(np.full(24, 0.5), 0.3)
+    assert int(np.argmax(probs)) == loaded.act(single)
 
 
 def _policy_with_lsd(folder: Path, run_dir: Path, **lsd: object) -> Path:
@@ -149,8 +151,9 @@ def test_lidar_static_compares_the_full_scan_when_trained_so(
     # scans of steps 3 and 4, all 360 beams
     a, b = (np.minimum(s / 3.5, 1.0) for s in scans[-3:-1])
     expected = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
-    assert explorer._lsd.lidar.similarity == pytest.approx(expected, abs=1e-12)
-    assert explorer._lsd.lidar._previous.shape == (360,)
+    assert explorer.agent is not None
+    assert explorer.agent.lsd.lidar.similarity == pytest.approx(expected, abs=1e-12)
+    assert explorer.agent.lsd.lidar._previous.shape == (360,)
 
 
 def test_explorer_builds_the_free_coverage_ratio_like_the_env(run_dir: Path) -> None:
@@ -167,7 +170,7 @@ def test_explorer_builds_the_free_coverage_ratio_like_the_env(run_dir: Path) -> 
     for _ in range(10):
         explorer.command(env.run)
         action = explorer.actions[-1]
-        assert action == policy.act(obs["lidar"], float(obs["coverage"][0]))
+        assert action == policy.act(obs)
         assert float(obs["coverage"][0]) < env.run.last.coverage  # walls are not free
         assert np.float32(coverage_observation(env.run, "free")) == obs["coverage"][0]
         obs, *_ = env.step(action)
@@ -221,9 +224,9 @@ def test_the_shipped_full_policy_is_the_default() -> None:
     assert "pulslam train --world env1 --variant full" in readme
     assert (folder / "episodes.csv").is_file() and (folder / "training.png").is_file()
     rng = np.random.default_rng(1)
-    lidar = rng.uniform(0, 1, 24)
-    assert loaded.act(lidar, 0.5) in (0, 1, 2)
-    assert loaded.act(lidar, 0.5) == load_policy("full").act(lidar, 0.5)
+    single = {"lidar": rng.uniform(0, 1, 24), "coverage": np.array([0.5])}
+    assert loaded.act(single) in (0, 1, 2)
+    assert loaded.act(single) == load_policy("full").act(single)
 
 
 @pytest.mark.parametrize(("seed", "reason", "steps"), [(1, "map_stagnation", 522),

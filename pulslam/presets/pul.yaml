@@ -1,0 +1,38 @@
+# The shipped `pul` policy: PUR + LSD trained on the procedural world distribution.
+# Reproduce: pulslam train --variant full --world generated:all --backend odometry \
+#   --config pulslam/presets/pul.yaml --seed 0 --n-envs 2 --out runs/pul
+# Departures from the paper (each in docs/paper-choices.md, with its measured effect):
+# map-aware observation, extended actions, LSD judged against the reachable frontier,
+# lidar static detector off, PUR's uncertainty term scaled to the D-optimality's range.
+env:
+  observation: frontier       # + bearing / path distance to the nearest reachable frontier
+  actions: extended           # + turning in place (the three arcs alone cannot pass doors)
+  beam_sampling: min          # thin obstacles between sampled beams are not missed
+  start: random               # domain randomisation of the start pose
+  world_episodes: 4           # episodes per drawn world (spreads the generation cost)
+  collision_clearance: 0.03   # training safety margin, m
+  guide_lookahead: 0.6
+  guide_range: 5.0
+reward:
+  kind: pur
+  uncertainty_scale: 0.0005   # f_ref: tanh(f_ref / f(Σ)) spans (0, 1) for gtsam's f(Σ)
+  penalised_terminations: [collision, lidar_static]
+lsd:
+  enabled: true
+  lidar_detector: false       # fires only falsely in the simulator (similarities overlap)
+  reference: frontier         # no stagnation while the path to the frontier shrinks
+  window: 20.0
+  window_unit: seconds
+  progress_distance: 0.3
+explore:
+  planner:
+    replan_period: 2.0        # the guide's replanning period (s)
+train:
+  total_timesteps: 3000000
+  ent_coef: 0.01
+  eval_every: 100000
+  eval_episodes: 4
+  eval_max_steps: 2500
+  eval_world: "generated:all:validation"
+  checkpoint_every: 50000
+  keep_checkpoints: 40

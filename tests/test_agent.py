@@ -1,0 +1,145 @@
+"""The one agent step: actions, observation kinds, the frontier guide, LSD's frontier reference."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pulslam.agent import (
+    EXPLORED,
+    Agent,
+    _FrontierProgress,
+    action_commands,
+    observation_space,
+)
+from pulslam.config import load_config
+from pulslam.env import ExplorationEnv
+from pulslam.errors import InvalidArgumentError
+from pulslam.reward import reward_from_config
+from pulslam.run import ExplorationRun
+from pulslam.sims.world import make_world
+
+FRONTIER = ["env.observation=frontier", "env.actions=extended", "lsd.reference=frontier",
+            "lsd.lidar_detector=false"]
+
+
+def _corridor(length: float = 10.0, width: float = 1.5, res: float = 0.05):
+    """A walled corridor along +x, the start at its west end facing north (+y)."""
+    rows, cols = round(width / res) + 4, round(length / res) + 4
+    occ = np.zeros((rows, cols), dtype=bool)
+    occ[:2, :] = occ[-2:, :] = occ[:, :2] = occ[:, -2:] = True
+    start = [[0.6, width / 2 + 0.1, math.pi / 2]]
+    return make_world("corridor", occ, res, (0.0, 0.0), start_poses=start)
+
+
+def test_action_sets_are_the_papers_arcs_plus_in_place_turns() -> None:
+    paper = load_config()
+    assert action_commands(paper) == ((0.2, 0.0), (0.2, 0.4), (0.2, -0.4))
+    ext = load_config(overrides=["env.actions=extended", "env.spin_rate=0.9"])
+    assert action_commands(ext) == ((0.2, 0.0), (0.2, 0.4), (0.2, -0.4), (0.0, 0.9),
+                                    (0.0, -0.9))
+
+
+def test_observation_spaces_per_kind() -> None:
+    paper = observation_space(load_config())
+    assert set(paper.spaces) == {"lidar", "coverage"} and paper["lidar"].shape == (24,)
+    frontier = observation_space(load_config(overrides=["env.observation=frontier"]))
+    assert frontier["guide"].shape == (4,)
+
+
+def test_invalid_actions_are_refused_naming_the_valid_ones() -> None:
+    cfg = load_config(overrides=["env.actions=extended"])
+    agent = Agent(cfg, _corridor(), 0.2)
+    assert agent.command(4) == (0.0, -0.8)
+    with pytest.raises(InvalidArgumentError, match="4 \\(spin_right\\)"):
+        agent.command(5)
+
+
+def test_the_guide_points_down_the_corridor_from_the_slam_map() -> None:
+    cfg = load_config(overrides=FRONTIER)
+    world = _corridor()
+    run = ExplorationRun(world, "oracle", cfg, seed=0)
+    run.reset(seed=0)
+    agent = Agent(cfg, world, run.dt)
+    obs = agent.reset(run).observation
+    state = agent.guide.state
+    # facing north in an east-west corridor whose unexplored end lies east: turn right
+    assert state.has_goal and not state.finished
+    assert state.bearing == pytest.approx(-math.pi / 2, abs=0.35)
+    assert 2.0 < state.distance < 10.0
+    cos_b, sin_b, scaled, no_goal = obs["guide"]
+    assert (cos_b, sin_b) == pytest.approx((math.cos(state.bearing), math.sin(state.bearing)),
+                                           abs=1e-6)
+    assert scaled == pytest.approx(min(state.distance / 5.0, 1.0), abs=1e-6)
+    assert no_goal == 0.0
+
+
+def test_a_room_seen_whole_from_the_start_ends_as_explored() -> None:
+    res = 0.05
+    occ = np.zeros((44, 44), dtype=bool)
+    occ[:2, :] = occ[-2:, :] = occ[:, :2] = occ[:, -2:] = True
+    world = make_world("box", occ, res, (0.0, 0.0), start_poses=[[1.1, 1.1, 0.0]])
+    env = ExplorationEnv(world, backend="oracle", config=load_config(overrides=FRONTIER))
+    env.reset(seed=0)
+    reasons = []
+    for _ in range(40):
+        *_, terminated, _, info = env.step(3)  # turn in place: sees every wall
+        reasons.append(info["termination_reason"])
+        if terminated:
+            break
+    assert reasons[-1] == EXPLORED
+    assert info["guide_finished"] and env.run.completeness() > 0.99
+
+
+def test_frontier_progress_window_by_hand() -> None:
+    p = _FrontierProgress(window=1.0, distance=0.3)
+    assert p.update(0.0, 1, 5.0, True) is False  # nothing to compare yet
+    assert p.update(0.5, 1, 4.8, True) is False  # 0.2 m < 0.3 m
+    assert p.update(1.0, 1, 4.6, True) is True   # 0.4 m within the window
+    assert p.update(2.0, 1, 4.6, True) is False  # window now holds 4.6 → 4.6 only
+    assert p.update(2.2, 2, 7.0, True) is True   # a new goal within the window
+    assert p.update(2.4, 2, 7.0, False) is False  # no goal: no progress
+
+
+def test_an_in_place_turn_restarts_the_lidar_static_count() -> None:
+    cfg = load_config(overrides=["env.actions=extended", "lsd.alpha=0.5"])
+    env = ExplorationEnv(_corridor(), backend="oracle", config=cfg)
+    env.reset(seed=0)
+    for _ in range(3):
+        *_, info = env.step(0)
+    assert info["lsd_counter"] == 3  # α = 0.5: every forward frame counts as static
+    *_, info = env.step(3)
+    assert info["lsd_counter"] == 0
+
+
+def test_without_the_lidar_detector_only_map_stagnation_ends_an_episode() -> None:
+    cfg = load_config(overrides=["lsd.alpha=0.5", "lsd.lidar_detector=false"])
+    env = ExplorationEnv(_corridor(), backend="oracle", config=cfg)
+    env.reset(seed=0)
+    for _ in range(15):  # Ω = 10 similar frames would have fired with the detector on
+        *_, terminated, _, info = env.step(0)
+        assert not terminated, info["termination_reason"]
+
+
+@pytest.mark.parametrize(("scale", "d_opt"), [(1.0, 2e-4), (5e-4, 2e-4), (5e-4, 2e-3)])
+def test_uncertainty_scale_multiplies_eta(scale: float, d_opt: float) -> None:
+    cfg = load_config(overrides=[f"reward.uncertainty_scale={scale}"])
+    terms = reward_from_config("pur", 0.1, 0.04, d_opt, False, cfg.reward)
+    assert terms.uncertainty == pytest.approx(math.tanh(scale / d_opt), rel=1e-12)
+    assert terms.total == pytest.approx(1.0 + math.tanh(scale / d_opt), rel=1e-12)
+
+
+def test_a_world_distribution_keeps_a_world_for_world_episodes_resets() -> None:
+    cfg = load_config(overrides=["env.world_episodes=2"])
+    env = ExplorationEnv("generated:house", backend="oracle", config=cfg)
+    _, info = env.reset(seed=3)
+    names = [info["world"]]
+    for _ in range(4):
+        _, info = env.reset()
+        names.append(info["world"])
+    assert names[0].startswith("generated:house/")
+    assert names[1] == names[0] and names[2] != names[1] and names[3] == names[2]
+    _, again = ExplorationEnv("generated:house", backend="oracle", config=cfg).reset(seed=3)
+    assert again["world"] == names[0]  # the draw is seeded
