@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from pulslam.types import wrap_angle
 
@@ -43,22 +44,66 @@ class GuideState:
     goal_id: int
 
 
+def coarse_state(state: NDArray[np.int8], factor: int) -> NDArray[np.int8]:
+    """``state`` (−1 unknown, 0 free, 100 occupied) pooled over ``factor × factor`` blocks:
+    occupied if any cell is, else free if any cell is, else unknown (the raster is padded
+    with unknown cells to a multiple of ``factor``)."""
+    if factor == 1:
+        return state
+    h, w = state.shape
+    ph, pw = -h % factor, -w % factor
+    padded = np.pad(state, ((0, ph), (0, pw)), constant_values=-1)
+    blocks = padded.reshape(padded.shape[0] // factor, factor, padded.shape[1] // factor, factor)
+    out = np.full((blocks.shape[0], blocks.shape[2]), -1, dtype=np.int8)
+    out[(blocks == 0).any(axis=(1, 3))] = 0
+    out[(blocks >= 50).any(axis=(1, 3))] = 100
+    return out
+
+
+def known_window(state: NDArray[np.int8], margin: int) -> tuple[int, int, int, int]:
+    """``(r0, r1, c0, c1)``: the bounding box of the known cells, grown by ``margin`` cells
+    and clipped to the raster (the whole raster when nothing is known)."""
+    known = state >= 0
+    rows = np.flatnonzero(known.any(axis=1))
+    cols = np.flatnonzero(known.any(axis=0))
+    h, w = state.shape
+    if len(rows) == 0:
+        return 0, h, 0, w
+    return (max(int(rows[0]) - margin, 0), min(int(rows[-1]) + margin + 1, h),
+            max(int(cols[0]) - margin, 0), min(int(cols[-1]) + margin + 1, w))
+
+
 class FrontierGuide:
     """The frontier explorer's goal choice, as guidance for another driver.
+
+    Decisions (every ``replan_period`` of the planner config, and at once when the goal is
+    reached or no path is known) run the frontier explorer's :meth:`decide_on` on the SLAM
+    grid cropped to its known part and pooled ``pool`` × ``pool`` (coarser cells make the
+    costmap and Dijkstra ``pool²`` times cheaper; a 0.7 m door stays several cells wide).
 
     Args:
         explore_config: the ``explore`` section of the config (frontier goal cost, planner
             inflation, replanning period, blacklisting); the same settings the frontier
             explorer uses.
         lookahead: metres along the path to the point whose bearing is reported.
+        pool: grid cells pooled into one planning cell.
     """
 
-    def __init__(self, explore_config: Any, lookahead: float = 0.6) -> None:
+    def __init__(self, explore_config: Any, lookahead: float = 0.6, pool: int = 2) -> None:
         from pulslam.explore.frontier import FrontierExplorer
 
         self._explorer = FrontierExplorer.from_config(explore_config)
         self.lookahead = float(lookahead)
+        self.pool = int(pool)
+        self.replan_period = float(self._explorer.planner.replan_period)
+        self._tolerance = float(self._explorer.planner.goal_tolerance)
+        self._clear()
+
+    def _clear(self) -> None:
         self._goal: np.ndarray | None = None
+        self._path = np.zeros((0, 2))
+        self._progress = 0
+        self._next_plan = -np.inf
         self._goal_id = 0
         self.finished = False
         self.state = GuideState(0.0, 0.0, False, False, 0)
@@ -66,36 +111,56 @@ class FrontierGuide:
     def reset(self, run: Any) -> GuideState:
         """Forget goals and blacklist; take the first decision on ``run``'s reset map."""
         self._explorer.reset(run)
-        self._goal = None
-        self._goal_id = 0
-        self.finished = False
+        self._clear()
         return self.update(run)
 
+    def _decide(self, grid: Any, pose: np.ndarray, t: float) -> None:
+        from pulslam.errors import InvalidArgumentError
+
+        state = grid.state()
+        margin = 2 * self.pool
+        r0, r1, c0, c1 = known_window(state, margin)
+        res = float(grid.resolution)
+        origin = np.asarray(grid.origin, dtype=np.float64) + np.array([c0, r0]) * res
+        planning = coarse_state(state[r0:r1, c0:c1], self.pool)
+        try:
+            outcome = self._explorer.decide_on(planning, res * self.pool, origin, pose, t)
+        except InvalidArgumentError:  # no traversable cell near the estimate
+            outcome = "stuck"
+        self._next_plan = t + self.replan_period
+        if outcome == "finished":
+            self.finished = True
+        elif outcome == "ok":
+            goal = np.asarray(self._explorer.goal, dtype=np.float64)
+            if self._goal is None or float(np.hypot(*(goal - self._goal))) > 1e-9:
+                self._goal_id += 1
+            self._goal = goal
+            self._path = np.asarray(self._explorer.follower.path, dtype=np.float64)
+            self._progress = 0
+        # "wait" / "stuck": keep following the last path, if any
+
     def update(self, run: Any) -> GuideState:
-        """Advance the explorer's goal bookkeeping to ``run``'s latest step."""
-        if not self.finished and self._explorer.command(run) is None:
-            reason = getattr(self._explorer, "termination_reason", None)
-            # "stuck" (no traversable cell near the estimate for a long time) is not "done":
-            # the map may still hold frontiers, the robot is just wedged somewhere.
-            self.finished = reason == "finished"
-        goal = self._explorer.goal
-        moved = self._goal is None or float(np.hypot(*(goal - self._goal))) > 1e-9 \
-            if goal is not None else False
-        if goal is not None and moved:
-            self._goal_id += 1
-        self._goal = None if goal is None else np.array(goal, dtype=np.float64)
+        """Advance the guide to ``run``'s latest step (deciding again when due)."""
         pose = np.asarray(run.estimate.pose, dtype=np.float64)
-        follower = self._explorer.follower
-        path = follower.path
-        if self.finished or goal is None or len(path) == 0:
+        t = float(run.time)
+        if not self.finished:
+            reached = self._goal is not None and float(
+                np.hypot(*(self._goal - pose[:2]))) <= self._tolerance
+            if reached or len(self._path) == 0 or t >= self._next_plan:
+                self._decide(run.grid, pose, t)
+        path = self._path
+        if self.finished or self._goal is None or len(path) == 0:
             self.state = GuideState(0.0, 0.0, False, self.finished, self._goal_id)
             return self.state
-        rest = path[follower.progress_index :]
-        steps = np.hypot(np.diff(rest[:, 0]), np.diff(rest[:, 1])) if len(rest) > 1 else np.zeros(0)
-        to_first = float(np.hypot(*(rest[0] - pose[:2])))
+        window = path[self._progress : self._progress + 40]
+        d = np.hypot(window[:, 0] - pose[0], window[:, 1] - pose[1])
+        self._progress += int(np.argmin(d))
+        rest = path[self._progress :]
+        steps = np.hypot(np.diff(rest[:, 0]), np.diff(rest[:, 1]))
         along = np.concatenate(([0.0], np.cumsum(steps)))
         ahead = np.nonzero(along >= self.lookahead)[0]
         target = rest[ahead[0]] if len(ahead) else rest[-1]
         bearing = float(wrap_angle(math.atan2(target[1] - pose[1], target[0] - pose[0]) - pose[2]))
-        self.state = GuideState(bearing, to_first + float(along[-1]), True, False, self._goal_id)
+        distance = float(np.hypot(*(rest[0] - pose[:2]))) + float(along[-1])
+        self.state = GuideState(bearing, distance, True, False, self._goal_id)
         return self.state
