@@ -20,7 +20,9 @@ from scipy import ndimage
 
 from pulslam.sims.procgen.layout import Plan
 from pulslam.sims.procgen.params import Params
-from pulslam.sims.world import World, configuration_space, make_world
+from pulslam.sims.raycast import OCCUPIED
+from pulslam.sims.world import DEFAULT_T_MAX_PER_M2, World
+from pulslam.types import wrap_angle
 
 MIN_REACHABLE = 0.95
 """Least share of the sweepable free space the start must reach."""
@@ -67,6 +69,41 @@ class Rejected(Exception):
     """A plan missed a guarantee; the generator tries its next attempt."""
 
 
+def disc_kernel(radius: float, res: float) -> NDArray[np.bool_]:
+    """Cell offsets within ``radius`` m of a cell centre (the footprint, as a stencil)."""
+    k = math.ceil(radius / res)
+    dy, dx = np.mgrid[-k:k + 1, -k:k + 1]
+    return np.sqrt((dx * dx + dy * dy).astype(np.float64)) * res <= radius
+
+
+def assemble(name: str, description: str, occ: NDArray[np.bool_], res: float,
+             origin: NDArray[np.float64], starts: NDArray[np.float64], radius: float,
+             distance: NDArray[np.float64], main: NDArray[np.bool_]) -> World:
+    """The :class:`World` ``make_world`` would build, from fields already computed.
+
+    ``distance`` is the Euclidean distance (cells) from each cell centre to the nearest
+    blocked cell centre, ``main`` the configuration-space component holding the starts.
+    One distance transform gives the clearance field and the configuration space, and the
+    footprint sweep is a dilation by the disc stencil, so a world costs one distance
+    transform instead of four. ``tests/sims/test_procgen.py`` checks the result equals
+    ``make_world``'s field by field.
+    """
+    free = ndimage.binary_dilation(main, structure=disc_kernel(radius, res)) & ~occ
+    free_area = float(free.sum()) * res * res
+    clearance = np.maximum(distance - math.sqrt(2.0) - 1e-3, 0.0).astype(np.float32)
+    clearance[occ] = OCCUPIED
+    for array in (occ, free, starts, origin):
+        array.setflags(write=False)
+    world = World(
+        name=name, description=description, occupancy=occ, resolution=float(res),
+        origin=origin, free_mask=free, free_area=free_area, start_poses=starts,
+        area_env=free_area, t_max=float(max(DEFAULT_T_MAX_PER_M2 * free_area, 1.0)),
+        robot_radius=float(radius), source="",
+    )
+    world.__dict__["clearance"] = clearance
+    return world
+
+
 def _sweep(cspace: NDArray[np.bool_], occupancy: NDArray[np.bool_], radius_cells: float
            ) -> NDArray[np.bool_]:
     """Cells within the footprint radius of a c-space cell (what the disc can cover)."""
@@ -102,37 +139,40 @@ def finish(plan: Plan, params: Params, name: str, description: str,
     origin = np.array([-t * res, -t * res])
 
     radius = float(params["robot_radius"])
-    cspace = configuration_space(occ, res, radius)
+    lo, hi = params["area"]
+    # one distance transform serves the configuration space, the start clearance and the
+    # ray-casting clearance field; the raster border is all wall, so padding it (as
+    # make_world does) would change nothing
+    distance = ndimage.distance_transform_edt(~occ)
+    depth = (distance - 0.5) * res
+    cspace = (depth >= radius) & ~occ
     labels, n = ndimage.label(cspace)
     if n == 0:
         raise Rejected("no room for the footprint")
     sizes = np.bincount(labels.ravel())
     sizes[0] = 0
     main = labels == int(np.argmax(sizes))
-    r_cells = radius / res
-    swept_main = float(_sweep(main, occ, r_cells).sum())
-    reach = swept_main / max(float(_sweep(cspace, occ, r_cells).sum()), 1.0)
-    if reach < MIN_REACHABLE:
-        raise Rejected(f"only {reach:.1%} reachable")
-    lo, hi = params["area"]
-    estimate = swept_main * res * res
-    if not lo <= estimate <= hi:
-        raise Rejected(f"free area {estimate:.1f} m² outside [{lo}, {hi}]")
-
-    depth = (ndimage.distance_transform_edt(~occ) - 0.5) * res
+    # cheap bounds before the rest: free cells ≥ free area ≥ main c-space cells
+    if float((~occ).sum()) * res * res < lo or float(main.sum()) * res * res > hi:
+        raise Rejected(f"free area outside [{lo}, {hi}] m²")
     ok = main & (depth >= params["start_clearance"])
     rr, cc = np.nonzero(ok)
     k = int(params["starts"])
     if rr.size < k:
         raise Rejected("no room for the starts")
     picks = rng.choice(rr.size, size=k, replace=False)
-    theta = rng.uniform(-math.pi, math.pi, size=k)
+    theta = wrap_angle(rng.uniform(-math.pi, math.pi, size=k))  # as make_world stores it
     starts = np.stack([origin[0] + (cc[picks] + 0.5) * res, origin[1] + (rr[picks] + 0.5) * res,
                        theta], axis=1)
-    world = make_world(name, occ, res, origin, description=description, start_poses=starts,
-                       robot_radius=radius)
+    world = assemble(name, description, occ, res, origin, starts, radius, distance, main)
     if not lo <= world.free_area <= hi:
         raise Rejected(f"free area {world.free_area:.1f} m² outside [{lo}, {hi}]")
+    reach = 1.0
+    if n > 1:  # other pockets of configuration space: how much could the footprint sweep?
+        sweepable = float(_sweep(cspace, occ, radius / res).sum())
+        reach = float(world.free_mask.sum()) / max(sweepable, 1.0)
+    if reach < MIN_REACHABLE:
+        raise Rejected(f"only {reach:.1%} reachable")
     doors = tuple(
         DoorInfo(
             center=(float((d.rect.c0 + d.rect.c1) / 2 - shift_c) * res,

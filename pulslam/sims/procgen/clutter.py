@@ -105,15 +105,21 @@ def generate_plan(params: Params, rng: np.random.Generator) -> tuple[Plan, str]:
     floor = sum(r.cells for r in rects) * res * res
     wanted = round(density * floor)
     placed = 0
-    for _ in range(6 * wanted):
+    tries = 6 * wanted
+    # candidates drawn in one go: position, the gradient's acceptance draw, the kind
+    cx = rng.uniform(x0, x1, tries)
+    cy = rng.uniform(y0, y1, tries)
+    keep = rng.random(tries) * 1.75
+    kinds = rng.choice(len(_KINDS), size=tries, p=_KIND_P)
+    if gradient:
+        u = (cx - x0) / (x1 - x0) if along_x else (cy - y0) / (y1 - y0)
+        passed = np.flatnonzero(keep <= 0.25 + 1.5 * u)
+    else:
+        passed = np.arange(tries)
+    for k in passed:
         if placed >= wanted:
             break
-        x, y = float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
-        if gradient:
-            u = (x - x0) / (x1 - x0) if along_x else (y - y0) / (y1 - y0)
-            if rng.random() * 1.75 > 0.25 + 1.5 * u:
-                continue
-        piece = _obstacle(_KINDS[int(rng.choice(len(_KINDS), p=_KIND_P))], x, y, res, rng)
+        piece = _obstacle(_KINDS[int(kinds[k])], float(cx[k]), float(cy[k]), res, rng)
         if placer.add(piece):
             piece.paint(plan.solid, res)
             placed += 1

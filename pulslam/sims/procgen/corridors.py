@@ -31,26 +31,24 @@ def _edge_rect(a: Node, b: Node, xs: list[int], ys: list[int], width: int) -> Re
     return Rect(ys[j0] - lo, xs[i0] - lo, ys[j1] - lo + width, xs[i0] - lo + width)
 
 
-def _neighbours(node: Node, n: int) -> list[Node]:
+def _neighbours(node: Node, nx: int, ny: int) -> list[Node]:
     i, j = node
     return [(a, b) for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1))
-            if 0 <= a < n and 0 <= b < n]
+            if 0 <= a < nx and 0 <= b < ny]
 
 
-def _grow(n: int, start: Node, target: float, length_m: dict[Edge, float],
-          straight: float, rng: np.random.Generator) -> list[Edge]:
-    """Random tree over the lattice from ``start`` until the edges hold ``target`` m²
-    (``length_m`` gives each edge's area); straight continuations weigh ``1 + 4·straight``."""
-    reached = {start}
-    came: dict[Node, Node | None] = {start: None}
-    tree: list[Edge] = []
-    area = 0.0
+def _grow(shape: tuple[int, int], came: dict[Node, Node | None], tree: list[Edge],
+          area: float, target: float, area_m2: dict[Edge, float], straight: float,
+          rng: np.random.Generator) -> float:
+    """Grow the random tree (``came``: reached junction → the one it was reached from) until
+    its edges hold ``target`` m²; straight continuations weigh ``1 + 4·straight``. Returns
+    the area reached."""
     while area < target:
         options: list[Edge] = []
         weights: list[float] = []
-        for node in sorted(reached):
-            for nxt in _neighbours(node, n):
-                if nxt in reached:
+        for node in sorted(came):
+            for nxt in _neighbours(node, *shape):
+                if nxt in came:
                     continue
                 options.append((node, nxt))
                 prev = came[node]
@@ -61,11 +59,10 @@ def _grow(n: int, start: Node, target: float, length_m: dict[Edge, float],
             break
         p = np.asarray(weights) / sum(weights)
         a, b = options[int(rng.choice(len(options), p=p))]
-        reached.add(b)
         came[b] = a
-        tree.append((a, b))
-        area += length_m[_key(a, b)]
-    return tree
+        tree.append(_key(a, b))
+        area += area_m2[_key(a, b)]
+    return area
 
 
 def _key(a: Node, b: Node) -> Edge:
@@ -80,35 +77,44 @@ def generate_plan(params: Params, rng: np.random.Generator) -> tuple[Plan, str]:
     target = float(rng.uniform(lo_a, hi_a))
     s_lo, s_hi = params["spacing"]
     w_lo, w_hi = params["corridor_width"]
-    n = int(min(max(math.ceil(math.sqrt(hi_a / ((s_lo + s_hi) / 2 * w_lo))) + 3, 4), 40))
+    s_mid, w_mid = (s_lo + s_hi) / 2, (w_lo + w_hi) / 2
+    # a lattice whose every edge would hold about 1.8× the target: the tree then reaches
+    # most junctions, leaving room for loops and dead ends
+    n = math.ceil((1 + math.sqrt(1 + 1.8 * target / (s_mid * w_mid))) / 2)
+    skew = int(rng.integers(-1, 2))
+    nx, ny = min(max(n + skew, 2), 60), min(max(n - skew, 2), 60)
     margin = cells(w_hi + 5.0 + 2 * params["wall_thickness"], res)
-    xs = [margin + cells(float(v), res) for v in np.cumsum(rng.uniform(s_lo, s_hi, n))]
-    ys = [margin + cells(float(v), res) for v in np.cumsum(rng.uniform(s_lo, s_hi, n))]
-    row_w = [cells(float(rng.uniform(w_lo, w_hi)), res) for _ in range(n)]
-    col_w = [cells(float(rng.uniform(w_lo, w_hi)), res) for _ in range(n)]
+    xs = [margin + cells(float(v), res) for v in np.cumsum(rng.uniform(s_lo, s_hi, nx))]
+    ys = [margin + cells(float(v), res) for v in np.cumsum(rng.uniform(s_lo, s_hi, ny))]
+    row_w = [cells(float(rng.uniform(w_lo, w_hi)), res) for _ in range(ny)]
+    col_w = [cells(float(rng.uniform(w_lo, w_hi)), res) for _ in range(nx)]
     plan = Plan.empty(ys[-1] + margin, xs[-1] + margin, res, t)
 
     def width(e: Edge) -> int:
         (i0, j0), (_i1, j1) = e
         return row_w[j0] if j0 == j1 else col_w[i0]
 
-    edges = sorted({_key(a, b) for i in range(n) for j in range(n)
-                    for a in [(i, j)] for b in _neighbours(a, n)})
+    edges = sorted({_key(a, b) for i in range(nx) for j in range(ny)
+                    for a in [(i, j)] for b in _neighbours(a, nx, ny)})
     area_m2 = {e: (abs(xs[e[1][0]] - xs[e[0][0]]) + abs(ys[e[1][1]] - ys[e[0][1]]))
                * width(e) * res * res for e in edges}
-    start = (int(rng.integers(n)), int(rng.integers(n)))
-    tree = _grow(n, start, target * 0.97, area_m2, params["straight"], rng)
-    used = {_key(a, b) for a, b in tree}
-    nodes = {v for e in used for v in e} | {start}
-    area = sum(area_m2[e] for e in used)
+    start = (int(rng.integers(nx)), int(rng.integers(ny)))
+    came: dict[Node, Node | None] = {start: None}
+    tree: list[Edge] = []
+    share = 1.0 - 0.5 * params["loops"]  # the rest of the area goes to loops
+    area = _grow((nx, ny), came, tree, 0.0, target * share, area_m2, params["straight"], rng)
+    used = set(tree)
     loops = 0
     for e in edges:
-        if e in used or e[0] not in nodes or e[1] not in nodes:
+        if e in used or e[0] not in came or e[1] not in came:
             continue
-        if rng.random() < params["loops"] and area + area_m2[e] <= hi_a * 0.95:
+        if rng.random() < params["loops"] and area + area_m2[e] <= target:
             used.add(e)
             area += area_m2[e]
             loops += 1
+    if area < target:  # too few loops fitted: more corridors
+        area = _grow((nx, ny), came, tree, area, target, area_m2, params["straight"], rng)
+        used |= set(tree)
     ordered = sorted(used)
     for e in ordered:
         plan.carve(_edge_rect(e[0], e[1], xs, ys, width(e)), "corridor")

@@ -43,9 +43,26 @@ class Piece:
         """Paint onto a plan raster whose cell (0, 0) has its lower-left corner at (0, 0)."""
         origin = np.zeros(2)
         for cx, cy, w, h, angle in self.boxes:
-            shapes.paint_box(grid, origin, res, cx, cy, max(w, res), max(h, res), angle)
+            w, h = max(w, res), max(h, res)
+            if angle == 0.0:
+                paint_upright(grid, res, cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
+            else:
+                shapes.paint_box(grid, origin, res, cx, cy, w, h, angle)
         for cx, cy, r in self.circles:
             shapes.paint_circle(grid, origin, res, cx, cy, max(r, res))
+
+
+def paint_upright(grid: NDArray[np.bool_], res: float, x0: float, y0: float, x1: float,
+                  y1: float) -> None:
+    """Occupy the cells whose centre lies in the box ``[x0, x1] × [y0, y1]`` (m, plan frame
+    with cell (0, 0) at the origin): ``shapes.paint_box`` without the per-cell test."""
+    h, w = grid.shape
+    c0 = max(math.ceil(x0 / res - 0.5), 0)
+    c1 = min(math.floor(x1 / res - 0.5) + 1, w)
+    r0 = max(math.ceil(y0 / res - 0.5), 0)
+    r1 = min(math.floor(y1 / res - 0.5) + 1, h)
+    if c0 < c1 and r0 < r1:
+        grid[r0:r1, c0:c1] = True
 
 
 def _hull(x0: float, y0: float, x1: float, y1: float) -> Box:
@@ -136,6 +153,7 @@ class Placer:
         self.keep_out = list(keep_out or [])
         self.walls_touchable = walls_touchable
         self.placed: list[Piece] = []
+        self._hulls = np.empty((16, 4))  # hulls of the placed pieces, grown as needed
 
     def _fits_area(self, h: Box, touch: bool) -> bool:
         eps = 1e-9
@@ -161,14 +179,24 @@ class Placer:
             return False
         if any(box_gap(h, k) <= 1e-9 or _overlap(h, k) for k in self.keep_out):
             return False
-        return all(box_gap(h, p.hull) >= self.gap for p in self.placed)
+        n = len(self.placed)
+        if n == 0:
+            return True
+        hulls = self._hulls[:n]
+        dx = np.maximum(np.maximum(hulls[:, 0] - h[2], h[0] - hulls[:, 2]), 0.0)
+        dy = np.maximum(np.maximum(hulls[:, 1] - h[3], h[1] - hulls[:, 3]), 0.0)
+        return bool(np.all(dx * dx + dy * dy >= self.gap * self.gap))
 
     def add(self, piece: Piece, touch: bool | None = None) -> bool:
         """Place ``piece`` if it fits; returns whether it was placed."""
-        if self.fits(piece, touch):
-            self.placed.append(piece)
-            return True
-        return False
+        if not self.fits(piece, touch):
+            return False
+        n = len(self.placed)
+        if n == len(self._hulls):
+            self._hulls = np.concatenate([self._hulls, np.empty_like(self._hulls)])
+        self._hulls[n] = piece.hull
+        self.placed.append(piece)
+        return True
 
 
 def _overlap(a: Box, b: Box) -> bool:
