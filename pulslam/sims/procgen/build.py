@@ -53,6 +53,7 @@ class Generated:
         world: the world.
         family, seed: what made it.
         doors: its doors (world frame).
+        rooms: number of rooms (0 for families without rooms; corridors' end rooms count).
         reachable: share of the sweepable free space reachable from the starts.
         attempts: plans drawn until one kept every guarantee (1 = the first).
     """
@@ -61,6 +62,7 @@ class Generated:
     family: str
     seed: int
     doors: tuple[DoorInfo, ...]
+    rooms: int
     reachable: float
     attempts: int
 

@@ -75,11 +75,14 @@ def build(family: str, seed: int, **params: Any) -> Generated:
                                                             attempt]))
         try:
             plan, description = _PLANNERS[family](checked, rng)
+            if params and checked.overrides():
+                description += f"; parameters {checked.overrides()}"
             world, doors, reach = finish(plan, checked, name, description, rng)
         except Rejected as why:
             reasons.append(str(why))
             continue
-        return Generated(world, family, seed, doors, reach, attempt + 1)
+        return Generated(world, family, seed, doors, plan.kinds.count("room"), reach,
+                         attempt + 1)
     common = Counter(reasons).most_common(1)[0][0] if reasons else "?"
     raise WorldError(f"{name}: no plan met the guarantees in {MAX_ATTEMPTS} attempts (most "
                      f"often: {common}); widen area or relax the other parameters "

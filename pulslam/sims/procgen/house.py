@@ -124,8 +124,10 @@ def generate_plan(params: Params, rng: np.random.Generator) -> tuple[Plan, str]:
     for r in rooms:
         plan.spaces.append(r)
         plan.kinds.append("room")
-    if len(rooms) > 3 and rng.random() < 0.3:
+    if len(rooms) > max(3, lo) and rng.random() < 0.3:
         drop_corner_room(plan, interior, rng)
+    if not lo <= plan.kinds.count("room") <= hi:
+        raise Rejected("room count outside the range")
     for r in plan.spaces:
         plan.carve(r)
     n_doors = connect(plan, params, rng, prefer_corridors=True, join=params["join"],

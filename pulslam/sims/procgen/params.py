@@ -99,7 +99,7 @@ class Params:
 
     def overrides(self) -> dict[str, Any]:
         """The parameters that differ from the family's defaults."""
-        base = defaults(self.family)
+        base = validate(self.family, {}).values
         return {k: v for k, v in self.values.items() if base.get(k) != v}
 
 

@@ -186,8 +186,11 @@ def generate_plan(params: Params, rng: np.random.Generator) -> tuple[Plan, str]:
     for r in rooms:
         plan.spaces.append(r)
         plan.kinds.append("room")
-    if rng.random() < 0.35:
+    wanted = params["rooms"]
+    if rng.random() < 0.35 and (wanted is None or len(rooms) > wanted[0]):
         drop_corner_room(plan, interior, rng)
+    if wanted is not None and not wanted[0] <= plan.kinds.count("room") <= wanted[1]:
+        raise Rejected("room count outside the range")
     for r in plan.spaces:
         plan.carve(r)
     n_doors = connect(plan, params, rng, prefer_corridors=True, join=params["join"])

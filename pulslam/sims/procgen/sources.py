@@ -23,6 +23,7 @@ import numpy as np
 
 from pulslam.errors import InvalidArgumentError
 from pulslam.sims.procgen.generator import FAMILIES, check_family, generate
+from pulslam.sims.procgen.params import validate
 from pulslam.sims.procgen.splits import SPLITS, check_seed, check_split
 from pulslam.sims.world import World
 
@@ -229,6 +230,8 @@ def world_source(spec: str | World, **params: Any) -> WorldSource:
                                        f"{sorted(params)} apply only to {PREFIX} names")
         return FixedWorlds(name, (name,))
     parsed = parse_generated(name)
+    for family in parsed.families:  # a bad parameter fails now, not at the first sample
+        validate(family, params)
     if parsed.seed is not None:
         return FixedWorlds(name, (name,), dict(params))
     if parsed.split_given and parsed.split != "train":
