@@ -42,27 +42,37 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
     Lightweight Stagnation Detection (LSD) ends episodes in which the robot stopped making
     progress.
 
+    Observation, action → command, reward and episode end are one
+    :class:`pulslam.agent.Agent`, the same object the policy explorer uses at evaluation.
+
     ## Action Space
 
-    ``Discrete(3)``:
+    ``Discrete(3)`` (``env.actions = "paper"``, Table 1) or ``Discrete(5)`` (``"extended"``):
 
     | action | meaning | v (m/s) | ω (rad/s) |
     |---|---|---|---|
     | 0 | forward | 0.2 | 0 |
     | 1 | turn left | 0.2 | +0.4 |
     | 2 | turn right | 0.2 | −0.4 |
+    | 3 | turn in place left (extended) | 0 | +0.8 |
+    | 4 | turn in place right (extended) | 0 | −0.8 |
 
-    (``env.forward_speed`` / ``env.turn_rate`` in the config.)
+    (``env.forward_speed`` / ``env.turn_rate`` / ``env.spin_rate`` in the config.)
 
     ## Observation Space
 
-    ``Dict({"lidar": Box(0, 1, (N,), float32), "coverage": Box(0, 1, (1,), float32)})``:
+    ``Dict({"lidar": Box(0, 1, (N,), float32), "coverage": Box(0, 1, (1,), float32)})``
+    (``env.observation = "paper"``), plus ``"guide": Box(-1, 1, (4,), float32)`` for
+    ``"frontier"``:
 
     - ``lidar``: ``ŝ_t``, ``N`` (24) of the 360 ranges divided by the lidar's maximum range,
       ``inf`` (no return) → 1, ``nan`` (invalid / closer than ``range_min``) → 0; sampled
       uniformly (every 15th beam from beam 0, the paper) or, with ``beam_sampling="min"``,
       the minimum over each 15° sector (:func:`pulslam.observation.sample_beams`).
     - ``coverage``: ``c_t``, the SLAM map's known area over the world's free area, clipped to 1.
+    - ``guide``: ``[cos β, sin β, min(d / env.guide_range, 1), no_goal]``: bearing β (robot
+      frame) of the path to the nearest reachable frontier of the SLAM grid, its length d
+      (m), and 1 when no goal is known (:mod:`pulslam.guide`).
 
     ## Rewards
 
@@ -99,6 +109,9 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
        the last ``T`` seconds the map grew slower than ``ε = β·A_env/T_max`` on average while
        commanded to move; not penalised by default, see Rewards);
 
+    with ``lsd.reference = "frontier"`` map stagnation is vetoed while the path to the
+    nearest reachable frontier shrinks, and the episode ends as ``"explored"`` (no penalty)
+    when no reachable frontier is left; ``lsd.lidar_detector = false`` turns eq. 6–10 off;
     terminated without penalty when ``success_coverage`` is set and ``c_t`` reaches it
     (``"success"``; off by default, as in the paper). Truncated only by the ``TimeLimit``
     wrapper of the registered id (5,000 steps, Table 1).
@@ -109,12 +122,16 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
     ``efficiency``, ``reward_branch``), ``termination_reason`` (``None`` while running),
     ``coverage`` (c_t), ``delta_area`` (Δc_t, m²), ``distance`` (d_t, m), ``d_opt`` (f(Σ)),
     ``collided``, ``true_pose``, ``estimated_pose``, ``covariance``, ``time`` (s), ``step``,
-    ``lsd_similarity``, ``lsd_counter``, ``lsd_stagnant_time``, ``action_name``.
+    ``lsd_similarity``, ``lsd_counter``, ``lsd_stagnant_time``, ``action_name``, ``world``
+    (the episode's world name, e.g. ``generated:rooms/17``), and with the guide
+    ``guide_bearing``, ``guide_distance``, ``guide_has_goal``, ``guide_finished``.
 
     ## Arguments
 
-    - ``world``: a built-in world name (``env1`` … ``env4``), a world file path or a
-      :class:`~pulslam.sims.World`. Default ``"env1"`` (the paper's training world).
+    - ``world``: a built-in world name (``env1`` … ``env4``), a world file path, a
+      :class:`~pulslam.sims.World`, or a world distribution such as ``"generated:all"``
+      (a new procedural world every ``env.world_episodes`` resets,
+      :mod:`pulslam.worldsource`). Default ``"env1"`` (the paper's training world).
     - ``backend``: SLAM backend name (``gtsam``, ``odometry``, ``oracle``) or a backend object.
     - ``reward``: ``"pur"`` (default) or ``"dasl"``; ``None`` = ``config.reward.kind``.
     - ``lsd``: enable LSD termination; ``None`` = ``config.lsd.enabled`` (True).
@@ -135,7 +152,9 @@ class ExplorationEnv(gym.Env[dict[str, np.ndarray], np.int64]):
     - v0: first version (the paper's setup: 24 uniform beams, 3 actions, PUR + LSD). Before
       the first release the map-stagnation defaults changed (mean rate over ``T``, not
       punished like a crash); ``lsd.rate=step`` and ``reward.penalised_terminations=
-      [collision,lidar_static,map_stagnation]`` restore the earliest behaviour.
+      [collision,lidar_static,map_stagnation]`` restore the earliest behaviour. Map-aware
+      observation, extended actions, world distributions and the frontier reference of LSD
+      are options whose defaults keep the paper's setup.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 5}  # noqa: RUF012

@@ -143,3 +143,19 @@ def test_a_world_distribution_keeps_a_world_for_world_episodes_resets() -> None:
     assert names[1] == names[0] and names[2] != names[1] and names[3] == names[2]
     _, again = ExplorationEnv("generated:house", backend="oracle", config=cfg).reset(seed=3)
     assert again["world"] == names[0]  # the draw is seeded
+
+
+def test_world_sources_from_specs() -> None:
+    from pulslam.worldsource import resolve_world_source
+
+    fixed = resolve_world_source("env2")
+    assert not fixed.is_distribution and fixed.world.name == "env2"
+    single = resolve_world_source("generated:rooms/1000003")
+    assert not single.is_distribution and single.world.name == "generated:rooms/1000003"
+    mix = resolve_world_source("generated:house,env1")
+    assert mix.is_distribution
+    rng = np.random.default_rng(0)
+    names = {mix.sample(rng).name.split("/")[0] for _ in range(12)}
+    assert names == {"generated:house", "env1"}
+    with pytest.raises(InvalidArgumentError, match="empty entry"):
+        resolve_world_source("generated:house,")
