@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError
 
 from pulslam.errors import ConfigError
 from pulslam.explore.config import ExploreConfig
+from pulslam.registration import MAX_EPISODE_STEPS
 from pulslam.sims.config import SimConfig
 from pulslam.slam.config import SlamConfig
 from pulslam.yamlio import load_yaml_file, load_yaml_text
@@ -102,7 +103,9 @@ class EnvConfig(BaseModel):
     beam_sampling: Literal["uniform", "min"] = "uniform"
     forward_speed: float = Field(0.2, gt=0, description="m/s of every action")
     turn_rate: float = Field(0.4, gt=0, description="rad/s of the turn actions")
-    max_episode_steps: int = Field(5000, ge=1, description="TimeLimit (Table 1)")
+    max_episode_steps: int = Field(
+        MAX_EPISODE_STEPS, ge=1, description="TimeLimit (Table 1)"
+    )
     success_coverage: float | None = Field(None, gt=0, le=1, description="off, as in the paper")
     start: Literal["world", "random"] = Field(
         "world",

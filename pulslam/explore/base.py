@@ -27,17 +27,14 @@ from numpy.typing import NDArray
 
 from pulslam.errors import DuplicateNameError, InvalidArgumentError, UnknownNameError
 from pulslam.explore.config import ExploreConfig, PlannerConfig
-from pulslam.explore.planning import (
+from pulslam.explore.costmap import (
     Costmap,
-    DistanceField,
-    PurePursuit,
     build_costmap,
-    dijkstra_field,
     nearest_traversable,
     path_hits_obstacle,
-    scan_blocks_forward,
-    smooth_path,
 )
+from pulslam.explore.pursuit import PurePursuit, scan_blocks_forward, smooth_path
+from pulslam.explore.search import DistanceField, dijkstra_field
 from pulslam.types import FloatArray
 
 IntArray = NDArray[np.int64]

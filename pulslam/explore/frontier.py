@@ -36,7 +36,7 @@ from scipy import ndimage
 
 from pulslam.explore.base import GoalExplorer, PlanContext, as_explore_config, register_explorer
 from pulslam.explore.config import FrontierConfig, PlannerConfig
-from pulslam.explore.planning import brushfire
+from pulslam.explore.costmap import brushfire
 from pulslam.types import FloatArray
 
 IntArray = NDArray[np.int64]

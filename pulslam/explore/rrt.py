@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from pulslam.explore.base import GoalExplorer, PlanContext, as_explore_config, register_explorer
 from pulslam.explore.config import PlannerConfig, RRTConfig
-from pulslam.explore.planning import disk_offsets
+from pulslam.explore.costmap import disk_offsets
 from pulslam.types import FloatArray
 
 IntArray = NDArray[np.int64]

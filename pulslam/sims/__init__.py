@@ -6,10 +6,44 @@
 >>> step = sim.step(0.2, 0.0)   # v m/s, omega rad/s, dt = 0.2 s
 """
 
-from pulslam.sims.config import LidarConfig, RobotConfig, SimConfig
-from pulslam.sims.formats import list_worlds, load_world
-from pulslam.sims.simulator import SimStep, Simulator
-from pulslam.sims.world import World, make_world
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from pulslam.sims.config import LidarConfig, RobotConfig, SimConfig
+    from pulslam.sims.formats import list_worlds, load_world
+    from pulslam.sims.simulator import SimStep, Simulator
+    from pulslam.sims.world import World, make_world
+
+# Names are imported on first use, so `import pulslam.config` (which needs only the
+# config models) does not pull numba and scipy in through the simulator.
+_LAZY = {
+    "LidarConfig": "pulslam.sims.config",
+    "RobotConfig": "pulslam.sims.config",
+    "SimConfig": "pulslam.sims.config",
+    "list_worlds": "pulslam.sims.formats",
+    "load_world": "pulslam.sims.formats",
+    "SimStep": "pulslam.sims.simulator",
+    "Simulator": "pulslam.sims.simulator",
+    "World": "pulslam.sims.world",
+    "make_world": "pulslam.sims.world",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'pulslam.sims' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "LidarConfig",

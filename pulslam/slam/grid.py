@@ -532,10 +532,6 @@ class OccupancyGrid:
         """``(H, W) bool``: cells observed at least once (free or occupied)."""
         return self._stamp != 0
 
-    def unknown_mask(self) -> NDArray[np.bool_]:
-        """``(H, W) bool``: cells never observed."""
-        return self._stamp == 0
-
     def occupied_mask(self) -> NDArray[np.bool_]:
         """``(H, W) bool``: observed cells with occupancy probability > 0.5 (log-odds > 0)."""
         return (self._stamp != 0) & (self.log_odds > 0.0)

@@ -46,11 +46,6 @@ def variant_preset(name: str) -> dict[str, Any]:
     return preset
 
 
-def variant_description(name: str) -> str:
-    """One-line description of ``name`` from the presets file."""
-    return str(load_presets()[check_variant(name)].get("description", ""))
-
-
 def variant_config(
     name: str,
     path: str | os.PathLike[str] | None = None,
