@@ -52,3 +52,8 @@ class CheckpointError(PulslamError, RuntimeError):
 
 class ResultsError(PulslamError, RuntimeError):
     """A results folder holds results of a different run or cannot be written."""
+
+
+class PluginError(PulslamError, RuntimeError):
+    """An installed plugin (an entry point of ``pulslam.backends`` / ``explorers`` / ``worlds``)
+    cannot be loaded or does not return what its group requires."""

@@ -135,10 +135,13 @@ class EvalSpec:
             raise InvalidArgumentError("--worlds: give at least one world")
         if not self.methods:
             raise InvalidArgumentError("--methods: give at least one method")
+        from pulslam.explore.base import explorer_names
+
         for method in self.methods:
-            if method not in METHODS:
+            if method not in METHODS and method not in explorer_names():  # plugins too
+                known = sorted(set(METHODS) | set(explorer_names()))
                 raise UnknownNameError(
-                    f"unknown method {method!r}; known methods: {', '.join(METHODS)}"
+                    f"unknown method {method!r}; known methods: {', '.join(known)}"
                 )
         if len(set(self.methods)) != len(self.methods) or len(set(self.worlds)) != len(
             self.worlds
@@ -154,7 +157,7 @@ class EvalSpec:
 
     def model_for(self, method: str) -> str | None:
         """The policy model of ``method``: its override, its shipped policy, or ``None``."""
-        return self.policy_paths.get(method) or METHODS[method][1]
+        return self.policy_paths.get(method) or METHODS.get(method, (method, None))[1]
 
     def to_json(self) -> dict[str, Any]:
         """The spec as JSON (``run.json``)."""
@@ -640,12 +643,12 @@ def write_report(out: Path, spec: EvalSpec, rows: Sequence[dict[str, Any]]) -> N
             sel = [r for r in world_rows if r["method"] == method]
             if not sel:
                 continue
-            curves[METHOD_LABELS[method]] = [
+            curves[METHOD_LABELS.get(method, method)] = [
                 load_episode_arrays(out, world, method, r["trial"])["curve"] for r in sel
             ]
             rep = representative_trial(sel)
             arrays = load_episode_arrays(out, world, method, rep["trial"])
-            panels.append((f"{METHOD_LABELS[method]} (trial {rep['trial']})", arrays))
+            panels.append((f"{METHOD_LABELS.get(method, method)} (trial {rep['trial']})", arrays))
         slug = _slug(world)
         plot_coverage_curves(out / f"coverage_vs_time_{slug}.png", curves, x="time", title=slug)
         plot_coverage_curves(out / f"coverage_vs_path_{slug}.png", curves, x="path", title=slug)
@@ -692,7 +695,7 @@ def format_table_md(summaries: Sequence[Summary], spec: EvalSpec) -> str:
             pcols = [f"{v:.2f}" for v in paper] if paper else ["–", "–", "–"]
             cells = [
                 _slug(world),
-                METHOD_LABELS[s.method],
+                METHOD_LABELS.get(s.method, s.method),
                 _cell(s.time_mean, s.time_std, best.get("time") == s.method),
                 _cell(s.path_mean, s.path_std, best.get("path") == s.method),
                 _cell(s.completeness_mean, s.completeness_std,

@@ -49,7 +49,7 @@ def print_table(rows: list[dict[str, Any]], spec: Any, console: Console) -> None
                                                                        "collisions") else "left")
     for s in summarise(rows, spec):
         table.add_row(
-            s.world, METHOD_LABELS[s.method], f"{s.time_mean:.1f} ± {s.time_std:.1f}",
+            s.world, METHOD_LABELS.get(s.method, s.method), f"{s.time_mean:.1f} ± {s.time_std:.1f}",
             f"{s.path_mean:.1f} ± {s.path_std:.1f}",
             f"{s.completeness_mean:.1f} ± {s.completeness_std:.1f}", f"{s.finished}/{s.n}",
             f"{s.collisions}/{s.n}",

@@ -25,7 +25,12 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from pulslam.errors import DuplicateNameError, InvalidArgumentError, UnknownNameError
+from pulslam.errors import (
+    DuplicateNameError,
+    InvalidArgumentError,
+    PluginError,
+    UnknownNameError,
+)
 from pulslam.explore.config import ExploreConfig, PlannerConfig
 from pulslam.explore.costmap import (
     Costmap,
@@ -97,9 +102,11 @@ def _ensure_builtin() -> None:
 
 
 def explorer_names() -> list[str]:
-    """Registered explorer names, sorted."""
+    """Built-in and registered explorer names and installed plugins' names, sorted."""
+    from pulslam.plugins import plugin_names
+
     _ensure_builtin()
-    return sorted(_EXPLORERS)
+    return sorted(set(_EXPLORERS) | set(plugin_names("explorers")))
 
 
 def make_explorer(
@@ -107,8 +114,11 @@ def make_explorer(
 ) -> Explorer:
     """Build the explorer registered as ``name``.
 
+    ``name`` is looked up among the built-in and ``@register_explorer`` names, then among the
+    installed plugins (entry-point group ``pulslam.explorers``, :mod:`pulslam.plugins`).
+
     Args:
-        name: ``frontier``, ``rrt``, ``policy`` or another registered name.
+        name: ``frontier``, ``rrt``, ``policy``, another registered name or a plugin's name.
         config: a :class:`pulslam.config.PulslamConfig`, an :class:`ExploreConfig` or
             ``None`` (defaults); handed to the factory as given.
         seed: seed of the explorer's own random generator (RRT sampling).
@@ -116,15 +126,32 @@ def make_explorer(
 
     Raises:
         UnknownNameError: ``name`` is not registered (the message lists the known names).
+        PluginError: the plugin declaring ``name`` cannot be imported.
     """
     if name not in _EXPLORERS and name in _BUILTIN_MODULES:
         _import_builtin(_BUILTIN_MODULES[name])
-    if name not in _EXPLORERS:
+    factory = _EXPLORERS.get(name) or _plugin_explorer(name)
+    if factory is None:
+        from pulslam.plugins import known_names_message
+
         _ensure_builtin()
-    if name not in _EXPLORERS:
-        known = ", ".join(sorted(_EXPLORERS)) or "(none)"
-        raise UnknownNameError(f"unknown exploration method {name!r}; known methods: {known}")
-    return _EXPLORERS[name](config=config, seed=seed, **kwargs)
+        raise UnknownNameError(f"unknown exploration method {name!r}; "
+                               f"{known_names_message('explorers', list(_EXPLORERS))}")
+    return factory(config=config, seed=seed, **kwargs)
+
+
+def _plugin_explorer(name: str) -> ExplorerFactory | None:
+    from pulslam.plugins import load_plugin
+
+    loaded = load_plugin("explorers", name)
+    if loaded is None:
+        return None
+    factory = _EXPLORERS.get(name, loaded)  # the import may have registered it itself
+    if not callable(factory):
+        raise PluginError(f"explorer plugin {name!r} names {loaded!r}, which is not a "
+                          "callable factory(config=None, seed=None, **kwargs)")
+    _EXPLORERS.setdefault(name, factory)
+    return factory
 
 
 def as_explore_config(config: Any) -> ExploreConfig:

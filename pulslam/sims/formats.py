@@ -401,6 +401,23 @@ def builtin_world_path(name: str) -> Path:
     return path
 
 
+def _plugin_world(text: str, robot_radius: float, error: type[Exception]) -> World:
+    """The world of a ``pulslam.worlds`` plugin, else ``error`` listing what would be valid."""
+    from pulslam.plugins import load_plugin_world, plugin_names
+
+    world = load_plugin_world(text, robot_radius)
+    if world is not None:
+        return world
+    plugins = ", ".join(plugin_names("worlds")) or "none installed"
+    if error is UnknownNameError:
+        raise UnknownNameError(f"unknown world {text!r}; built-in worlds: "
+                               f"{', '.join(list_worlds())}; plugin worlds: {plugins} "
+                               "(or give a file path)")
+    raise error(f"{text}: world file not found (give a built-in name: "
+                f"{', '.join(list_worlds())}; a plugin world: {plugins}; "
+                "or a .yaml/.pgm/.png file)")
+
+
 def load_world(
     name_or_path: str | Path,
     *,
@@ -422,10 +439,11 @@ def load_world(
     is_name = isinstance(name_or_path, str) and "/" not in text and "." not in text
     path = Path(text)
     if is_name and not path.is_file():  # a folder called "env1" must not shadow the world
+        if not (_builtin_dir() / f"{text}.yaml").is_file():
+            return _plugin_world(text, robot_radius, UnknownNameError)
         path = builtin_world_path(text)
     if not path.exists():
-        raise WorldError(f"{path}: world file not found (give a built-in name: "
-                         f"{', '.join(list_worlds())}, or a .yaml/.pgm/.png file)")
+        return _plugin_world(text, robot_radius, WorldError)
     if path.is_dir():
         raise WorldError(f"{path}: is a folder, expected a world file (.yaml/.pgm/.png)")
     suffix = path.suffix.lower()

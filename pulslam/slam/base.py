@@ -101,25 +101,55 @@ def register_backend(name: str) -> Callable[[BackendFactory], BackendFactory]:
 
 
 def backend_names() -> list[str]:
-    """Names of the registered backends, sorted."""
+    """Names of the built-in and registered backends and of installed plugins, sorted."""
+    from pulslam.plugins import plugin_names
+
     _ensure_builtin_backends()
-    return sorted(_BACKENDS)
+    return sorted(set(_BACKENDS) | set(plugin_names("backends")))
 
 
 def make_backend(name: str, config: Any = None, **kwargs: Any) -> SlamBackend:
     """Build the backend registered as ``name`` from an optional config object.
 
+    ``name`` is looked up among the built-in and ``@register_backend`` names, then among the
+    installed plugins (entry-point group ``pulslam.backends``, :mod:`pulslam.plugins`).
+
     Args:
-        name: a registered name (``gtsam``, ``odometry``, ``oracle``, …).
+        name: a registered name (``gtsam``, ``odometry``, ``oracle``, a plugin's name, …).
         config: a :class:`pulslam.slam.config.SlamConfig` or ``None`` for the defaults.
         **kwargs: passed through to the factory (e.g. ``rng``).
+
+    Raises:
+        UnknownNameError: no backend has that name (the message lists built-in and plugin
+            names).
+        PluginError: the plugin declaring ``name`` cannot be imported.
     """
     _ensure_builtin_backends()
-    if name not in _BACKENDS:
+    factory = _BACKENDS.get(name) or _plugin_backend(name)
+    if factory is None:
+        from pulslam.plugins import known_names_message
+
         raise UnknownNameError(
-            f"unknown SLAM backend {name!r}; known backends: {', '.join(sorted(_BACKENDS))}"
+            f"unknown SLAM backend {name!r}; {known_names_message('backends', list(_BACKENDS))}"
         )
-    return _BACKENDS[name](config=config, **kwargs)
+    return factory(config=config, **kwargs)
+
+
+def _plugin_backend(name: str) -> BackendFactory | None:
+    from pulslam.plugins import load_plugin
+
+    loaded = load_plugin("backends", name)
+    if loaded is None:
+        return None
+    # Importing the target may have registered the name itself (@register_backend).
+    factory = _BACKENDS.get(name, loaded)
+    if not callable(factory):
+        from pulslam.errors import PluginError
+
+        raise PluginError(f"SLAM backend plugin {name!r} names {loaded!r}, which is not a "
+                          "callable factory(config=None, **kwargs)")
+    _BACKENDS.setdefault(name, factory)
+    return factory
 
 
 _BUILTIN_BACKEND_MODULES = ("pulslam.slam.backends", "pulslam.slam.gtsam_backend")
@@ -146,15 +176,35 @@ def covariance_is_valid(cov: FloatArray) -> bool:
     return True
 
 
+def contract_drive(
+    world: str = "env1", n_steps: int = 30, seed: int = 0
+) -> tuple[Pose, list[tuple[Scan, Odometry, Pose | None]]]:
+    """A short simulated drive for :func:`check_backend`: ``(start, [(scan, odom, true), …])``.
+
+    The robot starts at ``world``'s start pose and alternates straight runs and turns at the
+    agent's speeds (0.2 m/s, 0.4 rad/s), seeded so the drive is the same every time.
+    """
+    from pulslam.sims import Simulator, load_world
+
+    sim = Simulator(load_world(world), seed=seed)
+    first = sim.reset()
+    steps: list[tuple[Scan, Odometry, Pose | None]] = []
+    for k in range(n_steps):
+        step = sim.step(0.2, 0.0 if (k // 5) % 2 == 0 else 0.4)
+        steps.append((step.scan, step.odometry, step.true_pose))
+    return first.true_pose, steps
+
+
 def check_backend(
     backend: Any,
-    start: Pose,
-    steps: list[tuple[Scan, Odometry, Pose | None]],
+    start: Pose | None = None,
+    steps: list[tuple[Scan, Odometry, Pose | None]] | None = None,
 ) -> None:
     """Check that ``backend`` honours the :class:`SlamBackend` contract on a short drive.
 
     Resets at ``start`` (``(3,)`` world pose), feeds each ``(scan, odometry, true_pose)`` of
-    ``steps`` and checks: the protocol's methods exist; every :class:`Estimate` has a finite
+    ``steps`` (both default to :func:`contract_drive`: 30 simulated steps in ``env1``) and
+    checks: the protocol's methods exist; every :class:`Estimate` has a finite
     ``(3,)`` pose with θ in (−π, π] and a valid ``(3, 3)`` covariance; ``d_optimality()``
     equals Kiefer's D-criterion of that covariance (rel. 1e-9); ``trajectory()`` has one row
     per reset/update, row 0 = ``start`` (to 1e-6 m/rad) and the last row = the latest pose;
@@ -189,6 +239,12 @@ def check_backend(
 
     if not isinstance(backend, SlamBackend):
         raise SlamError(f"{type(backend).__name__} lacks SlamBackend methods")
+    if start is None or steps is None:
+        if start is not None or steps is not None:
+            from pulslam.errors import InvalidArgumentError
+
+            raise InvalidArgumentError("check_backend: give both start and steps, or neither")
+        start, steps = contract_drive()
     start = np.asarray(start, dtype=np.float64)
     for round_ in range(2):
         est = backend.reset(start)
