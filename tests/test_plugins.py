@@ -152,7 +152,7 @@ def test_unknown_names_list_builtins_and_installed_plugins(on_path: Path) -> Non
 def test_without_plugins_the_error_says_where_they_would_come_from() -> None:
     from pulslam.slam.base import make_backend
 
-    with pytest.raises(UnknownNameError, match="no plugins installed.*'pulslam.backends'"):
+    with pytest.raises(UnknownNameError, match=r"no plugins installed.*'pulslam\.backends'"):
         make_backend("example-deadreckoning")
 
 
@@ -189,22 +189,31 @@ def test_cli_explore_runs_plugin_backend_explorer_and_world(plugin_site: Path,
     assert metrics["steps"] == 400 and metrics["collisions"] == 0
 
 
+def _evaluate_rows(site: Path, out: Path, jobs: int, methods: str) -> list[tuple[str, ...]]:
+    done = _cli(["evaluate", "--worlds", "example-box:5", "--methods", methods, "--trials",
+                 "2", "--jobs", str(jobs), "--backend", "example-deadreckoning", "--max-time",
+                 "20", "--out", str(out)], site, out.parent)
+    assert done.returncode == 0, done.stderr
+    with (out / "episodes.csv").open() as handle:
+        return sorted((r["method"], r["trial"], r["steps"], r["completeness"],
+                       r["termination_reason"]) for r in csv.DictReader(handle))
+
+
 def test_cli_evaluate_jobs_2_finds_plugins_in_spawned_workers(plugin_site: Path,
                                                              tmp_path: Path) -> None:
-    rows = {}
-    for jobs in (2, 1):
-        out = tmp_path / f"jobs{jobs}"
-        done = _cli(["evaluate", "--worlds", "example-box:5", "--methods",
-                     "example-bumper,frontier", "--trials", "2", "--jobs", str(jobs),
-                     "--backend", "example-deadreckoning", "--max-time", "30",
-                     "--out", str(out)], plugin_site, tmp_path)
-        assert done.returncode == 0, done.stderr
-        with (out / "episodes.csv").open() as handle:
-            rows[jobs] = sorted((r["method"], r["trial"], r["steps"], r["completeness"])
-                                for r in csv.DictReader(handle))
-    assert [(m, t) for m, t, _, _ in rows[2]] == [
-        ("example-bumper", "0"), ("example-bumper", "1"), ("frontier", "0"), ("frontier", "1")]
-    assert rows[2] == rows[1]  # the same episodes whichever process ran them
+    rows = _evaluate_rows(plugin_site, tmp_path / "jobs2", 2, "example-bumper")
+    # Both trials ran in "spawn" workers (fresh interpreters) to the 20 s cap: 100 steps.
+    assert [(m, t, s, why) for m, t, s, _, why in rows] == [
+        ("example-bumper", "0", "100", "timeout"), ("example-bumper", "1", "100", "timeout")]
+    assert all(float(c) > 0.3 for _, _, _, c, _ in rows)
+
+
+@pytest.mark.slow
+def test_evaluate_with_plugins_is_the_same_in_1_or_2_processes(plugin_site: Path,
+                                                               tmp_path: Path) -> None:
+    methods = "example-bumper,frontier"
+    assert _evaluate_rows(plugin_site, tmp_path / "a", 2, methods) == _evaluate_rows(
+        plugin_site, tmp_path / "b", 1, methods)
 
 
 def test_cli_unknown_backend_is_one_line_listing_plugins(plugin_site: Path,
@@ -217,6 +226,7 @@ def test_cli_unknown_backend_is_one_line_listing_plugins(plugin_site: Path,
     assert "Traceback" not in done.stderr and not (tmp_path / "x").exists()
 
 
+@pytest.mark.slow
 def test_subproc_vec_env_workers_build_plugin_backend_and_world(plugin_site: Path,
                                                                 tmp_path: Path) -> None:
     script = (
