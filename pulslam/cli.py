@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "evaluate",
     "demo",
     "record",
+    "config",
 )
 
 app = typer.Typer(

@@ -27,23 +27,46 @@ class RewardConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    kind: Literal["pur", "dasl"] = "pur"
-    eta: float = Field(1.0, gt=0, description="scale factor η of eq. 1 (Table 1)")
-    efficiency_threshold: float = Field(0.001, ge=0, description="η_t threshold of eq. 2")
-    distance_threshold: float = Field(0.001, ge=0, description="d_t threshold of eq. 2, m")
-    penalty_weight: float = Field(0.1, ge=0, description="weight of −d_t in eq. 2")
-    idle_reward: float = Field(0.001, description="eq. 1 second branch")
-    terminal_reward: float = Field(-100.0, description="eq. 1 third branch")
+    kind: Literal["pur", "dasl"] = Field(
+        "pur",
+        json_schema_extra={"source": "paper (Ablation: PUR eq. 1-2; DA-SLAM eq. 1 without P_t)"},
+    )
+    eta: float = Field(
+        1.0, gt=0, description="scale factor η of eq. 1 (Table 1)",
+        json_schema_extra={"source": "paper Table 1"},
+    )
+    efficiency_threshold: float = Field(
+        0.001, ge=0, description="η_t threshold of eq. 2",
+        json_schema_extra={"source": "paper eq. 2"},
+    )
+    distance_threshold: float = Field(
+        0.001, ge=0, description="d_t threshold of eq. 2, m",
+        json_schema_extra={"source": "paper eq. 2"},
+    )
+    penalty_weight: float = Field(
+        0.1, ge=0, description="weight of −d_t in eq. 2",
+        json_schema_extra={"source": "paper eq. 2"},
+    )
+    idle_reward: float = Field(
+        0.001, description="eq. 1 second branch",
+        json_schema_extra={"source": "paper eq. 1"},
+    )
+    terminal_reward: float = Field(
+        -100.0, description="eq. 1 third branch",
+        json_schema_extra={"source": "paper eq. 1"},
+    )
     done_first: bool = Field(
         True,
         description="a terminating step gets terminal_reward even if Δc_t > 0 (False: eq. 1's "
         "cases read literally top to bottom)",
+        json_schema_extra={"source": "project choice (reading of eq. 1, docs/paper-choices.md)"},
     )
     increment_floor: float = Field(
         0.0, ge=0,
         description="noise floor of Δc_t in eq. 1-2, m²: a step's map increment within ±floor "
         "counts as 0 (0 = the paper's literal Δc_t > 0; sensor noise keeps adding single "
         "cells to a finished map, docs/paper-choices.md)",
+        json_schema_extra={"source": "project choice (0 = eq. 1 literal)"},
     )
     penalised_terminations: list[Literal["collision", "lidar_static", "map_stagnation"]] = Field(
         default_factory=lambda: ["collision", "lidar_static"],
@@ -51,6 +74,7 @@ class RewardConfig(BaseModel):
         "episode with the ordinary reward of the step (default: map stagnation, the "
         "automatic end of exploration, is not punished like a crash; add 'map_stagnation' "
         "for the literal reading 'every done is −100')",
+        json_schema_extra={"source": "project choice (reading of eq. 1, docs/paper-choices.md)"},
     )
 
 
@@ -59,38 +83,56 @@ class LSDConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    enabled: bool = True
-    alpha: float = Field(0.98, gt=0, lt=1, description="similarity threshold α (eq. 8)")
-    omega: int = Field(10, ge=1, description="continuity threshold Ω (eq. 10), frames")
+    enabled: bool = Field(
+        True,
+        json_schema_extra={"source": "paper (on for the method; the dasl variant turns it off)"},
+    )
+    alpha: float = Field(
+        0.98, gt=0, lt=1, description="similarity threshold α (eq. 8)",
+        json_schema_extra={"source": "paper Table 1"},
+    )
+    omega: int = Field(
+        10, ge=1, description="continuity threshold Ω (eq. 10), frames",
+        json_schema_extra={"source": "paper Table 1"},
+    )
     window: float = Field(
-        20.0, gt=0, description="stagnation window T (eq. 12), in window_unit"
+        20.0, gt=0, description="stagnation window T (eq. 12), in window_unit",
+        json_schema_extra={"source": "paper Table 1"},
     )
     window_unit: Literal["seconds", "steps"] = Field(
         "seconds",
         description="unit of T (Table 1 gives 'Time interval T = 20' without one): simulated "
         "seconds, or control steps like Ω (T·dt seconds: 20 steps = 4 s at dt = 0.2 s)",
+        json_schema_extra={"source": "project choice (Table 1 gives no unit; docs/paper-choices)"},
     )
-    beta: float = Field(0.05, gt=0, description="stagnation threshold factor β (eq. 12)")
+    beta: float = Field(
+        0.05, gt=0, description="stagnation threshold factor β (eq. 12)",
+        json_schema_extra={"source": "paper Table 1"},
+    )
     increment_floor: float = Field(
         0.0, ge=0,
         description="noise floor of Δc_t in the expansion rate of eq. 11, m²: a step's map "
         "increment within ±floor counts as 0 (0 = literal; see reward.increment_floor)",
+        json_schema_extra={"source": "project choice (0 = eq. 11 literal)"},
     )
     motion: Literal["now", "window"] = Field(
         "now",
         description="‖v‖ > 0 of eq. 12: the command at t is non-zero ('now', literal) or on "
         "every step of the window ('window')",
+        json_schema_extra={"source": "project choice (reading of eq. 12, docs/paper-choices.md)"},
     )
     rate: Literal["window", "step"] = Field(
         "window",
         description="ĉ_τ of eq. 12: the mean expansion rate over the last T seconds "
         "('window': the map grew by less than ε·T in T seconds) or the per-step rate ċ_τ of "
         "eq. 11 ('step': every single step of the window below ε)",
+        json_schema_extra={"source": "project choice (reading of eq. 12, docs/paper-choices.md)"},
     )
     scan: Literal["observation", "full"] = Field(
         "observation",
         description="vector compared by eq. 6: the N-beam observation ŝ_t or the full "
         "normalised scan",
+        json_schema_extra={"source": "project choice (reading of eq. 6, docs/paper-choices.md)"},
     )
 
 
@@ -99,33 +141,53 @@ class EnvConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    n_beams: int = Field(24, ge=1, le=360, description="N lidar samples in the observation")
-    beam_sampling: Literal["uniform", "min"] = "uniform"
-    forward_speed: float = Field(0.2, gt=0, description="m/s of every action")
-    turn_rate: float = Field(0.4, gt=0, description="rad/s of the turn actions")
-    max_episode_steps: int = Field(
-        MAX_EPISODE_STEPS, ge=1, description="TimeLimit (Table 1)"
+    n_beams: int = Field(
+        24, ge=1, le=360, description="N lidar samples in the observation",
+        json_schema_extra={"source": "paper Table 1"},
     )
-    success_coverage: float | None = Field(None, gt=0, le=1, description="off, as in the paper")
+    beam_sampling: Literal["uniform", "min"] = Field(
+        "uniform",
+        json_schema_extra={"source": "paper ('uniformly sample'; min is a project option)"},
+    )
+    forward_speed: float = Field(
+        0.2, gt=0, description="m/s of every action",
+        json_schema_extra={"source": "paper (Action Space: v = 0.2 m/s)"},
+    )
+    turn_rate: float = Field(
+        0.4, gt=0, description="rad/s of the turn actions",
+        json_schema_extra={"source": "paper (Action Space)"},
+    )
+    max_episode_steps: int = Field(
+        MAX_EPISODE_STEPS, ge=1, description="TimeLimit (Table 1)",
+        json_schema_extra={"source": "paper Table 1"},
+    )
+    success_coverage: float | None = Field(
+        None, gt=0, le=1, description="off, as in the paper",
+        json_schema_extra={"source": "project choice (off, as in the paper)"},
+    )
     start: Literal["world", "random"] = Field(
         "world",
         description="start pose of each reset: the world's start pose ('world', the paper) or "
         "a uniformly random free pose and heading ('random', domain randomisation for "
         "training), seeded by reset(seed=)",
+        json_schema_extra={"source": "project choice (the paper does not say)"},
     )
     random_start_clearance: float = Field(
-        0.4, gt=0, description="'random' starts keep at least this many metres from obstacles"
+        0.4, gt=0, description="'random' starts keep at least this many metres from obstacles",
+        json_schema_extra={"source": "project choice"},
     )
     coverage_ratio: Literal["known", "free"] = Field(
         "known",
         description="c_t of the observation: SLAM known area / free area ('known', the paper's "
         "'map coverage ratio'; walls count, so it saturates at 1 before the map is complete) "
         "or SLAM cells marked free / free area ('free')",
+        json_schema_extra={"source": "paper ('map coverage ratio'; free is a project option)"},
     )
     collision_clearance: float = Field(
         0.0, ge=0,
         description="a step that brings the footprint within this many metres of an obstacle "
         "ends the episode as a collision (training safety margin; 0 = contact only)",
+        json_schema_extra={"source": "project choice (0 = contact)"},
     )
 
 
@@ -141,6 +203,7 @@ class MetricsConfig(BaseModel):
             "observed ('observed', any state) or marks free ('free', stricter: the 5 cm "
             "cells straddling a wall face count as missed)"
         ),
+        json_schema_extra={"source": "project choice (the paper does not define it)"},
     )
 
 
@@ -149,45 +212,93 @@ class TrainConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    total_timesteps: int = Field(350_000, ge=1, description="Table 1 'training iteration'")
-    batch_size: int = Field(64, ge=1, description="Table 1")
-    gamma: float = Field(0.99, gt=0, le=1, description="Table 1")
-    learning_rate: float = Field(3e-4, gt=0, description="Table 1")
+    total_timesteps: int = Field(
+        350_000, ge=1, description="Table 1 'training iteration'",
+        json_schema_extra={"source": "paper Table 1"},
+    )
+    batch_size: int = Field(
+        64, ge=1, description="Table 1",
+        json_schema_extra={"source": "paper Table 1"},
+    )
+    gamma: float = Field(
+        0.99, gt=0, le=1, description="Table 1",
+        json_schema_extra={"source": "paper Table 1"},
+    )
+    learning_rate: float = Field(
+        3e-4, gt=0, description="Table 1",
+        json_schema_extra={"source": "paper Table 1"},
+    )
     learning_rate_schedule: Literal["constant", "linear"] = Field(
         "constant",
         description="'constant' (Table 1 gives one value) or 'linear': from learning_rate "
         "down to 0 at total_timesteps (the RL Zoo's 'lin_' schedules; steadier late policies)",
+        json_schema_extra={"source": "project choice (constant: Table 1 gives one value)"},
     )
-    n_steps: int = Field(2048, ge=1, description="SB3 default (not in Table 1)")
-    n_epochs: int = Field(10, ge=1, description="SB3 default (not in Table 1)")
-    clip_range: float = Field(0.2, gt=0, description="SB3 default (not in Table 1)")
-    ent_coef: float = Field(0.0, ge=0, description="SB3 default (not in Table 1)")
+    n_steps: int = Field(
+        2048, ge=1, description="SB3 default (not in Table 1)",
+        json_schema_extra={"source": "stable-baselines3 default"},
+    )
+    n_epochs: int = Field(
+        10, ge=1, description="SB3 default (not in Table 1)",
+        json_schema_extra={"source": "stable-baselines3 default"},
+    )
+    clip_range: float = Field(
+        0.2, gt=0, description="SB3 default (not in Table 1)",
+        json_schema_extra={"source": "stable-baselines3 default"},
+    )
+    ent_coef: float = Field(
+        0.0, ge=0, description="SB3 default (not in Table 1)",
+        json_schema_extra={"source": "stable-baselines3 default"},
+    )
     ent_coef_schedule: Literal["constant", "linear"] = Field(
         "constant",
         description="'constant' (SB3) or 'linear': from ent_coef at the start to "
         "ent_coef_final at total_timesteps, set before each PPO update (explore early, "
         "act near-greedily late)",
+        json_schema_extra={"source": "project choice (constant = SB3)"},
     )
     ent_coef_final: float = Field(
-        0.0, ge=0, description="entropy coefficient at total_timesteps of the 'linear' schedule"
+        0.0, ge=0, description="entropy coefficient at total_timesteps of the 'linear' schedule",
+        json_schema_extra={"source": "project choice"},
     )
-    gae_lambda: float = Field(0.95, gt=0, le=1, description="SB3 default (not in Table 1)")
-    vf_coef: float = Field(0.5, ge=0, description="SB3 default (not in Table 1)")
-    max_grad_norm: float = Field(0.5, gt=0, description="SB3 default (not in Table 1)")
+    gae_lambda: float = Field(
+        0.95, gt=0, le=1, description="SB3 default (not in Table 1)",
+        json_schema_extra={"source": "stable-baselines3 default"},
+    )
+    vf_coef: float = Field(
+        0.5, ge=0, description="SB3 default (not in Table 1)",
+        json_schema_extra={"source": "stable-baselines3 default"},
+    )
+    max_grad_norm: float = Field(
+        0.5, gt=0, description="SB3 default (not in Table 1)",
+        json_schema_extra={"source": "stable-baselines3 default"},
+    )
     hidden: list[PositiveInt] = Field(
-        default_factory=lambda: [64, 64], min_length=1, description="shared tanh backbone widths"
+        default_factory=lambda: [64, 64], min_length=1, description="shared tanh backbone widths",
+        json_schema_extra={"source": "paper (Neural Networks: two 64-unit tanh layers)"},
     )
     checkpoint_every: int = Field(
-        10_000, ge=1, description="env steps between checkpoints (taken at rollout boundaries)"
+        10_000, ge=1, description="env steps between checkpoints (taken at rollout boundaries)",
+        json_schema_extra={"source": "project choice"},
     )
-    keep_checkpoints: int = Field(3, ge=1, description="most recent checkpoints kept on disk")
+    keep_checkpoints: int = Field(
+        3, ge=1, description="most recent checkpoints kept on disk",
+        json_schema_extra={"source": "project choice"},
+    )
     eval_every: int = Field(
         10_000, ge=0,
         description="env steps between greedy evaluations in the training world (taken at "
         "rollout boundaries; best one kept as best_model.zip); 0 = off",
+        json_schema_extra={"source": "project choice"},
     )
-    eval_episodes: int = Field(2, ge=1, description="greedy episodes per evaluation")
-    eval_max_steps: int = Field(2000, ge=1, description="step cap of one evaluation episode")
+    eval_episodes: int = Field(
+        2, ge=1, description="greedy episodes per evaluation",
+        json_schema_extra={"source": "project choice"},
+    )
+    eval_max_steps: int = Field(
+        2000, ge=1, description="step cap of one evaluation episode",
+        json_schema_extra={"source": "project choice"},
+    )
 
 
 class PulslamConfig(BaseModel):

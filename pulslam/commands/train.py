@@ -1,4 +1,4 @@
-"""``pulslam train`` (PPO of one ablation variant) and ``pulslam plot-training`` (its curves)."""
+"""``pulslam train`` (PPO of one agent or preset) and ``pulslam plot-training`` (its curves)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,13 @@ def train_command(
     out: Annotated[Path, typer.Option("--out", help="run folder")],
     variant: Annotated[
         str | None,
-        typer.Option(help="baseline | lsd | full (required unless --resume)"),
+        typer.Option(help="pul | dasl | dasl-lsd (older names full, baseline, lsd accepted; "
+                     "required unless --preset or --resume)"),
+    ] = None,
+    preset: Annotated[
+        str | None,
+        typer.Option(help="named preset (pulslam config presets): a shipped policy's "
+                     "variant, config and options, e.g. pul, dasl, paper"),
     ] = None,
     world: Annotated[str | None, typer.Option(help="training world [default: env1]")] = None,
     timesteps: Annotated[
@@ -47,6 +53,32 @@ def train_command(
 
     if resume and force:
         raise InvalidArgumentError("--resume and --force exclude each other")
+    overrides = tuple(set_ or ())
+    if variant is not None:
+        variant = _variant(variant)
+    if preset is not None:
+        from pulslam.presets import load_preset, preset_overrides
+
+        if config is not None:
+            raise InvalidArgumentError(
+                "--preset and --config exclude each other; write the preset's settings into "
+                f"the file instead (pulslam config show --preset {preset} --yaml)")
+        chosen, note = load_preset(preset)
+        if note:
+            Console(stderr=True).print(f"note: {note}")
+        preset_variant = _variant(chosen.variant)
+        if variant is not None and variant != preset_variant:
+            raise InvalidArgumentError(
+                f"--variant {variant!r} contradicts --preset {chosen.name!r} "
+                f"(variant {chosen.variant!r}); leave --variant out")
+        variant = preset_variant
+        overrides = (*preset_overrides(chosen), *overrides)
+        run = chosen.run
+        world = run.get("world") if world is None else world
+        backend = run.get("backend") if backend is None else backend
+        seed = run.get("seed") if seed is None else seed
+        n_envs = run.get("n_envs") if n_envs is None else n_envs
+        timesteps = run.get("timesteps") if timesteps is None else timesteps
     result = train(
         out,
         variant,
@@ -56,7 +88,7 @@ def train_command(
         seed=seed,
         n_envs=n_envs,
         config_path=config,
-        overrides=tuple(set_ or ()),
+        overrides=overrides,
         resume=resume,
         force=force,
         progress_bar=progress,
@@ -82,6 +114,16 @@ def train_command(
         # SystemExit, not KeyboardInterrupt: typer turns the latter into a return value that
         # ``standalone_mode=False`` hands back instead of exiting.
         raise SystemExit(130)
+
+
+def _variant(name: str) -> str:
+    """The training variant of an agent name; a note on stderr for an older name."""
+    from pulslam.vocabulary import training_variant
+
+    variant, note = training_variant(name)
+    if note:
+        Console(stderr=True).print(f"note: {note}; runs record the variant as {variant!r}")
+    return variant
 
 
 def _plot_run(run_dir: Path) -> None:

@@ -19,7 +19,10 @@ class PlannerConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    max_linear_speed: float = Field(0.2, gt=0, description="m/s, the RL agent's speed")
+    max_linear_speed: float = Field(
+        0.2, gt=0, description="m/s, the RL agent's speed",
+        json_schema_extra={"source": "paper (Action Space: the agent's speed)"},
+    )
     max_angular_speed: float = Field(1.0, gt=0, description="rad/s (Burger's limit is 2.84)")
     robot_radius: float = Field(0.105, gt=0, description="m, TurtleBot3 Burger footprint")
     inflation_margin: float = Field(
@@ -54,8 +57,14 @@ class FrontierConfig(BaseModel):
     potential_scale: float = Field(
         3.0, ge=0, description="explore_lite potential_scale (explore.launch; README: 1e-3)"
     )
-    gain_scale: float = Field(1.0, ge=0, description="explore_lite gain_scale")
-    min_frontier_size: float = Field(0.5, ge=0, description="m (cells × resolution)")
+    gain_scale: float = Field(
+        1.0, ge=0, description="explore_lite gain_scale",
+        json_schema_extra={"source": "ROS explore_lite default"},
+    )
+    min_frontier_size: float = Field(
+        0.5, ge=0, description="m (cells × resolution)",
+        json_schema_extra={"source": "ROS explore_lite default"},
+    )
     progress_timeout: float = Field(
         30.0, gt=0, description="s without getting closer before a goal is blacklisted"
     )
@@ -76,17 +85,41 @@ class RRTConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    eta: float = Field(1.0, gt=0, description="local tree growth step, m")
-    global_eta: float = Field(15.0, gt=0, description="global tree growth step (Geta), m")
-    rate: float = Field(100.0, gt=0, description="iterations per simulated second per tree")
-    bandwidth: float = Field(0.3, gt=0, description="mean-shift bandwidth, m")
-    info_radius: float = Field(1.0, gt=0, description="information-gain radius, m")
-    info_multiplier: float = Field(3.0, ge=0, description="revenue = k·gain − distance")
+    eta: float = Field(
+        1.0, gt=0, description="local tree growth step, m",
+        json_schema_extra={"source": "ROS rrt_exploration default"},
+    )
+    global_eta: float = Field(
+        15.0, gt=0, description="global tree growth step (Geta), m",
+        json_schema_extra={"source": "ROS rrt_exploration default"},
+    )
+    rate: float = Field(
+        100.0, gt=0, description="iterations per simulated second per tree",
+        json_schema_extra={"source": "ROS rrt_exploration default"},
+    )
+    bandwidth: float = Field(
+        0.3, gt=0, description="mean-shift bandwidth, m",
+        json_schema_extra={"source": "ROS rrt_exploration default"},
+    )
+    info_radius: float = Field(
+        1.0, gt=0, description="information-gain radius, m",
+        json_schema_extra={"source": "ROS rrt_exploration default"},
+    )
+    info_multiplier: float = Field(
+        3.0, ge=0, description="revenue = k·gain − distance",
+        json_schema_extra={"source": "ROS rrt_exploration default"},
+    )
     info_threshold: float = Field(
         0.2, ge=0, description="m² of unknown within info_radius below which a point is dropped"
     )
-    hysteresis_radius: float = Field(3.0, ge=0, description="m")
-    hysteresis_gain: float = Field(2.0, ge=1, description="gain multiplier within the radius")
+    hysteresis_radius: float = Field(
+        3.0, ge=0, description="m",
+        json_schema_extra={"source": "ROS rrt_exploration default"},
+    )
+    hysteresis_gain: float = Field(
+        2.0, ge=1, description="gain multiplier within the radius",
+        json_schema_extra={"source": "ROS rrt_exploration default"},
+    )
     finish_after: float = Field(
         15.0, gt=0, description="s with no surviving frontier point before finishing"
     )

@@ -107,14 +107,32 @@ class LidarConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    n_beams: int = Field(360, ge=1, le=100_000, description="beams over 360°")
-    range_min: float = Field(0.12, ge=0, description="m")
-    range_max: float = Field(3.5, gt=0, description="m")
+    n_beams: int = Field(
+        360, ge=1, le=100_000, description="beams over 360°",
+        json_schema_extra={"source": "LDS-01 lidar datasheet"},
+    )
+    range_min: float = Field(
+        0.12, ge=0, description="m",
+        json_schema_extra={"source": "LDS-01 lidar datasheet"},
+    )
+    range_max: float = Field(
+        3.5, gt=0, description="m",
+        json_schema_extra={"source": "LDS-01 lidar datasheet"},
+    )
     angle_min: float = Field(0.0, ge=-math.pi, le=2 * math.pi, description="angle of beam 0, rad")
     noise: Literal["lds01", "gaussian", "none"] = "lds01"
-    near_sigma: float = Field(0.0075, ge=0, description="σ below near_range, m (lds01)")
-    near_range: float = Field(0.5, ge=0, description="m (lds01)")
-    fraction: float = Field(0.025, ge=0, description="σ / range beyond near_range (lds01)")
+    near_sigma: float = Field(
+        0.0075, ge=0, description="σ below near_range, m (lds01)",
+        json_schema_extra={"source": "LDS-01 datasheet (±15 mm read as 2σ)"},
+    )
+    near_range: float = Field(
+        0.5, ge=0, description="m (lds01)",
+        json_schema_extra={"source": "LDS-01 lidar datasheet"},
+    )
+    fraction: float = Field(
+        0.025, ge=0, description="σ / range beyond near_range (lds01)",
+        json_schema_extra={"source": "LDS-01 datasheet (±5 % read as 2σ)"},
+    )
     sigma: float = Field(0.01, ge=0, description="σ, m (gaussian)")
     below_min: Literal["nan", "inf", "-inf"] = "nan"
     faults: LidarFaultConfig = LidarFaultConfig()

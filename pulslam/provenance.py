@@ -1,0 +1,91 @@
+"""Where each config value comes from: the default's source and the layer that set the value.
+
+Each field's default has a source, kept beside the field as
+``Field(..., json_schema_extra={"source": "paper Table 1"})``. Fields without an explicit one
+are classified from their description (Table 1, a datasheet, stable-baselines3); anything
+else is a project choice (the choices that matter are in ``docs/paper-choices.md``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from pydantic import BaseModel
+
+_HINTS = (
+    ("Table 1", "paper Table 1"),
+    ("SB3 default", "stable-baselines3 default"),
+    ("TurtleBot3", "TurtleBot3 Burger datasheet"),
+    ("LDS-01", "LDS-01 lidar datasheet"),
+    ("KISS-ICP", "KISS-ICP default"),
+    ("explore_lite", "ROS explore_lite (explore.launch)"),
+)
+
+
+@dataclass(frozen=True)
+class FieldRow:
+    """One leaf of a config.
+
+    Attributes:
+        key: dotted path (``lsd.alpha``).
+        value: the effective value.
+        default: the built-in default.
+        source: where the default comes from (``paper Table 1``, ``paper eq. 2``,
+            ``stable-baselines3 default``, ``project choice``, …).
+        set_by: the layer that set the effective value: ``default``, ``variant``,
+            ``preset``, ``file`` or ``--set``.
+        description: the field's description.
+    """
+
+    key: str
+    value: Any
+    default: Any
+    source: str
+    set_by: str
+    description: str
+
+
+def field_source(model: type[BaseModel], name: str) -> str:
+    """The source of the default of ``model``'s field ``name``."""
+    info = model.model_fields[name]
+    extra = info.json_schema_extra
+    if isinstance(extra, dict) and isinstance(extra.get("source"), str):
+        return str(extra["source"])
+    text = info.description or ""
+    for hint, source in _HINTS:
+        if hint in text:
+            return source
+    return "project choice"
+
+
+def _leaves(model: BaseModel, prefix: str = "") -> list[tuple[str, type[BaseModel], str, Any]]:
+    out = []
+    for name in type(model).model_fields:
+        value = getattr(model, name)
+        if isinstance(value, BaseModel):
+            out.extend(_leaves(value, f"{prefix}{name}."))
+        else:
+            out.append((f"{prefix}{name}", type(model), name, value))
+    return out
+
+
+def config_rows(config: BaseModel, layers: list[tuple[str, set[str]]] = ()) -> list[FieldRow]:
+    """Every leaf of ``config`` with its default, source and the layer that set it.
+
+    Args:
+        config: the effective config.
+        layers: ``(layer name, dotted keys it sets)`` from lowest to highest precedence;
+            the last layer naming a key (or a section above it) set it.
+    """
+    defaults = {key: value for key, _, _, value in _leaves(type(config)())}
+    rows = []
+    for key, model, name, value in _leaves(config):
+        set_by = "default"
+        for layer, keys in layers:
+            if any(key == k or key.startswith(k + ".") for k in keys):
+                set_by = layer
+        info = model.model_fields[name]
+        rows.append(FieldRow(key, value, defaults.get(key), field_source(model, name), set_by,
+                             info.description or ""))
+    return rows
