@@ -58,7 +58,7 @@ class Preset:
 
 
 def _files() -> dict[str, Path]:
-    return {p.stem: p for p in sorted(PRESETS_DIR.glob("*.yaml"))}
+    return dict(sorted((p.stem, p) for p in PRESETS_DIR.glob("*.yaml")))
 
 
 def _parse(path: Path) -> Preset:
