@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pulslam.errors import InvalidArgumentError, ResultsError
+from pulslam import folders
+from pulslam.errors import InvalidArgumentError
 from pulslam.types import Pose
 
 
@@ -36,15 +37,8 @@ def parse_start(text: str | None) -> Pose | None:
 
 
 def prepare_out_dir(out: Path, marker: str, force: bool) -> Path:
-    """Create ``out``; refuse to overwrite a folder that already holds ``marker`` unless forced."""
-    if out.exists() and not out.is_dir():
-        raise ResultsError(f"--out {out}: exists and is not a folder")
-    if (out / marker).exists() and not force:
-        raise ResultsError(
-            f"--out {out}: already holds results ({marker}); pass --force to overwrite"
-        )
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+    """:func:`pulslam.folders.prepare_out_dir` with errors naming ``--out`` and ``--force``."""
+    return folders.prepare_out_dir(out, marker, force, what="--out")
 
 
 @contextmanager
