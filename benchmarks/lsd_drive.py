@@ -155,7 +155,7 @@ def main() -> None:
         (0.98, 10, 360, 20.0, 0.05, True),
         (0.98, 50, 24, 20.0, 0.05, False),
         (0.9999, 10, 24, 20.0, 0.05, False),
-        (0.98, 10, 24, 20.0, 0.05, False, "step"),  # session 1's per-step map rule
+        (0.98, 10, 24, 20.0, 0.05, False, "step"),  # the first (2026-12-14) per-step map rule
         (0.9995, 10, 24, 20.0, 0.05, False, "step"),
         (0.9999, 10, 24, 20.0, 0.05, False, "step"),  # lidar detector blind: map rule alone
     ]
