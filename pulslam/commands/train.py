@@ -65,7 +65,7 @@ def train_command(
                 f"the file instead (pulslam config show --preset {preset} --yaml)")
         chosen, note = load_preset(preset)
         if note:
-            Console(stderr=True).print(f"note: {note}")
+            typer.echo(f"note: {note}", err=True)
         preset_variant = _variant(chosen.variant)
         if variant is not None and variant != preset_variant:
             raise InvalidArgumentError(
@@ -122,7 +122,7 @@ def _variant(name: str) -> str:
 
     variant, note = training_variant(name)
     if note:
-        Console(stderr=True).print(f"note: {note}; runs record the variant as {variant!r}")
+        typer.echo(f"note: {note}; runs record the variant as {variant!r}", err=True)
     return variant
 
 
