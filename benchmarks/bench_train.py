@@ -7,6 +7,7 @@ updates), the projected wall time of the paper's 350,000-step budget, and the ep
 
     python benchmarks/bench_train.py [--timesteps 8192] [--n-envs 2] [--variant full]
         [--backend gtsam] [--world env1] [--torch-threads 1] [--json FILE]
+    python benchmarks/bench_train.py --preset pul [--backend gtsam]   # a preset's settings
 
 Goal (issue 6): 350k steps in <= 15 min (>= 389 steps/s), at least <= 30 min (>= 195 steps/s).
 """
@@ -27,14 +28,17 @@ PAPER_BUDGET = 350_000
 
 
 def bench(variant: str, backend: str, world: str, timesteps: int, n_envs: int, seed: int,
-          torch_threads: int | None) -> dict[str, float | int | str]:
+          torch_threads: int | None, overrides: tuple[str, ...] = (),
+          preset: str = "") -> dict[str, float | int | str]:
     """One short training run; returns the measured numbers."""
     with tempfile.TemporaryDirectory(prefix="bench_train_") as tmp:
         result = train(Path(tmp) / "run", variant, world=world, backend=backend,
                        timesteps=timesteps, seed=seed, n_envs=n_envs,
-                       torch_threads=torch_threads)
+                       torch_threads=torch_threads,
+                       overrides=(*overrides, "train.eval_every=0"))
     sps = result.steps_per_second
     return {
+        "preset": preset,
         "variant": variant,
         "backend": backend,
         "world": world,
@@ -57,9 +61,21 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--torch-threads", type=int, default=1)
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--preset", default="",
+                        help="train with a named preset's config and world (--backend wins)")
     args = parser.parse_args()
-    row = bench(args.variant, args.backend, args.world, args.timesteps, args.n_envs, args.seed,
-                args.torch_threads)
+    overrides: tuple[str, ...] = ()
+    variant, world = args.variant, args.world
+    if args.preset:
+        from pulslam.presets import load_preset, preset_overrides
+        from pulslam.vocabulary import training_variant
+
+        chosen, _ = load_preset(args.preset)
+        overrides = tuple(preset_overrides(chosen))
+        variant = training_variant(chosen.variant)[0]
+        world = str(chosen.run.get("world", world))
+    row = bench(variant, args.backend, world, args.timesteps, args.n_envs, args.seed,
+                args.torch_threads, overrides, args.preset)
     table = Table(title="pulslam train throughput")
     table.add_column("quantity")
     table.add_column("value", justify="right")
