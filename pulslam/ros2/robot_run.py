@@ -18,7 +18,7 @@ from __future__ import annotations
 import inspect
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -47,11 +47,16 @@ class Site:
     t_max: float
 
     def __post_init__(self) -> None:
-        for field in ("free_area", "area_env", "t_max"):
-            value = getattr(self, field)
+        for name in ("free_area", "area_env", "t_max"):
+            value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
-                raise InvalidArgumentError(f"site {field} must be a positive number, got "
+                raise InvalidArgumentError(f"site {name} must be a positive number, got "
                                            f"{value!r}")
+
+    def is_free_pose(self, x: float, y: float, radius: float | None = None) -> bool:
+        """Always ``True``: without a floor plan there is no clearance check (the agent's
+        ``env.collision_clearance`` rule needs the true pose, which a robot does not have)."""
+        return True
 
     @classmethod
     def from_world(cls, world: Any) -> Site:
@@ -76,6 +81,7 @@ class RobotStep:
         odom_pose: ``(3,)`` odometry pose at the scan's stamp, odom frame.
         stamp: the scan's header stamp, s.
         collided: always ``False`` (a robot does not report collisions here).
+        true_pose: ``(3,)`` NaN: a robot has no ground truth.
     """
 
     coverage: float
@@ -89,6 +95,7 @@ class RobotStep:
     odom_pose: Pose
     stamp: float
     collided: bool = False
+    true_pose: Pose = field(default_factory=lambda: np.full(3, np.nan))
 
 
 class OdometryBuffer:
