@@ -48,7 +48,13 @@ from pulslam.ros2.convert import (
     scan_from_message,
 )
 from pulslam.ros2.robot_run import OdometryBuffer, RobotRun, Site
-from pulslam.ros2.runtime import COMMAND_QOS, LATCHED_QOS, SENSOR_QOS, TransformOutput
+from pulslam.ros2.runtime import (
+    COMMAND_QOS,
+    LATCHED_QOS,
+    LATEST_SCAN_QOS,
+    SENSOR_QOS,
+    TransformOutput,
+)
 from pulslam.types import Scan
 
 PARAMETERS: dict[str, Any] = {
@@ -96,6 +102,7 @@ class ExploreStatus:
     command: tuple[float, float] = (0.0, 0.0)
     termination_reason: str | None = None
     errors: int = 0
+    scans: int = 0
 
     def to_json(self) -> str:
         """One JSON object."""
@@ -147,7 +154,7 @@ class ExploreNode(Node):
                                               "pulslam/pose", COMMAND_QOS)
         self.status_pub = self.create_publisher(String, "pulslam/status", COMMAND_QOS)
         self.tf = TransformOutput(self, "pulslam/map_to_odom")
-        self.create_subscription(LaserScan, "scan", self._on_scan, SENSOR_QOS)
+        self.create_subscription(LaserScan, "scan", self._on_scan, LATEST_SCAN_QOS)
         self.create_subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(_positive(p, "watchdog_period"), self._watchdog, clock=steady)
@@ -195,6 +202,7 @@ class ExploreNode(Node):
     def _on_scan(self, msg: LaserScan) -> None:
         if self.done:
             return
+        self.status.scans += 1
         if self.recorder is not None:
             self.recorder.write("/scan", msg)
         try:

@@ -25,6 +25,11 @@ from pulslam.ros2 import tf_message_type
 SENSOR_QOS = qos_profile_sensor_data
 """Best effort, keep last 5: matches reliable and best-effort sensor publishers."""
 
+LATEST_SCAN_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                             reliability=ReliabilityPolicy.BEST_EFFORT)
+"""Best effort, keep last 1: a node slower than the lidar maps the newest scan, not a
+backlog of old ones (odometry keeps ``SENSOR_QOS``'s depth for interpolation)."""
+
 LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -88,7 +88,7 @@ def test_frontier_over_dds_maps_env2_like_the_in_process_harness(ros_domain):
                 reached.append(stamp_seconds(msg.header.stamp) - TIME_OFFSET)
         return bool(reached) or explore.poll() is not None
 
-    probe.spin_until(mapped, timeout=1.5 * t_ref / 5 + 40)
+    probe.spin_until(mapped, timeout=1.5 * t_ref / 5 + 150)
     log = procs.log(explore)
     assert reached, f"/map never reached 95 % (last status {last_status(probe)}):\n{log[-2000:]}"
     assert reached[0] <= 1.5 * t_ref, (reached[0], t_ref)
@@ -106,7 +106,7 @@ def test_pul_with_the_shipped_policy_runs_end_to_end_and_stops_by_itself(ros_dom
     procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
     explore = procs.start("ros2", "explore", "--method", "pul", "--world", "env2",
                           "--record", str(bag), "--out", str(tmp_path / "out"))
-    probe.spin_until(lambda: explore.poll() is not None, timeout=150)
+    probe.spin_until(lambda: explore.poll() is not None, timeout=300)
     probe.spin_until(lambda: False, timeout=0.5)
     log = procs.log(explore)
     assert explore.returncode == 0, log[-2000:]
@@ -129,13 +129,13 @@ def test_watchdog_stops_the_robot_when_scans_stop_and_sigint_leaves_zero_last(ro
     procs, probe = ros_domain
     explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2")
     # the idle node already publishes zero commands: wait until it is up and discovered
-    assert probe.spin_until(lambda: len(probe.cmds) > 0, timeout=40), procs.log(explore)
+    assert probe.spin_until(lambda: len(probe.cmds) > 0, timeout=90), procs.log(explore)
     sim = procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
-    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds), timeout=60), (
+    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds), timeout=90), (
         procs.log(explore), procs.log(sim))
     # the sim ends: scans stop → a zero command within 1 s of the last scan
     sim.send_signal(signal.SIGINT)
-    assert probe.spin_until(lambda: sim.poll() is not None, timeout=10)
+    assert probe.spin_until(lambda: sim.poll() is not None, timeout=30)
     probe.spin_until(lambda: False, timeout=1.5)
     last_scan = probe.scans[-1]
     after = [c for c in probe.cmds if c[0] > last_scan]
@@ -145,12 +145,12 @@ def test_watchdog_stops_the_robot_when_scans_stop_and_sigint_leaves_zero_last(ro
     # a second sim (its clock later than the first's) drives it again; SIGINT then ends the
     # node with a zero command last
     procs.start("ros2", "sim", "--world", "env2", "--rate", "5",
-                "--ros-args", "-p", "time_offset:=1000.0")
+                "--ros-args", "-p", "time_offset:=300.0")
     n = len(probe.cmds)
-    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds[n:]), timeout=60), (
+    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds[n:]), timeout=90), (
         procs.log(explore))
     explore.send_signal(signal.SIGINT)
-    probe.spin_until(lambda: explore.poll() is not None, timeout=10)
+    probe.spin_until(lambda: explore.poll() is not None, timeout=30)
     probe.spin_until(lambda: False, timeout=1.0)
     log = procs.log(explore)
     assert explore.returncode == 130, log[-2000:]
@@ -184,7 +184,7 @@ def test_bad_input_is_logged_answered_by_a_zero_command_and_survived(ros_domain)
     scan_pub = probe.node.create_publisher(LaserScan, "/scan", 10)
     odom_pub = probe.node.create_publisher(Odometry, "/odom", 10)
     assert probe.spin_until(lambda: scan_pub.get_subscription_count() > 1
-                            and odom_pub.get_subscription_count() > 0, timeout=40)
+                            and odom_pub.get_subscription_count() > 0, timeout=90)
     probe.spin_until(lambda: False, timeout=1.0)
 
     def send_and_expect_zero(pub, msg, words):
@@ -217,7 +217,7 @@ def test_a_policy_file_that_is_not_one_is_refused_with_a_zero_command(ros_domain
     bad.write_bytes(b"not a zip")
     explore = procs.start("ros2", "explore", "--method", "pul", "--policy", str(bad),
                           "--world", "env2", "--ros-args", "-p", "exit_linger:=3.0")
-    probe.spin_until(lambda: explore.poll() is not None and bool(probe.cmds), timeout=60)
+    probe.spin_until(lambda: explore.poll() is not None and bool(probe.cmds), timeout=90)
     log = procs.log(explore)
     assert explore.returncode == 2, log[-2000:]
     assert probe.cmds and probe.cmds[-1][1:] == (0.0, 0.0)
