@@ -192,7 +192,7 @@ class ExploreNode(Node):
     def _reject(self, err: PulslamError) -> None:
         """Log a bad message (the same kind at most once a second), stop the robot."""
         self.status.errors += 1
-        kind = re.sub(r"[-+0-9.e]+", "#", str(err))
+        kind = re.sub(r"[-+]?\d+(\.\d+)?(e[-+]?\d+)?", "#", str(err))  # numbers aside
         now = time.monotonic()
         if now - self._logged.get(kind, -math.inf) >= 1.0:
             self._logged[kind] = now
