@@ -69,6 +69,7 @@ def last_status(probe):
     return json.loads(probe.status[-1]) if probe.status else {}
 
 
+@pytest.mark.slow  # about 75 s: the in-process reference, then ~250 s simulated at rate 5
 def test_frontier_over_dds_maps_env2_like_the_in_process_harness(ros_domain):
     from pulslam.sims import load_world
 
@@ -97,6 +98,7 @@ def test_frontier_over_dds_maps_env2_like_the_in_process_harness(ros_domain):
     assert "Traceback" not in log
 
 
+@pytest.mark.slow  # about 50 s; test_ros2_lockstep runs the same path without DDS by default
 def test_pul_with_the_shipped_policy_runs_end_to_end_and_stops_by_itself(ros_domain, tmp_path):
     from pulslam.interop.rosbag import read_scan_odometry
     from pulslam.sims import load_world
