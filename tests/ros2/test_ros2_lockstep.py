@@ -42,7 +42,7 @@ def context(monkeypatch):
     rclpy.try_shutdown(context=ctx)
 
 
-def lockstep(context, method: str, max_steps: int = 3000):
+def lockstep(context, method: str, max_steps: int = 3000, record=None):
     from pulslam.config import PulslamConfig
     from pulslam.evaluate import make_method_explorer
     from pulslam.ros2.explore_node import ExploreNode
@@ -55,6 +55,11 @@ def lockstep(context, method: str, max_steps: int = 3000):
     explore = ExploreNode(cfg, make_backend("gtsam", cfg.slam), method, "gtsam", world=world,
                           context=context)
     explore.set_explorer(make_method_explorer(method, cfg, seed=0))
+    if record is not None:
+        from pulslam.ros2.explore_node import RECORDED_TOPICS
+        from pulslam.ros2.recorder import BagRecorder
+
+        explore.recorder = BagRecorder(record, RECORDED_TOPICS)
     sim = SimNode(Simulator(world, cfg.sim, seed=0), rate=1.0, context=context)
     cmds = Forward(sim._on_cmd)
     explore.cmd_pub = cmds
@@ -62,6 +67,8 @@ def lockstep(context, method: str, max_steps: int = 3000):
     sim.publish_start()
     while not explore.done and sim.sim._steps < max_steps:
         sim.step()
+    if explore.recorder is not None:
+        explore.recorder.close()
     return explore, sim, cmds
 
 
@@ -76,8 +83,11 @@ def in_process(method: str):
     return result, run
 
 
-def test_pul_in_lockstep_explores_like_the_in_process_harness(context):
-    explore, sim, cmds = lockstep(context, "pul")
+def test_pul_in_lockstep_explores_like_the_in_process_harness(context, tmp_path):
+    from pulslam.interop.rosbag import read_scan_odometry
+
+    bag = tmp_path / "episode"
+    explore, sim, cmds = lockstep(context, "pul", record=bag)
     result, run = in_process("pul")
     status = explore.status
     assert status.termination_reason == result.termination_reason == "map_stagnation"
@@ -90,5 +100,12 @@ def test_pul_in_lockstep_explores_like_the_in_process_harness(context):
     # the pose published last is the SLAM estimate, with its covariance in the map's axes
     est = explore.run.estimate
     assert np.all(np.isfinite(est.covariance))
+    # the recording holds every scan received, as sent (float32 ranges), with odometry
+    pairs = read_scan_odometry(bag)
+    sent = sim.scan_pub.sent
+    assert len(pairs) == status.scans == len(sent)
+    last = np.asarray(sent[-1].ranges, dtype=np.float64)
+    np.testing.assert_array_equal(pairs[-1][0].ranges[np.isfinite(last)],
+                                  last[np.isfinite(last)])
     explore.destroy_node()
     sim.destroy_node()
