@@ -235,7 +235,10 @@ class Agent:
 
     def step(self, run: Any, report: Any, action: int) -> AgentOutcome:
         """Observation, termination and reward after ``run`` executed ``action``."""
-        v, _ = self.commands[int(action)]
+        v, w = self.commands[int(action)]
+        # ‖v‖ > 0 of eq. 12, "velocity commands are active": the commanded twist, so an
+        # in-place turn (extended actions) counts as motion; the paper's actions always move
+        moving = math.hypot(v, w)
         lidar = self._sampler(report.scan.ranges)
         reason: str | None = None
         if self.guide is not None:
@@ -248,8 +251,8 @@ class Agent:
                     # and 24 beams a few degrees apart look alike, so the frame restarts
                     # eq. 9's count instead of counting as static.
                     self.lsd.lidar.reset()
-                reason = self.lsd.update(vector, report.delta_area, self.dt, v)
-            elif self.lsd.map.update(report.delta_area, self.dt, v):
+                reason = self.lsd.update(vector, report.delta_area, self.dt, moving)
+            elif self.lsd.map.update(report.delta_area, self.dt, moving):
                 reason = MAP_STAGNATION
             if self._frontier_lsd:
                 reason = self._frontier_reason(reason, float(report.time))

@@ -19,6 +19,9 @@ Per step (:meth:`FrontierGuide.update`):
 - ``distance``: metres left along the path to the goal;
 - ``goal_id``: increments whenever the guide switches to another goal;
 - ``finished``: no reachable frontier is left (the frontier explorer would stop).
+
+Unlike the frontier explorer, the guide never drops a goal for lack of progress (the
+driver's failure must not read as "explored"); LSD's frontier reference judges progress.
 """
 
 from __future__ import annotations
@@ -93,6 +96,14 @@ class FrontierGuide:
         from pulslam.explore.frontier import FrontierExplorer
 
         self._explorer = FrontierExplorer.from_config(explore_config)
+        # The frontier explorer drops a goal it has not got closer to for progress_timeout
+        # seconds, because its own path follower may fail. Here another driver moves the
+        # robot: a driver that stops making progress would otherwise have every frontier
+        # dropped in turn, until the guide reports "no frontier left" on a map that is far
+        # from complete. The guide keeps its goal; LSD's frontier reference judges the lack
+        # of progress instead. (A goal reached and still proposed is dropped, as before: it
+        # cannot be explored from there.)
+        self._explorer.progress_timeout = math.inf
         self.lookahead = float(lookahead)
         self.pool = int(pool)
         self.replan_period = float(self._explorer.planner.replan_period)

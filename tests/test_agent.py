@@ -159,3 +159,36 @@ def test_world_sources_from_specs() -> None:
     assert names == {"generated:house", "env1"}
     with pytest.raises(InvalidArgumentError, match="empty entry"):
         resolve_world_source("generated:house,")
+
+
+def test_coarse_state_pools_occupied_over_free_over_unknown() -> None:
+    from pulslam.guide import coarse_state, known_window
+
+    s = np.full((3, 5), -1, dtype=np.int8)
+    s[0, 0] = 0          # block (0,0): free
+    s[0, 2], s[1, 3] = 0, 100  # block (0,1): occupied wins
+    s[2, 4] = 0          # block (1,2): padded with unknown, free
+    out = coarse_state(s, 2)
+    np.testing.assert_array_equal(out, np.array([[0, 100, -1], [-1, -1, 0]], dtype=np.int8))
+    assert known_window(s, 1) == (0, 3, 0, 5)
+    t = np.full((10, 10), -1, dtype=np.int8)
+    t[4:6, 3:5] = 0
+    assert known_window(t, 2) == (2, 8, 1, 7)
+    assert known_window(np.full((4, 4), -1, dtype=np.int8), 2) == (0, 4, 0, 4)
+
+
+def test_a_robot_that_only_turns_in_place_is_stagnant_not_explored() -> None:
+    cfg = load_config(overrides=[*FRONTIER, "lsd.window=4"])
+    env = ExplorationEnv(_corridor(), backend="oracle", config=cfg)
+    env.reset(seed=0)
+    reasons = []
+    for _ in range(60):
+        *_, terminated, _, info = env.step(3)
+        reasons.append(info["termination_reason"])
+        if terminated:
+            break
+    # the corridor's east end stays unexplored: the guide keeps its goal (never "explored"),
+    # the map stops growing and the path does not shrink, so LSD ends the episode once the
+    # 4 s window is full of stagnant, commanded steps
+    assert reasons[-1] == "map_stagnation"
+    assert env.agent.guide.state.has_goal and env.run.completeness() < 0.6
