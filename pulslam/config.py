@@ -352,6 +352,16 @@ class TrainConfig(BaseModel):
         "rollout boundaries; best one kept as best_model.zip); 0 = off",
         json_schema_extra={"source": "project choice"},
     )
+    pretrain_steps: int = Field(
+        0, ge=0,
+        description="env steps of frontier-explorer demonstrations cloned into the policy "
+        "before PPO (pulslam.training.pretrain); 0 = off (the paper trains from scratch)",
+        json_schema_extra={"source": "project choice (0 = the paper)"},
+    )
+    pretrain_epochs: int = Field(
+        10, ge=1, description="passes of behaviour cloning over the demonstrations",
+        json_schema_extra={"source": "project choice"},
+    )
     eval_world: str | None = Field(
         None,
         description="world (or world source, e.g. 'generated:all:validation') of the greedy "

@@ -429,6 +429,16 @@ def train(
             model.set_random_seed(resume_seed(settings.seed, start_timestep))
         else:
             model = build_model(settings, venv, run_dir)
+            if settings.config.train.pretrain_steps > 0:
+                from pulslam.training.pretrain import pretrain_policy
+
+                teacher_env = build_env(spec)
+                summary = pretrain_policy(model, teacher_env.unwrapped, settings.config,
+                                          settings.seed)
+                teacher_env.close()
+                run_info["pretrain"] = summary
+                saved = read_json(run_dir / RUN_FILE)
+                write_json(run_dir / RUN_FILE, dict(saved, pretrain=summary))
 
         def checkpoint_info() -> dict[str, Any]:
             return dict(run_info, episodes=writer.episodes)
