@@ -18,7 +18,7 @@ from pulslam.errors import ConfigError
 from pulslam.explore.config import ExploreConfig
 from pulslam.sims.config import SimConfig
 from pulslam.slam.config import SlamConfig
-from pulslam.yamlio import load_yaml_file, load_yaml_text
+from pulslam.yamlio import check_value_types, load_yaml_file, load_yaml_text
 
 
 class RewardConfig(BaseModel):
@@ -272,9 +272,11 @@ def load_config(
         parts, value = _parse_override(item)
         _apply_override(data, parts, value, item)
     try:
-        return PulslamConfig.model_validate(data)
+        config = PulslamConfig.model_validate(data)
     except ValidationError as err:
         raise ConfigError(_format_validation_error(err, source)) from None
+    check_value_types(data, config.model_dump(), source)  # no true-as-1.0, no inf/NaN
+    return config
 
 
 def _deep_copy(d: dict[str, Any]) -> dict[str, Any]:

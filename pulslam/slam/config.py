@@ -48,6 +48,18 @@ class GridConfig(BaseModel):
             )
         return self
 
+    @model_validator(mode="after")
+    def _first_grid_fits(self) -> GridConfig:
+        # max_cells bounds growth; the grid made at reset must respect it too.
+        cells = (self.initial_size / self.resolution) ** 2
+        if cells > self.max_cells:
+            raise ValueError(
+                f"initial_size {self.initial_size:g} m at resolution {self.resolution:g} m makes "
+                f"{cells:.3g} cells, over max_cells = {self.max_cells}; use a coarser "
+                "resolution or a smaller initial_size"
+            )
+        return self
+
 
 class OdometryBackendConfig(BaseModel):
     """Dead reckoning (``odometry`` backend); also the initial pose uncertainty at reset."""
