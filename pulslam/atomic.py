@@ -8,6 +8,7 @@ moment never leaves a half-written file.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from collections.abc import Callable, Iterator
@@ -51,8 +52,35 @@ def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 
 
 def write_json(path: str | os.PathLike[str], obj: Any) -> None:
-    """Atomically write ``obj`` as indented JSON to ``path``."""
-    write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
+    """Atomically write ``obj`` as indented, strict JSON to ``path``.
+
+    Strict: a non-finite float (NaN, ±inf, in lists and NumPy arrays too) is written as
+    ``null``, never as the ``NaN`` / ``Infinity`` tokens that other JSON parsers refuse.
+    """
+    write_text(path, dumps_strict(obj) + "\n")
+
+
+def dumps_strict(obj: Any, indent: int | None = 2) -> str:
+    """``obj`` as strict JSON text: non-finite floats become ``null`` (see :func:`write_json`)."""
+    return json.dumps(finite_or_null(obj), indent=indent, sort_keys=True, allow_nan=False,
+                      default=_json_default)
+
+
+def finite_or_null(obj: Any) -> Any:
+    """A copy of ``obj`` (dicts, lists, tuples, NumPy values) with NaN / ±inf as ``None``."""
+    import numpy as np
+
+    if isinstance(obj, float | np.floating):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.ndarray):
+        return finite_or_null(obj.tolist())
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, dict):
+        return {key: finite_or_null(value) for key, value in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [finite_or_null(value) for value in obj]
+    return obj
 
 
 def write_with(path: str | os.PathLike[str], writer: Callable[[Path], None]) -> None:

@@ -18,8 +18,6 @@ unpickled. The default model is the shipped ``full`` policy (``pulslam/policies/
 
 from __future__ import annotations
 
-import io
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -123,23 +121,16 @@ def load_policy(model: str | Path | None = None) -> LoadedPolicy:
         CheckpointError: the file is missing, not an SB3 zip, or its weights do not fit the
             network described by the config.
     """
-    import torch
     from gymnasium import spaces
     from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 
     from pulslam.policy_net import paper_policy_kwargs
+    from pulslam.safezip import load_torch_member
 
     path = resolve_model(model)
     cfg = _config_for(path)
-    try:
-        with zipfile.ZipFile(path) as archive:
-            raw = archive.read("policy.pth")
-    except (zipfile.BadZipFile, KeyError, OSError) as err:
-        raise CheckpointError(f"{path}: not a stable-baselines3 model zip ({err})") from None
-    try:
-        state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises several types for a corrupt / unsafe pickle
-        raise CheckpointError(f"{path}: policy.pth cannot be read as weights ({err})") from None
+    # Sizes and ratio checked from the zip directory before inflating (pulslam.safezip).
+    state = load_torch_member(path, "policy.pth")
     n = cfg.env.n_beams
     obs_space = spaces.Dict(
         {

@@ -51,8 +51,9 @@ class GridConfig(BaseModel):
     @model_validator(mode="after")
     def _first_grid_fits(self) -> GridConfig:
         # max_cells bounds growth; the grid made at reset must respect it too.
-        cells = (self.initial_size / self.resolution) ** 2
-        if cells > self.max_cells:
+        side = self.initial_size / self.resolution  # cells per side (inf when it overflows)
+        if side > self.max_cells**0.5:
+            cells = side * side if side < 1e150 else float("inf")
             raise ValueError(
                 f"initial_size {self.initial_size:g} m at resolution {self.resolution:g} m makes "
                 f"{cells:.3g} cells, over max_cells = {self.max_cells}; use a coarser "
