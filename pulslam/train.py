@@ -29,9 +29,9 @@ import numpy as np
 import yaml
 
 from pulslam.atomic import write_json, write_text
-from pulslam.commands._common import prepare_out_dir
 from pulslam.config import PulslamConfig
-from pulslam.errors import CheckpointError, InvalidArgumentError
+from pulslam.errors import CheckpointError, InvalidArgumentError, ResultsError
+from pulslam.outputs import FolderLock, check_output_folder, claim_output_folder
 from pulslam.training.callbacks import (
     CheckpointCallback,
     EntropyScheduleCallback,
@@ -49,11 +49,12 @@ from pulslam.training.checkpoints import (
     TB_DIR,
     config_differences,
     git_revision,
-    latest_checkpoint,
     now_utc,
     package_versions,
     read_json,
+    restore_checkpoint,
     save_final,
+    usable_checkpoint,
 )
 from pulslam.training.envs import EnvFactory, EnvSpec, build_env, build_eval_env, make_vec_env
 from pulslam.training.episodes import EpisodeWriter
@@ -353,7 +354,6 @@ def train(
         ResultsError: ``out`` holds a run and neither ``force`` nor ``resume`` is given.
     """
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CallbackList
 
     _check_positive_int("--timesteps", timesteps)
@@ -372,8 +372,8 @@ def train(
         given = {"variant": variant, "world": world, "backend": backend, "seed": seed,
                  "n_envs": n_envs}
         settings = _resume_settings(run_dir, given, timesteps, config_path, overrides)
-        try:
-            ckpt_path, ckpt_meta = latest_checkpoint(run_dir)
+        try:  # weights only, no unpickling; a truncated newest falls back to the previous
+            ckpt_path, ckpt_meta, ckpt_weights = usable_checkpoint(run_dir)
         except CheckpointError as err:
             raise CheckpointError(f"--resume: {err}; start a new run without --resume") from None
         start_timestep = int(ckpt_meta["timestep"])
@@ -386,16 +386,19 @@ def train(
     else:
         settings = _fresh_settings(variant, world, backend, seed, n_envs, timesteps,
                                    config_path, overrides)
-        if (run_dir / RUN_FILE).exists() and not force:
-            prepare_out_dir(run_dir, RUN_FILE, force)  # raises: refuses to overwrite
+        if check_output_folder(run_dir, "train", force, (RUN_FILE,)) and not force:
+            raise ResultsError(f"{run_dir}: already holds a training run; resume it or pass "
+                               "force=True (--force) to replace it")
 
     spec = EnvSpec(world=settings.world, backend=settings.backend, config=settings.config,
                    factory=env_factory)
     # Build one env here first: a bad world or backend name is then a clear error raised in
     # this process (not a crashed worker), before anything is written to the run folder.
     build_env(spec).close()
+    lock = FolderLock(run_dir)
+    lock.acquire()  # a second process training into this folder is refused, naming this one
     if not resume:
-        prepare_out_dir(run_dir, RUN_FILE, force)
+        claim_output_folder(run_dir, "train")
         if force:
             _clear_run_artifacts(run_dir)
 
@@ -414,7 +417,7 @@ def train(
                     "total_timesteps": settings.config.train.total_timesteps,
                     "git_revision": provenance["git_revision"]}]
         saved["config"] = run_info["config"]
-        write_json(run_dir / RUN_FILE, dict(saved, resumes=resumes))
+        resumed_run = dict(saved, resumes=resumes)  # written once the weights are restored
     write_text(run_dir / CONFIG_FILE,
                yaml.safe_dump(settings.config.model_dump(mode="json"), sort_keys=False))
 
@@ -424,9 +427,10 @@ def train(
     flag = StopFlag()
     try:
         if ckpt_path is not None:
-            model = PPO.load(ckpt_path, env=venv, device="cpu",
-                             tensorboard_log=str(run_dir / TB_DIR))
+            model = build_model(settings, venv, run_dir)
+            restore_checkpoint(model, ckpt_weights, ckpt_meta)
             model.set_random_seed(resume_seed(settings.seed, start_timestep))
+            write_json(run_dir / RUN_FILE, resumed_run)
         else:
             model = build_model(settings, venv, run_dir)
 
@@ -471,6 +475,7 @@ def train(
     finally:
         writer.close()
         venv.close()
+        lock.release()
     return TrainResult(
         run_dir=run_dir,
         timesteps=timesteps_done,

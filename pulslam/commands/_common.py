@@ -35,27 +35,34 @@ def parse_start(text: str | None) -> Pose | None:
     return np.array(parse_floats(text, 3, "--start"), dtype=np.float64)
 
 
-def prepare_out_dir(out: Path, marker: str, force: bool) -> Path:
-    """Create ``out``; refuse to overwrite a folder that already holds ``marker`` unless forced."""
-    if out.exists() and not out.is_dir():
-        raise ResultsError(f"--out {out}: exists and is not a folder")
-    if (out / marker).exists() and not force:
+_KINDS = {"metrics.json": "explore", "run.json": "train", "summary.json": "slam"}
+
+
+def prepare_out_dir(out: Path, marker: str, force: bool, kind: str | None = None) -> Path:
+    """Create ``out`` for results (:mod:`pulslam.outputs`): refuse a folder that already holds
+    ``marker`` unless forced, and a non-empty folder of other files unless forced."""
+    from pulslam.outputs import check_output_folder, claim_output_folder
+
+    kind = kind or _KINDS.get(marker, Path(marker).stem)
+    if check_output_folder(out, kind, force, (marker,)) and not force:
         raise ResultsError(
             f"--out {out}: already holds results ({marker}); pass --force to overwrite"
         )
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+    return claim_output_folder(out, kind)
 
 
 @contextmanager
-def output_folder(out: Path, marker: str, force: bool) -> Iterator[Path]:
-    """:func:`prepare_out_dir`, and remove the folder again if the command fails before
-    writing anything into it (a refused input leaves no empty folder behind)."""
-    existed = out.exists()
-    folder = prepare_out_dir(out, marker, force)
-    try:
+def output_folder(out: Path, marker: str, force: bool, kind: str | None = None
+                  ) -> Iterator[Path]:
+    """:func:`prepare_out_dir` under the folder's lock; a folder this call created is removed
+    again if the command fails before writing anything into it (a refused input leaves no
+    empty folder behind)."""
+    from pulslam.outputs import check_output_folder, results_folder
+
+    kind = kind or _KINDS.get(marker, Path(marker).stem)
+    if check_output_folder(out, kind, force, (marker,)) and not force:
+        raise ResultsError(
+            f"--out {out}: already holds results ({marker}); pass --force to overwrite"
+        )
+    with results_folder(out, kind, force, (marker,)) as folder:
         yield folder
-    except BaseException:
-        if not existed and folder.is_dir() and not any(folder.iterdir()):
-            folder.rmdir()
-        raise

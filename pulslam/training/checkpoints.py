@@ -16,11 +16,19 @@ A training run folder holds::
 Every file is written to a temporary name in the same folder and renamed into place, and
 ``latest.json`` is replaced only after its model file is complete, so a kill at any moment
 leaves the previous checkpoint usable.
+
+Resuming reads a checkpoint **without unpickling**: the model is rebuilt from the run's
+config, ``policy.pth`` and ``policy.optimizer.pth`` are read with
+``torch.load(weights_only=True)`` through :mod:`pulslam.safezip`, and the counters
+(``num_timesteps`` …) come from the checkpoint's own JSON. SB3's ``data`` entry, which
+``PPO.load`` would unpickle with cloudpickle, is never read. A checkpoint that cannot be read
+(a truncated zip) is skipped for the previous one, with a warning.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import platform
 import subprocess
 from datetime import datetime, timezone
@@ -54,6 +62,11 @@ PACKAGES: tuple[str, ...] = (
 
 # Run settings that must not change on --resume (the config is compared separately).
 RESUME_FIXED: tuple[str, ...] = ("variant", "world", "backend", "seed", "n_envs")
+
+POLICY_MEMBER = "policy.pth"
+OPTIMIZER_MEMBER = "policy.optimizer.pth"
+
+log = logging.getLogger(__name__)
 
 
 def package_versions() -> dict[str, str]:
@@ -125,7 +138,8 @@ def save_checkpoint(model: Any, run_dir: Path, info: dict[str, Any], keep: int) 
     stem = checkpoint_name(timestep)
     model_path = ckpt_dir / f"{stem}.zip"
     write_with(model_path, lambda tmp: model.save(tmp))
-    meta = dict(info, timestep=timestep, saved=now_utc(), model=model_path.name)
+    meta = dict(info, timestep=timestep, saved=now_utc(), model=model_path.name,
+                trainer_state=trainer_state(model))
     write_json(ckpt_dir / f"{stem}.json", meta)
     write_json(ckpt_dir / LATEST_FILE, meta)
     _prune(ckpt_dir, keep, protect=stem)
@@ -160,6 +174,89 @@ def latest_checkpoint(run_dir: Path) -> tuple[Path, dict[str, Any]]:
     if not model_path.is_file():
         raise CheckpointError(f"{latest}: points at {model_path.name}, which is missing")
     return model_path, meta
+
+
+def trainer_state(model: Any) -> dict[str, int]:
+    """The counters a resume restores besides the weights (JSON, written beside the zip)."""
+    return {"num_timesteps": int(model.num_timesteps),
+            "n_updates": int(getattr(model, "_n_updates", 0)),
+            "episode_num": int(getattr(model, "_episode_num", 0))}
+
+
+def _checkpoint_candidates(run_dir: Path) -> list[Path]:
+    """Metadata files to try, newest first: ``latest.json``, then ``step_*.json`` by step."""
+    ckpt_dir = run_dir / CHECKPOINT_DIR
+    steps = sorted(ckpt_dir.glob("step_*.json"), reverse=True)
+    return [ckpt_dir / LATEST_FILE, *steps]
+
+
+def usable_checkpoint(run_dir: Path) -> tuple[Path, dict[str, Any], dict[str, Any]]:
+    """``(model file, metadata, weights)`` of the newest checkpoint that reads completely.
+
+    ``weights`` holds the ``policy`` and ``optimizer`` state dicts, read weights-only. A
+    checkpoint whose files are missing, truncated or not plain weights is skipped for the
+    previous one (a warning names it).
+
+    Raises:
+        CheckpointError: no checkpoint in ``run_dir`` can be read.
+    """
+    from pulslam.safezip import load_torch_member
+
+    problems: list[str] = []
+    tried: set[str] = set()
+    for meta_path in _checkpoint_candidates(run_dir):
+        if not meta_path.is_file():
+            continue
+        try:
+            meta = read_json(meta_path)
+            name, step = meta.get("model"), meta.get("timestep")
+            if not isinstance(name, str) or not isinstance(step, int) or isinstance(step, bool):
+                raise CheckpointError(f"{meta_path}: lacks 'model' or 'timestep'")
+            model_path = run_dir / CHECKPOINT_DIR / Path(name).name
+            if model_path.name in tried:
+                continue
+            tried.add(model_path.name)
+            if not model_path.is_file():
+                raise CheckpointError(f"{meta_path}: points at {model_path.name}, which is "
+                                      "missing")
+            weights = {"policy": load_torch_member(model_path, POLICY_MEMBER),
+                       "optimizer": load_torch_member(model_path, OPTIMIZER_MEMBER)}
+        except CheckpointError as err:
+            problems.append(str(err))
+            continue
+        for problem in problems:
+            log.warning("pulslam: warning: skipped a checkpoint: %s; resuming from %s",
+                        problem, model_path.name)
+        return model_path, meta, weights
+    if not problems:
+        raise CheckpointError(
+            f"{run_dir} holds no checkpoint ({CHECKPOINT_DIR}/{LATEST_FILE} missing)"
+        )
+    raise CheckpointError(f"{run_dir}: no checkpoint can be read ({problems[0]})")
+
+
+def restore_checkpoint(model: Any, weights: dict[str, Any], meta: dict[str, Any]) -> None:
+    """Load ``weights`` (from :func:`usable_checkpoint`) and the counters into a fresh model.
+
+    ``model`` is an SB3 PPO built from the run's config; afterwards it continues training
+    as one loaded by ``PPO.load`` would (same weights, optimiser moments and step counters).
+    """
+    source = meta.get("model", "checkpoint")
+    try:
+        model.policy.load_state_dict(weights["policy"], strict=True)
+        model.policy.optimizer.load_state_dict(weights["optimizer"])
+    except (RuntimeError, TypeError, ValueError, KeyError) as err:
+        raise CheckpointError(f"{source}: weights do not fit the run's network "
+                              f"({str(err).splitlines()[0]})") from None
+    state = meta.get("trainer_state") if isinstance(meta.get("trainer_state"), dict) else {}
+    model.num_timesteps = int(meta["timestep"])
+    model._n_updates = _count(state, "n_updates")
+    model._episode_num = _count(state, "episode_num")
+
+
+def _count(state: dict[str, Any], key: str) -> int:
+    value = state.get(key)
+    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else 0
 
 
 def save_final(model: Any, run_dir: Path, info: dict[str, Any]) -> Path:
