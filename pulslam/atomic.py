@@ -62,8 +62,12 @@ def write_json(path: str | os.PathLike[str], obj: Any) -> None:
 
 def dumps_strict(obj: Any, indent: int | None = 2) -> str:
     """``obj`` as strict JSON text: non-finite floats become ``null`` (see :func:`write_json`)."""
-    return json.dumps(finite_or_null(obj), indent=indent, sort_keys=True, allow_nan=False,
-                      default=_json_default)
+    try:  # the common case: nothing to replace, no copy
+        return json.dumps(obj, indent=indent, sort_keys=True, allow_nan=False,
+                          default=_json_default_strict)
+    except ValueError:  # a non-finite float somewhere: copy with nulls
+        return json.dumps(finite_or_null(obj), indent=indent, sort_keys=True, allow_nan=False,
+                          default=_json_default)
 
 
 def finite_or_null(obj: Any) -> Any:
@@ -114,6 +118,13 @@ def _chmod_like_open(path: str) -> None:
     mask = os.umask(0)
     os.umask(mask)
     os.chmod(path, 0o666 & ~mask)
+
+
+def _json_default_strict(obj: Any) -> Any:
+    value = _json_default(obj)
+    if isinstance(value, list | float):  # arrays and NumPy scalars may hold NaN: recheck
+        return finite_or_null(value)
+    return value
 
 
 def _json_default(obj: Any) -> Any:

@@ -174,7 +174,11 @@ def test_representative_trial_is_closest_to_mean() -> None:
         ({"worlds": ("no_such_world",)}, UnknownNameError, "no_such_world"),
         ({"methods": ("frontier", "teleport")}, UnknownNameError, "teleport"),
         ({"trials": 0}, InvalidArgumentError, "trials"),
-        ({"max_time": -1.0}, InvalidArgumentError, "max-time"),
+        ({"max_time": -1.0}, InvalidArgumentError, "^max_time: "),
+        ({"max_time": float("nan")}, InvalidArgumentError, "^max_time: "),
+        ({"seed": -1}, InvalidArgumentError, "^seed: .* got -1"),
+        ({"seed": True}, InvalidArgumentError, "^seed: "),
+        ({"trials": 2.5}, InvalidArgumentError, "^trials: "),
         ({"methods": ("pul",), "policy_paths": {"pul": "/nonexistent/model.zip"}},
          CheckpointError, "model"),
     ],
@@ -184,7 +188,7 @@ def test_bad_arguments(changes: dict[str, object], error: type[Exception], match
     spec = EvalSpec(**{**TINY.__dict__, **changes})
     with pytest.raises(error, match=match):
         evaluate(spec, tmp_path / "out", jobs=1)
-    assert not (tmp_path / "out" / "episodes.csv").exists()
+    assert not (tmp_path / "out").exists()  # inputs are checked before the folder is made
 
 
 def test_unreadable_policy_file_is_refused(tmp_path: Path) -> None:

@@ -103,7 +103,7 @@ def test_train_sigkill_loses_at_most_one_interval_and_resumes(tmp_path: Path) ->
 # kill points instead of racing a timer.
 KILLER = textwrap.dedent("""
     import multiprocessing, os, signal, sys
-    import pulslam.evaluate as ev
+    import pulslam.evaluation.run as ev
     name, after, sig = sys.argv[1], int(sys.argv[2]), getattr(signal, sys.argv[3])
     original = getattr(ev, name)
     calls = [0]
@@ -133,7 +133,7 @@ def _eval_spec():  # type: ignore[no-untyped-def]
 
 @pytest.mark.parametrize(("kill_after", "landed"), [
     pytest.param(("write_episodes", 1), [0], id="after-first-episode-row"),
-    pytest.param(("_save_arrays", 2), [0], id="between-arrays-and-row"),
+    pytest.param(("save_arrays", 2), [0], id="between-arrays-and-row"),
 ])
 def test_evaluate_sigkill_then_rerun_finishes_only_missing(
     tmp_path: Path, kill_after: tuple[str, int], landed: list[int]

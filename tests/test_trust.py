@@ -114,12 +114,12 @@ def test_policy_loader_ignores_an_sb3_serialized_payload_that_sb3_would_run(
 
 def test_evaluate_input_check_loads_weights_only(policy_dir: Path, tmp_path: Path) -> None:
     """``pulslam evaluate --policy`` checks the model before running: no payload runs."""
-    from pulslam.evaluate import EvalSpec, _check_inputs
+    from pulslam.evaluate import EvalSpec, check_inputs
 
     marker = tmp_path / "pwned-eval"
     evil = _rewrite_zip(policy_dir / "model.zip", tmp_path / "ev" / "model.zip",
                         {"data": _sb3_data_with_payload(policy_dir / "model.zip", marker)})
-    _check_inputs(EvalSpec(worlds=("env1",), methods=("pul",), trials=1, backend="oracle",
+    check_inputs(EvalSpec(worlds=("env1",), methods=("pul",), trials=1, backend="oracle",
                            policy_paths={"pul": str(evil)}))
     assert not marker.exists()
 
@@ -174,10 +174,10 @@ def test_yaml_python_tags_are_refused_everywhere(tmp_path: Path, tag: str) -> No
 
 
 def test_episode_arrays_are_loaded_without_pickle(tmp_path: Path) -> None:
-    from pulslam.evaluate import _episode_file, load_episode_arrays
+    from pulslam.evaluate import episode_file, load_episode_arrays
 
     marker = tmp_path / "pwned-npz"
-    path = _episode_file(tmp_path, "env1", "frontier", 0)
+    path = episode_file(tmp_path, "env1", "frontier", 0)
     path.parent.mkdir(parents=True)
     evil = np.empty(1, dtype=object)
     evil[0] = _CreatesFile(marker)

@@ -9,12 +9,24 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from pulslam.errors import CheckpointError
+from pulslam.errors import CheckpointError, InvalidArgumentError
+
+FLAGS = {"worlds": "--worlds", "methods": "--methods", "trials": "--trials", "seed": "--seed",
+         "max_time": "--max-time", "jobs": "--jobs", "executor": "--executor",
+         "policy_paths": "--policy", "model": "--policy", "out": "--out"}
+"""Library parameter → the flag that sets it (library errors name the parameter)."""
+
+
+def as_flag_error(err: InvalidArgumentError) -> InvalidArgumentError:
+    """The same error worded with the command-line flag instead of the parameter name."""
+    text = str(err)
+    name, sep, rest = text.partition(":")
+    if sep and name in FLAGS:
+        return InvalidArgumentError(f"{FLAGS[name]}:{rest}")
+    return err
 
 
 def _names(text: str, option: str) -> tuple[str, ...]:
-    from pulslam.errors import InvalidArgumentError
-
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     if not names:
         raise InvalidArgumentError(f"{option}: give a comma-separated list, got {text!r}")
@@ -72,6 +84,7 @@ def run_evaluation(
     executor: str = "process",
     ray_address: str | None = None,
     console: Console | None = None,
+    force: bool = False,
 ) -> list[dict[str, Any]]:
     """Shared by ``evaluate`` and ``demo``: skip RL methods without a shipped policy (saying
     so), run, print the table."""
@@ -88,7 +101,13 @@ def run_evaluation(
         max_time=max_time, policy_paths=policy_paths,
         config_path=str(config) if config else None, overrides=overrides,
     )
-    spec.validate()
+    try:  # arguments first, with the flags' names
+        spec.validate()
+        from pulslam.evaluation.executors import check_executor
+
+        check_executor(executor, jobs)
+    except InvalidArgumentError as err:
+        raise as_flag_error(err) from None
     with console.status("evaluating…") as status:
 
         def progress(row: dict[str, Any], done: int, total: int) -> None:
@@ -100,7 +119,7 @@ def run_evaluation(
             )
 
         rows = evaluate(spec, out, jobs=jobs, executor=executor, ray_address=ray_address,
-                        progress=progress)
+                        progress=progress, force=force)
     print_table(rows, spec, console)
     console.print(f"results in {out}/ (episodes.csv, table.md, figures)")
     return rows
@@ -129,11 +148,14 @@ def evaluate_cmd(
     ] = None,
     config: Annotated[Path | None, typer.Option(help="YAML config file")] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="override key=value")] = None,
+    force: Annotated[bool, typer.Option(
+        "--force", help="write into a non-empty folder that holds no pulslam results")] = False,
 ) -> None:
     """Run every method on every world for N trials; write the Table 2 and figures to OUT.
 
     Re-running with the same arguments skips finished episodes; a folder holding results of
-    other arguments or other policy weights is refused.
+    other arguments, other policy weights or other config/world content is refused, and so
+    is a folder of other files (unless --force) or one another evaluation is writing.
     """
     from pulslam.evaluate import default_jobs
 
@@ -141,7 +163,7 @@ def evaluate_cmd(
     run_evaluation(
         _names(worlds, "--worlds"), _names(methods, "--methods"), trials, seed, backend,
         jobs if jobs is not None else default_jobs(), max_time, out, policy_paths, config,
-        tuple(set_ or ()), executor=executor, ray_address=ray_address,
+        tuple(set_ or ()), executor=executor, ray_address=ray_address, force=force,
     )
 
 

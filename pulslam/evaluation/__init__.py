@@ -1,0 +1,109 @@
+"""Evaluation harness: methods × worlds × trials → episodes, the paper's Table 2 and figures.
+
+Every method runs in the same :class:`~pulslam.run.ExplorationRun` through the same episode
+loop. A trial's seed is derived from the base seed, the world and the trial index only, so all
+methods of one trial see the same start pose and the same noise stream.
+
+Methods:
+
+* ``frontier``, ``rrt`` — the planners; they end when they declare exploration finished.
+* ``pul`` — the shipped ``full`` policy (PUR + LSD), or ``policy_paths["pul"]``.
+* ``dasl`` — the shipped ``baseline`` policy (DA-SLAM reward, no LSD), or
+  ``policy_paths["dasl"]``.
+  The RL methods end on LSD's map-update stagnation, their automatic termination.
+
+All episodes end at ``max_time`` (reason ``"timeout"``) and at the first collision.
+
+Modules: :mod:`~pulslam.evaluation.spec` (what runs), :mod:`~pulslam.evaluation.trial` (one
+episode), :mod:`~pulslam.evaluation.executors` (where), :mod:`~pulslam.evaluation.results`
+(the results folder and what a re-run reuses), :mod:`~pulslam.evaluation.report` (tables and
+figures), :mod:`~pulslam.evaluation.run` (the loop).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pulslam.evaluation.executors import execute
+from pulslam.evaluation.report import (
+    PAPER_TABLE2,
+    Summary,
+    format_table_csv,
+    format_table_md,
+    representative_trial,
+    summarise,
+    write_report,
+)
+from pulslam.evaluation.results import (
+    episode_file,
+    load_arrays,
+    policy_digest,
+    read_episodes,
+    save_arrays,
+    write_episodes,
+)
+from pulslam.evaluation.run import check_inputs, default_jobs, evaluate
+from pulslam.evaluation.spec import (
+    METHOD_LABELS,
+    METHODS,
+    EvalSpec,
+    TrialTask,
+    make_tasks,
+    trial_seed,
+    trial_start,
+    world_labels,
+    world_slug,
+)
+from pulslam.evaluation.trial import (
+    CURVE_STRIDE,
+    EPISODE_COLUMNS,
+    TrialOutcome,
+    make_method_explorer,
+    run_trial,
+)
+
+
+def load_episode_arrays(
+    out: Path, world: str, method: str, trial: int, worlds: tuple[str, ...] | None = None
+) -> dict[str, np.ndarray]:
+    """The arrays stored for one finished episode (``worlds``: the evaluation's world list,
+    which decides the world's folder label when two worlds share a file name)."""
+    label = world_labels(worlds or (world,))[world]
+    return load_arrays(episode_file(Path(out), label, method, trial))
+
+
+__all__ = [
+    "CURVE_STRIDE",
+    "EPISODE_COLUMNS",
+    "METHODS",
+    "METHOD_LABELS",
+    "PAPER_TABLE2",
+    "EvalSpec",
+    "Summary",
+    "TrialOutcome",
+    "TrialTask",
+    "check_inputs",
+    "default_jobs",
+    "episode_file",
+    "evaluate",
+    "execute",
+    "format_table_csv",
+    "format_table_md",
+    "load_episode_arrays",
+    "make_method_explorer",
+    "make_tasks",
+    "policy_digest",
+    "read_episodes",
+    "representative_trial",
+    "run_trial",
+    "save_arrays",
+    "summarise",
+    "trial_seed",
+    "trial_start",
+    "world_labels",
+    "world_slug",
+    "write_episodes",
+    "write_report",
+]

@@ -1,0 +1,233 @@
+"""Summaries of an evaluation: the paper's Table 2 (Markdown and CSV) and the figures.
+
+Times, path lengths and completeness are summarised as mean ± population std over trials;
+the best value per world is bold (time and path only among methods without collisions). The
+paper's published numbers are shown beside ours for reference only.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pulslam.atomic import write_text
+from pulslam.errors import InvalidArgumentError
+from pulslam.evaluation.results import episode_file, load_arrays
+from pulslam.evaluation.spec import METHOD_LABELS, EvalSpec, world_labels, world_slug
+
+PAPER_TABLE2: dict[str, dict[str, tuple[float, float, float]]] = {
+    "env2": {
+        "frontier": (322.14, 50.19, 99.30),
+        "rrt": (553.68, 58.40, 99.24),
+        "dasl": (288.84, 51.88, 100.0),
+        "pul": (235.23, 41.84, 98.56),
+    },
+    "env3": {
+        "frontier": (334.98, 34.10, 99.68),
+        "rrt": (268.89, 37.29, 98.45),
+        "dasl": (199.59, 36.12, 89.23),
+        "pul": (167.07, 29.26, 94.13),
+    },
+    "env4": {
+        "frontier": (778.67, 60.32, 99.55),
+        "rrt": (698.30, 90.15, 99.85),
+        "dasl": (383.13, 69.32, 98.46),
+        "pul": (272.06, 52.26, 99.93),
+    },
+}
+"""The paper's published Table 2 (time s, path m, completeness %) in *its* Gazebo worlds.
+
+Shown beside our numbers for reference only: our env2–env4 are re-creations, not the same
+worlds, so the values are not directly comparable.
+"""
+
+@dataclass(frozen=True)
+class Summary:
+    """Mean and standard deviation of one world × method over its trials."""
+
+    world: str
+    method: str
+    n: int
+    time_mean: float
+    time_std: float
+    path_mean: float
+    path_std: float
+    completeness_mean: float
+    completeness_std: float
+    collisions: int
+    finished: int
+
+
+def summarise(rows: Sequence[dict[str, Any]], spec: EvalSpec) -> list[Summary]:
+    """One :class:`Summary` per world × method present in ``rows`` (table order).
+
+    ``finished`` counts the episodes a method ended by itself (not timeout/collision).
+    Standard deviations are population std over trials (0 for one trial).
+    """
+    out = []
+    for world in spec.worlds:
+        for method in spec.methods:
+            sel = [r for r in rows if r["world"] == world and r["method"] == method]
+            if not sel:
+                continue
+            t = np.array([r["time_s"] for r in sel])
+            p = np.array([r["path_m"] for r in sel])
+            c = np.array([r["completeness"] for r in sel]) * 100.0
+            out.append(
+                Summary(
+                    world=world,
+                    method=method,
+                    n=len(sel),
+                    time_mean=float(t.mean()),
+                    time_std=float(t.std()),
+                    path_mean=float(p.mean()),
+                    path_std=float(p.std()),
+                    completeness_mean=float(c.mean()),
+                    completeness_std=float(c.std()),
+                    collisions=int(sum(r["collisions"] > 0 for r in sel)),
+                    finished=int(
+                        sum(r["termination_reason"] not in ("timeout", "collision") for r in sel)
+                    ),
+                )
+            )
+    return out
+
+
+def representative_trial(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The trial closest to the mean performance.
+
+    Distance = Euclidean distance of (time, path length, completeness) from their means, each
+    divided by its standard deviation over the trials (metrics with zero spread are left
+    out); ties go to the lowest trial index.
+    """
+    if not rows:
+        raise InvalidArgumentError("representative_trial needs at least one row")
+    keys = ("time_s", "path_m", "completeness")
+    values = np.array([[float(r[k]) for k in keys] for r in rows])
+    mean, std = values.mean(axis=0), values.std(axis=0)
+    use = std > 0
+    if not use.any():
+        return min(rows, key=lambda r: int(r["trial"]))
+    z = (values[:, use] - mean[use]) / std[use]
+    dist = np.sqrt((z**2).sum(axis=1))
+    best = min(range(len(rows)), key=lambda i: (round(float(dist[i]), 12), int(rows[i]["trial"])))
+    return rows[best]
+
+
+def write_report(out: Path, spec: EvalSpec, rows: Sequence[dict[str, Any]]) -> None:
+    """Write ``table.md``, ``table.csv`` and the figures for ``rows``."""
+    summaries = summarise(rows, spec)
+    labels = world_labels(spec.worlds)
+    write_text(out / "table.md", format_table_md(summaries, spec))
+    write_text(out / "table.csv", format_table_csv(summaries))
+    from pulslam.plots.evaluation import plot_coverage_curves, plot_trajectories
+
+    for world in spec.worlds:
+        world_rows = [r for r in rows if r["world"] == world]
+        if not world_rows:
+            continue
+        curves: dict[str, list[np.ndarray]] = {}
+        panels = []
+        for method in spec.methods:
+            sel = [r for r in world_rows if r["method"] == method]
+            if not sel:
+                continue
+            curves[METHOD_LABELS[method]] = [
+                load_arrays(episode_file(out, labels[world], method, r["trial"]))["curve"]
+                for r in sel
+            ]
+            rep = representative_trial(sel)
+            arrays = load_arrays(episode_file(out, labels[world], method, rep["trial"]))
+            panels.append((f"{METHOD_LABELS[method]} (trial {rep['trial']})", arrays))
+        slug = labels[world]
+        plot_coverage_curves(out / f"coverage_vs_time_{slug}.png", curves, x="time", title=slug)
+        plot_coverage_curves(out / f"coverage_vs_path_{slug}.png", curves, x="path", title=slug)
+        plot_trajectories(out / f"trajectories_{slug}.png", panels, title=slug)
+
+
+def _best(summaries: Sequence[Summary], world: str) -> dict[str, str]:
+    """The method with the best mean of each column in ``world``.
+
+    Time and path length are only compared among methods that never collided in that world:
+    an episode cut short by a crash is fast and short, not good. Completeness compares all.
+    """
+    sel = [s for s in summaries if s.world == world]
+    best: dict[str, str] = {}
+    safe = [s for s in sel if s.collisions == 0]
+    if safe:
+        best["time"] = min(safe, key=lambda s: s.time_mean).method
+        best["path"] = min(safe, key=lambda s: s.path_mean).method
+    if sel:
+        best["completeness"] = max(sel, key=lambda s: s.completeness_mean).method
+    return best
+
+
+def format_table_md(summaries: Sequence[Summary], spec: EvalSpec) -> str:
+    """The paper's Table 2 layout in Markdown, best value per world in bold.
+
+    The paper's own numbers (its Gazebo worlds) are alongside, labelled as such.
+    """
+    lines = [
+        f"Evaluation: {spec.trials} trial(s) per world × method, backend `{spec.backend}`, "
+        f"time cap {spec.max_time:g} s, seed {spec.seed}. Mean ± std over trials; best in bold "
+        "(time and path only among methods without collisions).",
+        "Paper columns: the published Table 2 values in the paper's own Gazebo worlds, for "
+        "reference only (not the same worlds).",
+        "",
+        "| Env | Method | Time (s) | Path length (m) | Map completeness (%) | finished "
+        "| collisions | paper time (s) | paper path (m) | paper completeness (%) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    labels = world_labels(spec.worlds)
+    for world in spec.worlds:
+        best = _best(summaries, world)
+        for s in (x for x in summaries if x.world == world):
+            paper = PAPER_TABLE2.get(world_slug(world), {}).get(s.method)
+            pcols = [f"{v:.2f}" for v in paper] if paper else ["–", "–", "–"]
+            cells = [
+                labels[world],
+                METHOD_LABELS[s.method],
+                _cell(s.time_mean, s.time_std, best.get("time") == s.method),
+                _cell(s.path_mean, s.path_std, best.get("path") == s.method),
+                _cell(s.completeness_mean, s.completeness_std,
+                      best.get("completeness") == s.method),
+                f"{s.finished}/{s.n}",
+                f"{s.collisions}/{s.n}",
+                *pcols,
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _cell(mean: float, std: float, bold: bool) -> str:
+    text = f"{mean:.2f} ± {std:.2f}"
+    return f"**{text}**" if bold else text
+
+
+def format_table_csv(summaries: Sequence[Summary]) -> str:
+    """The summaries as CSV (one row per world × method), with the paper's values."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(
+        [
+            "world", "method", "n", "time_mean", "time_std", "path_mean", "path_std",
+            "completeness_mean", "completeness_std", "finished", "collisions",
+            "paper_time", "paper_path", "paper_completeness",
+        ]
+    )
+    for s in summaries:
+        paper = PAPER_TABLE2.get(world_slug(s.world), {}).get(s.method, ("", "", ""))
+        writer.writerow(
+            [
+                s.world, s.method, s.n, f"{s.time_mean:.6g}", f"{s.time_std:.6g}",
+                f"{s.path_mean:.6g}", f"{s.path_std:.6g}", f"{s.completeness_mean:.6g}",
+                f"{s.completeness_std:.6g}", s.finished, s.collisions, *paper,
+            ]
+        )
+    return buffer.getvalue()
