@@ -42,6 +42,9 @@ LOCK_FILE = ".pulslam.lock"
 
 _OWN_FILES = (RESULTS_MARKER, LOCK_FILE)
 
+FORCE_HINT = "or force writing into it"
+"""The end of the refusal of a folder of other files (the CLI words it as its flag)."""
+
 
 def _marker_kind(out: Path) -> str | None:
     """The kind recorded in ``out``'s results marker, or ``None`` without a marker."""
@@ -97,7 +100,7 @@ def check_output_folder(
         shown = ", ".join(entries[:3]) + (", …" if len(entries) > 3 else "")
         raise ResultsError(
             f"{folder}: is not empty ({shown}) and holds no pulslam results; choose a new or "
-            "empty folder, or force writing into it"
+            f"empty folder, {FORCE_HINT}"
         )
     return False
 
@@ -232,7 +235,7 @@ def check_output_file(
         if src.exists() and path.exists() and os.path.samefile(src, path):
             raise ResultsError(f"{path}: is an input of this command; write elsewhere")
     if path.exists() and not force:
-        raise ResultsError(f"{path}: exists; pass force to overwrite it")
+        raise ResultsError(f"{path}: exists; overwrite with force")
     return path
 
 

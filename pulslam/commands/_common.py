@@ -38,13 +38,24 @@ def parse_start(text: str | None) -> Pose | None:
 _KINDS = {"metrics.json": "explore", "run.json": "train", "summary.json": "slam"}
 
 
+def check_out_folder(out: Path, kind: str, force: bool, legacy: tuple[str, ...] = ()) -> bool:
+    """:func:`pulslam.outputs.check_output_folder` with its refusal worded for ``--out`` /
+    ``--force``."""
+    from pulslam.outputs import FORCE_HINT, check_output_folder
+
+    try:
+        return check_output_folder(out, kind, force, legacy)
+    except ResultsError as err:
+        raise ResultsError(f"--out {err}".replace(FORCE_HINT, "or pass --force")) from None
+
+
 def prepare_out_dir(out: Path, marker: str, force: bool, kind: str | None = None) -> Path:
     """Create ``out`` for results (:mod:`pulslam.outputs`): refuse a folder that already holds
     ``marker`` unless forced, and a non-empty folder of other files unless forced."""
-    from pulslam.outputs import check_output_folder, claim_output_folder
+    from pulslam.outputs import claim_output_folder
 
     kind = kind or _KINDS.get(marker, Path(marker).stem)
-    if check_output_folder(out, kind, force, (marker,)) and not force:
+    if check_out_folder(out, kind, force, (marker,)) and not force:
         raise ResultsError(
             f"--out {out}: already holds results ({marker}); pass --force to overwrite"
         )
@@ -57,10 +68,10 @@ def output_folder(out: Path, marker: str, force: bool, kind: str | None = None
     """:func:`prepare_out_dir` under the folder's lock; a folder this call created is removed
     again if the command fails before writing anything into it (a refused input leaves no
     empty folder behind)."""
-    from pulslam.outputs import check_output_folder, results_folder
+    from pulslam.outputs import results_folder
 
     kind = kind or _KINDS.get(marker, Path(marker).stem)
-    if check_output_folder(out, kind, force, (marker,)) and not force:
+    if check_out_folder(out, kind, force, (marker,)) and not force:
         raise ResultsError(
             f"--out {out}: already holds results ({marker}); pass --force to overwrite"
         )

@@ -108,6 +108,9 @@ def run_evaluation(
         check_executor(executor, jobs)
     except InvalidArgumentError as err:
         raise as_flag_error(err) from None
+    from pulslam.commands._common import check_out_folder
+
+    check_out_folder(out, "evaluate", force, ("run.json",))
     with console.status("evaluating…") as status:
 
         def progress(row: dict[str, Any], done: int, total: int) -> None:

@@ -7,6 +7,7 @@ map with the true and estimated trajectories) into ``--out``.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -14,7 +15,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from pulslam.commands._common import parse_start, prepare_out_dir
+from pulslam.commands._common import output_folder, parse_start
+from pulslam.errors import InvalidArgumentError
 
 
 def explore(
@@ -58,10 +60,16 @@ def explore(
     loaded = load_world(world)  # a bad world or backend fails before --out is created
     if backend not in backend_names():
         make_backend(backend)
-    out_dir = prepare_out_dir(out, "metrics.json", force)
-    summary = explore_episode(
-        loaded, method, backend, seed, max_time, start_pose, cfg, out_dir, model=policy
-    )
+    if not (math.isfinite(max_time) and max_time > 0):
+        raise InvalidArgumentError(f"--max-time {max_time!r}: must be a positive number of "
+                                   "simulated seconds")
+    if start_pose is not None and not loaded.is_free_pose(start_pose[0], start_pose[1]):
+        raise InvalidArgumentError(f"--start {start!r} puts the robot inside an obstacle or "
+                                   f"off the map of world {loaded.name!r}")
+    with output_folder(out, "metrics.json", force, kind="explore") as out_dir:
+        summary = explore_episode(
+            loaded, method, backend, seed, max_time, start_pose, cfg, out_dir, model=policy
+        )
     _print_summary(summary, out_dir)
 
 

@@ -31,15 +31,22 @@ def worlds() -> None:
     Console(width=140).print(table)
 
 
+SHOW_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+"""Image types ``show`` writes; the suffix chooses the format, so bytes match the name."""
+
+
 def show(
     world: Annotated[str, typer.Argument(help="built-in world name or a world/map file")],
-    out: Annotated[Path, typer.Option("--out", help="image to write (.png, .pdf, .svg)")],
+    out: Annotated[Path, typer.Option("--out", help="image to write (.png, .pdf, .svg, .jpg)")],
     resolution: Annotated[float | None, typer.Option(
         "--resolution", help="m per pixel, for a plain map image")] = None,
     start: Annotated[str | None, typer.Option(
         "--start", help="mark this start pose x,y,theta (m, m, rad) instead")] = None,
+    force: Annotated[bool, typer.Option("--force", help="overwrite an existing --out")] = False,
 ) -> None:
     """Draw a world: its raster, free region, start poses and a scale bar."""
+    from pulslam.errors import ResultsError
+    from pulslam.outputs import check_output_file
     from pulslam.plots.worlds import plot_world
     from pulslam.sims import load_world
 
@@ -48,8 +55,27 @@ def show(
     if pose is not None and not w.is_free_pose(pose[0], pose[1]):
         raise InvalidArgumentError(f"--start {start!r} puts the robot inside an obstacle or off "
                                    f"the map of world {w.name!r}")
+    inputs = [p for p in (Path(world), Path(w.source) if w.source else None, *_map_images(w))
+              if p is not None and p.is_file()]
+    try:
+        check_output_file(out, force, inputs=inputs, suffixes=SHOW_SUFFIXES)
+    except ResultsError as err:
+        raise ResultsError(f"--out {err}".replace("overwrite with force", "pass --force to "
+                                                  "overwrite")) from None
     plot_world(w, out, starts=None if pose is None else pose[None, :])
     typer.echo(f"wrote {out} ({w.name}: free area {w.free_area:.1f} m²)")
+
+
+def _map_images(world: object) -> list[Path]:
+    """The image a ROS map YAML names (``image:``), which ``show`` must not overwrite."""
+    from pulslam.yamlio import load_yaml_file
+
+    source = str(getattr(world, "source", "") or "")
+    if not source.endswith((".yaml", ".yml")):
+        return []
+    data = load_yaml_file(source)
+    image = data.get("image") if isinstance(data, dict) else None
+    return [Path(source).parent / image] if isinstance(image, str) else []
 
 
 def register(app: typer.Typer) -> None:
