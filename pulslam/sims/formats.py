@@ -28,11 +28,11 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from pulslam.errors import UnknownNameError, WorldError
+from pulslam.errors import ConfigError, UnknownNameError, WorldError
 from pulslam.sims import shapes
 from pulslam.sims.world import DEFAULT_ROBOT_RADIUS, MAX_RASTER_CELLS, World, make_world
 from pulslam.types import FloatArray
-from pulslam.yamlio import load_yaml_file
+from pulslam.yamlio import check_value_types, load_yaml_file
 
 MAX_IMAGE_PIXELS = MAX_RASTER_CELLS
 """Largest map image accepted (25 M pixels), checked on the header before decoding."""
@@ -40,6 +40,10 @@ MAX_IMAGE_PIXELS = MAX_RASTER_CELLS
 IMAGE_SUFFIXES = (".png", ".pgm", ".ppm", ".pbm", ".bmp", ".jpg", ".jpeg", ".gif", ".tif",
                   ".tiff")
 """File suffixes read as plain map images."""
+
+MAX_COORDINATE = 1_000_000.0
+"""Largest coordinate or length accepted in a world file, m (a 1000 km world; beyond it the
+rasteriser's cell arithmetic overflows)."""
 
 _BUILTIN_PACKAGE = "pulslam.sims"
 _BUILTIN_FOLDER = "worlds"
@@ -137,7 +141,12 @@ def _validate(model: type[BaseModel], data: Any, path: Path) -> Any:
         raise WorldError(f"{path}: top level must be a mapping of keys, "
                          f"got {type(data).__name__}")
     try:
-        return model.model_validate(data)
+        spec = model.model_validate(data)
+        check_value_types(data, spec.model_dump(), str(path))  # no true-as-1.0
+        _check_magnitudes(spec, path)
+        return spec
+    except ConfigError as err:
+        raise WorldError(str(err)) from None
     except ValidationError as err:
         first = err.errors()[0]
         loc = ".".join(str(p) for p in first["loc"]) or "<root>"
@@ -147,6 +156,25 @@ def _validate(model: type[BaseModel], data: Any, path: Path) -> Any:
         value = first.get("input")
         shown = repr(value) if not isinstance(value, dict) else "{…}"
         raise WorldError(f"{path}: field {loc!r} = {shown}: {first['msg']}") from None
+
+
+def _check_magnitudes(spec: BaseModel, path: Path) -> None:
+    """Refuse a coordinate or length beyond :data:`MAX_COORDINATE` (every float of a world
+    spec except ``t_max`` and ``area_env``, which are not lengths)."""
+
+    def walk(value: Any, where: str) -> None:
+        if isinstance(value, dict):
+            for key, item in value.items():
+                if key not in ("t_max", "area_env"):
+                    walk(item, f"{where}.{key}" if where else str(key))
+        elif isinstance(value, list | tuple):
+            for index, item in enumerate(value):
+                walk(item, f"{where}[{index}]")
+        elif (isinstance(value, float | int) and not isinstance(value, bool)
+              and abs(value) > MAX_COORDINATE):
+            raise WorldError(f"{path}: {where} = {value:g} is beyond ±{MAX_COORDINATE:g} m")
+
+    walk(spec.model_dump(), "")
 
 
 def rasterize_spec(spec: WorldSpec, where: str = "world") -> tuple[NDArray[np.bool_], FloatArray]:
@@ -163,6 +191,9 @@ def rasterize_spec(spec: WorldSpec, where: str = "world") -> tuple[NDArray[np.bo
     if w * h > MAX_RASTER_CELLS:
         raise WorldError(f"{where}: bounds at resolution {res} m give {h}×{w} cells, more than "
                          f"the limit of {MAX_RASTER_CELLS}; use a coarser resolution")
+    if b.wall_thickness < res:
+        raise WorldError(f"{where}: bounds.wall_thickness {b.wall_thickness} m is thinner than "
+                         f"the resolution {res} m; rays could pass through the outer wall")
     for i, wall in enumerate(spec.walls):
         if wall.thickness < res:
             raise WorldError(f"{where}: walls[{i}].thickness {wall.thickness} m is thinner than "
@@ -192,7 +223,13 @@ def load_world_yaml(path: Path, data: dict[str, Any],
                     robot_radius: float = DEFAULT_ROBOT_RADIUS) -> World:
     """Build a world from a parsed world YAML file of primitives."""
     spec: WorldSpec = _validate(WorldSpec, data, path)
-    grid, origin = rasterize_spec(spec, str(path))
+    try:
+        grid, origin = rasterize_spec(spec, str(path))
+    except (OverflowError, ValueError, MemoryError) as err:
+        if isinstance(err, WorldError):
+            raise
+        raise WorldError(f"{path}: the shapes cannot be drawn ({type(err).__name__}: {err})"
+                         ) from None
     return make_world(
         spec.name or path.stem, grid, spec.resolution, origin, description=spec.description,
         start_poses=[list(s) for s in spec.starts] or None, t_max=spec.t_max,
