@@ -119,7 +119,8 @@ class FolderLock:
 
     The lock file is created with ``O_EXCL``, so two processes cannot both take it; it holds
     ``{"pid", "host", "started"}`` so the refusal names the holder. A lock whose process no
-    longer runs on this host is stale and taken over; on another host it is respected.
+    longer runs on this host is stale and taken over; on another host it is respected. A
+    lock recorded by this very process (left by a call that failed) is taken over too.
     """
 
     def __init__(self, folder: str | os.PathLike[str]) -> None:
@@ -169,8 +170,8 @@ class FolderLock:
             return False
         if not isinstance(pid, int) or pid <= 0:
             return True
-        if pid == os.getpid():
-            return False
+        if pid == os.getpid():  # left by a failed call in this process: re-enter it
+            return True
         try:
             os.kill(pid, 0)
         except ProcessLookupError:

@@ -24,6 +24,7 @@ training restarts from there; a torn last line from a hard kill is dropped the s
 from __future__ import annotations
 
 import csv
+import io
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -99,7 +100,11 @@ def read_episodes(path: str | os.PathLike[str], strict: bool = True) -> list[Epi
     if not p.is_file():
         raise DataFormatError(f"{p}: episode CSV not found")
     rows: list[EpisodeRow] = []
-    with p.open(newline="", encoding="utf-8") as handle:
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise DataFormatError(f"{p}: not a UTF-8 text file (expected an episode CSV)") from None
+    with io.StringIO(text, newline="") as handle:
         reader = csv.DictReader(handle)
         if reader.fieldnames is None or tuple(reader.fieldnames) != COLUMNS:
             raise DataFormatError(f"{p}: header must be {','.join(COLUMNS)}")
