@@ -215,13 +215,15 @@ def check_run_json(out: Path, wanted: dict[str, Any]) -> None:
     if found == wanted:
         return
     changed = _changed_inputs(found.get("input_digests"), wanted["input_digests"])
-    if changed and all(found.get(k) == wanted.get(k) for k in wanted if k != "input_digests"):
-        raise ResultsError(f"{out}: holds results made with other content of "
-                           f"{', '.join(changed)} (edited since?); use another folder or "
-                           "restore the inputs")
-    diff = sorted(k for k in set(found) | set(wanted) if found.get(k) != wanted.get(k))
-    raise ResultsError(f"{out}: holds results of different arguments ({', '.join(diff)}); "
-                       "use another folder or the same arguments")
+    diff = sorted(k for k in set(found) | set(wanted)
+                  if k != "input_digests" and found.get(k) != wanted.get(k))
+    if not changed and found.get("input_digests") != wanted["input_digests"]:
+        diff.append("input_digests")  # a folder from before inputs were recorded
+    parts = [f"different arguments ({', '.join(diff)})"] if diff else []
+    if changed:
+        parts.append(f"other content of {', '.join(changed)} (edited since?)")
+    raise ResultsError(f"{out}: holds results of {' and '.join(parts)}; use another folder, "
+                       "or the same arguments and inputs")
 
 
 def _changed_inputs(found: Any, wanted: dict[str, Any]) -> list[str]:
