@@ -396,7 +396,7 @@ CLI_CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
     ("explore-unknown-backend", lambda t: ["explore", "--world", "env1", "--out", str(t / "o"),
                                            "--backend", "hector", "--max-time", "1"], "hector"),
     ("explore-bad-max-time", lambda t: ["explore", "--world", "env1", "--out", str(t / "o"),
-                                        "--backend", "oracle", "--max-time", "-1"], "max_time"),
+                                        "--backend", "oracle", "--max-time", "-1"], "--max-time"),
     ("explore-world-missing-file", lambda t: ["explore", "--world", str(t / "w.yaml"), "--out",
                                               str(t / "o"), "--backend", "oracle"], "w.yaml"),
     # slam
