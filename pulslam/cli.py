@@ -80,6 +80,9 @@ def main(argv: list[str] | None = None) -> None:
         fail(err.format_message())
     except OSError as err:
         fail(f"{getattr(err, 'filename', '') or ''}: {err.strerror or err}".lstrip(": "))
+    except MemoryError:  # a size no check caught: still one line, not a traceback
+        fail("out of memory: an input asks for more memory than this machine has "
+             "(check the sizes and resolutions it sets)")
 
 
 if __name__ == "__main__":

@@ -53,7 +53,7 @@ def _marker_kind(out: Path) -> str | None:
         return None
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
         raise ResultsError(f"{path}: results marker is not valid JSON; use another folder"
                            ) from None
     kind = data.get("kind") if isinstance(data, dict) else None
@@ -159,7 +159,7 @@ class FolderLock:
     def _holder(self) -> dict[str, Any] | None:
         try:
             data = json.loads(self.path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
             return None
         return data if isinstance(data, dict) else None
 
