@@ -49,17 +49,11 @@ def check_out_folder(out: Path, kind: str, force: bool, legacy: tuple[str, ...] 
         raise ResultsError(f"--out {err}".replace(FORCE_HINT, "or pass --force")) from None
 
 
-def prepare_out_dir(out: Path, marker: str, force: bool, kind: str | None = None) -> Path:
-    """Create ``out`` for results (:mod:`pulslam.outputs`): refuse a folder that already holds
-    ``marker`` unless forced, and a non-empty folder of other files unless forced."""
-    from pulslam.outputs import claim_output_folder
+def prepare_out_dir(out: Path, marker: str, force: bool) -> Path:
+    """:func:`pulslam.folders.prepare_out_dir` with errors naming ``--out`` and ``--force``."""
+    from pulslam import folders
 
-    kind = kind or _KINDS.get(marker, Path(marker).stem)
-    if check_out_folder(out, kind, force, (marker,)) and not force:
-        raise ResultsError(
-            f"--out {out}: already holds results ({marker}); pass --force to overwrite"
-        )
-    return claim_output_folder(out, kind)
+    return folders.prepare_out_dir(out, marker, force, what="--out")
 
 
 @contextmanager

@@ -138,13 +138,13 @@ def write_report(out: Path, spec: EvalSpec, rows: Sequence[dict[str, Any]]) -> N
             sel = [r for r in world_rows if r["method"] == method]
             if not sel:
                 continue
-            curves[METHOD_LABELS[method]] = [
+            curves[METHOD_LABELS.get(method, method)] = [
                 load_arrays(episode_file(out, labels[world], method, r["trial"]))["curve"]
                 for r in sel
             ]
             rep = representative_trial(sel)
             arrays = load_arrays(episode_file(out, labels[world], method, rep["trial"]))
-            panels.append((f"{METHOD_LABELS[method]} (trial {rep['trial']})", arrays))
+            panels.append((f"{METHOD_LABELS.get(method, method)} (trial {rep['trial']})", arrays))
         slug = labels[world]
         plot_coverage_curves(out / f"coverage_vs_time_{slug}.png", curves, x="time", title=slug)
         plot_coverage_curves(out / f"coverage_vs_path_{slug}.png", curves, x="path", title=slug)
@@ -192,7 +192,7 @@ def format_table_md(summaries: Sequence[Summary], spec: EvalSpec) -> str:
             pcols = [f"{v:.2f}" for v in paper] if paper else ["–", "–", "–"]
             cells = [
                 labels[world],
-                METHOD_LABELS[s.method],
+                METHOD_LABELS.get(s.method, s.method),
                 _cell(s.time_mean, s.time_std, best.get("time") == s.method),
                 _cell(s.path_mean, s.path_std, best.get("path") == s.method),
                 _cell(s.completeness_mean, s.completeness_std,

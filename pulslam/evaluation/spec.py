@@ -33,7 +33,7 @@ class EvalSpec:
 
     Attributes:
         worlds: built-in world names or map files.
-        methods: keys of :data:`METHODS`.
+        methods: keys of :data:`METHODS` or registered explorer names (plugins too).
         trials: trials per world × method (≥ 1).
         seed: base seed (≥ 0); trial seeds derive from it (:func:`trial_seed`).
         backend: SLAM backend of every run.
@@ -60,10 +60,13 @@ class EvalSpec:
             raise InvalidArgumentError("worlds: give at least one world")
         if not self.methods:
             raise InvalidArgumentError("methods: give at least one method")
+        from pulslam.explore.base import explorer_names
+
         for method in self.methods:
-            if method not in METHODS:
+            if method not in METHODS and method not in explorer_names():  # plugins too
+                known = sorted(set(METHODS) | set(explorer_names()))
                 raise UnknownNameError(
-                    f"unknown method {method!r}; known methods: {', '.join(METHODS)}"
+                    f"unknown method {method!r}; known methods: {', '.join(known)}"
                 )
         if len(set(self.methods)) != len(self.methods):
             raise InvalidArgumentError(f"methods: names must not repeat, got {list(self.methods)}")
@@ -88,7 +91,7 @@ class EvalSpec:
 
     def model_for(self, method: str) -> str | None:
         """The policy model of ``method``: its override, its shipped policy, or ``None``."""
-        return self.policy_paths.get(method) or METHODS[method][1]
+        return self.policy_paths.get(method) or METHODS.get(method, (method, None))[1]
 
     def to_json(self) -> dict[str, Any]:
         """The spec as JSON (``run.json``)."""

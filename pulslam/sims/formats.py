@@ -438,16 +438,35 @@ def builtin_world_path(name: str) -> Path:
     return path
 
 
+def _plugin_world(text: str, robot_radius: float, error: type[Exception]) -> World:
+    """The world of a ``pulslam.worlds`` plugin, else ``error`` listing what would be valid."""
+    from pulslam.plugins import load_plugin_world, plugin_names
+
+    world = load_plugin_world(text, robot_radius)
+    if world is not None:
+        return world
+    plugins = ", ".join(plugin_names("worlds")) or "none installed"
+    if error is UnknownNameError:
+        raise UnknownNameError(f"unknown world {text!r}; built-in worlds: "
+                               f"{', '.join(list_worlds())}; plugin worlds: {plugins} "
+                               "(or give a file path)")
+    raise error(f"{text}: world file not found (give a built-in name: "
+                f"{', '.join(list_worlds())}; a plugin world: {plugins}; "
+                "or a .yaml/.pgm/.png file)")
+
+
 def load_world(
     name_or_path: str | Path,
     *,
     resolution: float | None = None,
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
 ) -> World:
-    """Load a built-in world by name (``env1`` … ``env4``, ``lab``, ``tb3_house``) or a file.
+    """Load a built-in world by name (``env1`` … ``env4``, ``lab``, ``tb3_house``), a
+    generated world (``generated:rooms/17``, see :mod:`pulslam.sims.procgen`) or a file.
 
     Args:
-        name_or_path: a built-in name, a world YAML, a ROS map YAML, or a map image.
+        name_or_path: a built-in name, a generated world's name, a world YAML, a ROS map
+            YAML, or a map image.
         resolution: metres per pixel; required for a plain image, ignored otherwise.
         robot_radius: footprint radius (m) for the free region and start-pose checks.
 
@@ -456,13 +475,18 @@ def load_world(
         WorldError: a missing, malformed or invalid file (the message names file and field).
     """
     text = str(name_or_path)
+    if isinstance(name_or_path, str) and text.startswith("generated:"):
+        from pulslam.sims.procgen.sources import load_generated  # generated:<family>/<seed>
+
+        return load_generated(text, robot_radius=robot_radius)
     is_name = isinstance(name_or_path, str) and "/" not in text and "." not in text
     path = Path(text)
     if is_name and not path.is_file():  # a folder called "env1" must not shadow the world
+        if not (_builtin_dir() / f"{text}.yaml").is_file():
+            return _plugin_world(text, robot_radius, UnknownNameError)
         path = builtin_world_path(text)
     if not path.exists():
-        raise WorldError(f"{path}: world file not found (give a built-in name: "
-                         f"{', '.join(list_worlds())}, or a .yaml/.pgm/.png file)")
+        return _plugin_world(text, robot_radius, WorldError)
     if path.is_dir():
         raise WorldError(f"{path}: is a folder, expected a world file (.yaml/.pgm/.png)")
     suffix = path.suffix.lower()
