@@ -191,7 +191,7 @@ def test_missing_or_foreign_models_are_clear_errors(tmp_path: Path, run_dir: Pat
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / "model.zip").write_bytes(b"not a zip")
     shutil.copy(run_dir / "config.yaml", tmp_path / "bad" / "config.yaml")
-    with pytest.raises(CheckpointError, match="not a stable-baselines3 model zip"):
+    with pytest.raises(CheckpointError, match="not a valid zip file"):
         load_policy(tmp_path / "bad")
     (tmp_path / "noconf").mkdir()
     shutil.copy(run_dir / "model.zip", tmp_path / "noconf" / "model.zip")
