@@ -140,7 +140,7 @@ def evaluate_cmd(
     jobs: Annotated[int | None, typer.Option(help="parallel processes (default: cores)")] = None,
     max_time: Annotated[float, typer.Option("--max-time", help="time cap, simulated s")] = 1000.0,
     policy: Annotated[
-        str | None, typer.Option(help="model for 'pul' (default: shipped full policy)")
+        str | None, typer.Option(help="model for 'pul' (default: shipped pul policy)")
     ] = None,
     dasl_policy: Annotated[
         str | None, typer.Option(help="model for 'dasl' (default: shipped baseline policy)")

@@ -20,11 +20,13 @@ METHODS: dict[str, tuple[str, str | None]] = {
     "frontier": ("frontier", None),
     "rrt": ("rrt", None),
     "dasl": ("policy", "baseline"),
-    "pul": ("policy", "full"),
+    "pul": ("policy", "pul"),
+    "pul-env1": ("policy", "full"),
 }
 """Evaluation method → (registered explorer, shipped policy name or ``None``)."""
 
-METHOD_LABELS = {"frontier": "Frontier", "rrt": "RRT", "dasl": "DA-SLAM", "pul": "Ours (PUL)"}
+METHOD_LABELS = {"frontier": "Frontier", "rrt": "RRT", "dasl": "DA-SLAM", "pul": "Ours (PUL)",
+                 "pul-env1": "PUL, env1 (paper obs.)"}
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ are the episode loop's business.
 Models are read **weights only**: the network is rebuilt from the policy's ``config.yaml`` (the
 paper's architecture, :mod:`pulslam.policy_net`) and the tensors of ``policy.pth`` inside the
 SB3 zip are loaded with ``torch.load(weights_only=True)``; SB3's pickled ``data`` entry is never
-unpickled. The default model is the shipped ``full`` policy (``pulslam/policies/full``).
+unpickled. The default model is the shipped ``pul`` policy (``pulslam/policies/pul``).
 """
 
 from __future__ import annotations
@@ -31,9 +31,9 @@ from pulslam.explore.base import register_explorer
 from pulslam.stagnation import LIDAR_STATIC, MAP_STAGNATION
 
 POLICIES_DIR = Path(__file__).resolve().parent.parent / "policies"
-"""Shipped trained policies, one folder per variant (``full/``, ``baseline/``, …)."""
+"""Shipped trained policies, one folder each (``pul/``, ``full/``, ``baseline/``, …)."""
 
-DEFAULT_POLICY = "full"
+DEFAULT_POLICY = "pul"
 """The policy ``--method policy`` loads when no model is given."""
 
 MODEL_FILE = "model.zip"
@@ -239,7 +239,7 @@ def make_policy_explorer(
     sample: bool = False,
 ) -> PolicyExplorer:
     """Factory of ``--method policy``: ``model`` = shipped name, run folder or zip (default
-    the shipped ``full`` policy); greedy actions unless ``sample`` (then seeded by ``seed``).
+    the shipped ``pul`` policy); greedy actions unless ``sample`` (then seeded by ``seed``).
     ``config`` is unused: the policy acts with its own training config."""
     del config
     return PolicyExplorer(load_policy(model), stop_on=None if stop_on is None else tuple(stop_on),
