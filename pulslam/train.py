@@ -275,6 +275,10 @@ def learning_rate(value: float, schedule: str) -> Any:
         f"train.learning_rate_schedule must be 'constant' or 'linear', got {schedule!r}")
 
 
+PRETRAINED_MODEL = "pretrained_model.zip"
+"""The behaviour-cloned policy before PPO (``train.pretrain_steps > 0``)."""
+
+
 def build_model(settings: TrainSettings, venv: Any, run_dir: Path) -> Any:
     """A fresh SB3 PPO with the paper's network and the config's hyperparameters."""
     from stable_baselines3 import PPO
@@ -440,6 +444,7 @@ def train(
                 summary = pretrain_policy(model, teacher_env.unwrapped, settings.config,
                                           settings.seed)
                 teacher_env.close()
+                model.save(run_dir / PRETRAINED_MODEL)  # the warm start alone, for comparison
                 run_info["pretrain"] = summary
                 saved = read_json(run_dir / RUN_FILE)
                 write_json(run_dir / RUN_FILE, dict(saved, pretrain=summary))

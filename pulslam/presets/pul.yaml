@@ -16,7 +16,7 @@ config:
     start: random               # domain randomisation of the start pose
     world_episodes: 4           # episodes per drawn world (spreads the generation cost)
     collision_clearance: 0.03   # training safety margin, m
-    guide_lookahead: 0.6
+    guide_lookahead: 0.35       # the frontier explorer's pure-pursuit look-ahead
     guide_range: 5.0
   reward:
     uncertainty_scale: 0.0005   # f_ref: tanh(f_ref / f(Σ)) spans its range for gtsam's f(Σ)
@@ -32,7 +32,10 @@ config:
       replan_period: 2.0        # the guide's replanning period (s)
   train:
     total_timesteps: 3000000
-    ent_coef: 0.01
+    pretrain_steps: 60000       # behaviour-cloning warm start from the frontier explorer
+    pretrain_epochs: 30
+    learning_rate: 0.0001       # fine-tuning the warm start
+    ent_coef: 0.001
     eval_every: 100000
     eval_episodes: 4
     eval_max_steps: 2500

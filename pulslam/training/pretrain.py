@@ -10,8 +10,10 @@ trains from scratch) :func:`pretrain_policy` first
    ``pretrain_steps`` env steps, recording the agent's observation and the teacher's action
    (the last ``DROP_BEFORE_COLLISION`` steps before a collision are dropped: they show what
    not to do);
-2. fits the policy head to those actions by cross-entropy (``train.pretrain_epochs`` passes,
-   minibatches of ``train.batch_size``, Adam at ``train.learning_rate``).
+2. fits the policy head to those actions by cross-entropy and the value head to the
+   discounted return-to-go of the teacher's episodes under the configured reward (so PPO's
+   first advantages are not measured against an untrained critic), ``train.pretrain_epochs``
+   passes, minibatches of ``train.batch_size``, Adam at ``train.learning_rate``.
 
 PPO then trains that policy with the configured reward (PUR) as usual; the warm start only
 sets the initial weights. The teacher sees the same SLAM estimate as the agent, never the
@@ -30,6 +32,8 @@ from pulslam.config import PulslamConfig
 
 DROP_BEFORE_COLLISION = 15
 """Steps before a collision that are not imitated."""
+VALUE_SCALE = 100.0
+"""Returns are divided by this in the value loss (PUR returns reach a few hundred)."""
 EPISODE_STEPS = 1500
 """Teacher episodes are cut after this many steps, so the demonstrations span more worlds."""
 
@@ -61,12 +65,24 @@ def nearest_action(command: tuple[float, float] | None,
 
 @dataclass
 class Demonstrations:
-    """Observations (a dict of ``(K, …)`` arrays) and the teacher's actions ``(K,)``."""
+    """Observations (a dict of ``(K, …)`` arrays), the teacher's actions ``(K,)`` and, when
+    recorded, the discounted return-to-go ``(K,)`` of each step."""
 
     observations: dict[str, np.ndarray]
     actions: np.ndarray
     episodes: int
     collisions: int
+    returns: np.ndarray | None = None
+
+
+def discounted_returns(rewards: list[float], gamma: float) -> np.ndarray:
+    """``G_t = r_t + γ·G_{t+1}`` over one episode (the last step's ``G = r``)."""
+    out = np.zeros(len(rewards))
+    g = 0.0
+    for i in range(len(rewards) - 1, -1, -1):
+        g = rewards[i] + gamma * g
+        out[i] = g
+    return out
 
 
 def collect_demonstrations(env: Any, steps: int, seed: int, config: PulslamConfig
@@ -79,16 +95,19 @@ def collect_demonstrations(env: Any, steps: int, seed: int, config: PulslamConfi
     keys = list(env.observation_space.spaces)
     store: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     actions: list[int] = []
+    returns: list[np.ndarray] = []
     episodes = collisions = 0
     obs, _ = env.reset(seed=seed)
     teacher.reset(env.run)
     episode_obs: list[dict[str, np.ndarray]] = []
     episode_act: list[int] = []
+    episode_rew: list[float] = []
     while len(actions) < steps:
         action = nearest_action(teacher.command(env.run), commands)
         episode_obs.append(obs)
         episode_act.append(action)
-        obs, _, terminated, truncated, info = env.step(action)
+        obs, reward, terminated, truncated, info = env.step(action)
+        episode_rew.append(float(reward))
         if terminated or truncated or env.run.steps >= min(EPISODE_STEPS,
                                                            config.env.max_episode_steps):
             keep = len(episode_act)
@@ -99,12 +118,14 @@ def collect_demonstrations(env: Any, steps: int, seed: int, config: PulslamConfi
                 for k in keys:
                     store[k].append(o[k])
             actions += episode_act[:keep]
+            returns.append(discounted_returns(episode_rew, config.train.gamma)[:keep])
             episodes += 1
-            episode_obs, episode_act = [], []
+            episode_obs, episode_act, episode_rew = [], [], []
             obs, _ = env.reset()
             teacher.reset(env.run)
     return Demonstrations({k: np.asarray(v[:steps], dtype=np.float32) for k, v in store.items()},
-                          np.asarray(actions[:steps], dtype=np.int64), episodes, collisions)
+                          np.asarray(actions[:steps], dtype=np.int64), episodes, collisions,
+                          np.concatenate(returns)[:steps].astype(np.float32))
 
 
 def behaviour_clone(policy: Any, demos: Demonstrations, epochs: int, batch_size: int,
@@ -115,6 +136,7 @@ def behaviour_clone(policy: Any, demos: Demonstrations, epochs: int, batch_size:
     gen = torch.Generator().manual_seed(int(seed))
     obs = {k: torch.as_tensor(v) for k, v in demos.observations.items()}
     target = torch.as_tensor(demos.actions)
+    values = None if demos.returns is None else torch.as_tensor(demos.returns)
     optimiser = torch.optim.Adam(policy.parameters(), lr=learning_rate)
     n = int(target.shape[0])
     losses: list[float] = []
@@ -124,8 +146,14 @@ def behaviour_clone(policy: Any, demos: Demonstrations, epochs: int, batch_size:
         total = 0.0
         for start in range(0, n, batch_size):
             idx = order[start : start + batch_size]
-            dist = policy.get_distribution({k: v[idx] for k, v in obs.items()})
-            loss = -dist.log_prob(target[idx]).mean()
+            batch = {k: v[idx] for k, v in obs.items()}
+            if values is None:
+                loss = -policy.get_distribution(batch).log_prob(target[idx]).mean()
+            else:
+                value, log_prob, _ = policy.evaluate_actions(batch, target[idx])
+                # return-to-go scaled to O(1) in the loss; the head still predicts returns
+                loss = -log_prob.mean() + 0.5 * torch.mean(
+                    ((value.flatten() - values[idx]) / VALUE_SCALE) ** 2)
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
