@@ -64,13 +64,13 @@ def test_paper_preset_is_table_1_literally() -> None:
 def test_old_names_are_aliases_that_say_what_they_became() -> None:
     preset, note = load_preset("full")
     assert preset.name == "pul" and note == "preset 'full' is now called 'pul'"
-    assert load_preset("baseline")[0].name == "dasl"
+    assert load_preset("baseline")[0].name == "dasl-env1"
     assert agent_name("pur") == ("pul", "'pur' is now called 'pul' (PUL-SLAM: PUR reward "
                                  "(eq. 1-2) + LSD, the paper's method)")
     assert training_variant("dasl-lsd") == ("lsd", None)
     with pytest.raises(UnknownNameError, match="agents: pul, dasl, dasl-lsd"):
         agent_name("ours")
-    with pytest.raises(UnknownNameError, match="presets: dasl, dasl-lsd, paper, pul"):
+    with pytest.raises(UnknownNameError, match="presets: dasl, dasl-env1, dasl-lsd, paper, pul"):
         load_preset("nope")
 
 

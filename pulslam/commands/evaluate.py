@@ -143,7 +143,7 @@ def evaluate_cmd(
         str | None, typer.Option(help="model for 'pul' (default: shipped pul policy)")
     ] = None,
     dasl_policy: Annotated[
-        str | None, typer.Option(help="model for 'dasl' (default: shipped baseline policy)")
+        str | None, typer.Option(help="model for 'dasl' (default: shipped dasl policy)")
     ] = None,
     executor: Annotated[str, typer.Option(help="process | ray")] = "process",
     ray_address: Annotated[

@@ -19,14 +19,15 @@ from pulslam.errors import InvalidArgumentError, UnknownNameError
 METHODS: dict[str, tuple[str, str | None]] = {
     "frontier": ("frontier", None),
     "rrt": ("rrt", None),
-    "dasl": ("policy", "baseline"),
+    "dasl": ("policy", "dasl"),
+    "dasl-env1": ("policy", "baseline"),
     "pul": ("policy", "pul"),
     "pul-env1": ("policy", "full"),
 }
 """Evaluation method → (registered explorer, shipped policy name or ``None``)."""
 
 METHOD_LABELS = {"frontier": "Frontier", "rrt": "RRT", "dasl": "DA-SLAM", "pul": "Ours (PUL)",
-                 "pul-env1": "PUL, env1 (paper obs.)"}
+                 "pul-env1": "PUL, env1 (paper obs.)", "dasl-env1": "DA-SLAM, env1 (paper obs.)"}
 
 
 @dataclass(frozen=True)

@@ -1,16 +1,36 @@
-# The shipped DA-SLAM baseline policy (pulslam/policies/baseline): DA-SLAM reward (eq. 1
-# without P_t), no LSD, env1, seed 0. It was trained before several SLAM and frontier
-# defaults changed; the settings below are the values it was trained with, so the config
-# equals its config.yaml exactly (none of them touch the reward or the agent).
-description: "the shipped DA-SLAM baseline: eq. 1 without P_t, no LSD (defaults of its time)"
+# The DA-SLAM baseline trained exactly like the shipped `pul` policy (pulslam/policies/dasl):
+# the same procedural worlds, observation, actions, warm start and budget, but DA-SLAM's
+# reward (eq. 1 without P_t) and no LSD, so Table 2's DA-SLAM row differs from PUL only in
+# the reward and the episode end.
+description: "DA-SLAM baseline trained like pul: procedural worlds, frontier guide, in-place turns, no LSD"
 variant: dasl
-policy: baseline
-aliases: [baseline]
+policy: dasl
 config:
-  slam:
-    matcher: {max_iterations: 30, refine_iterations: 2, max_rmse: 0.08,
-              range_sigma_fraction: 0.025}
-    loop_closure: {min_separation: 20, every: 5, max_rmse: 0.07, kernel_width: 1.0}
+  env:
+    observation: frontier       # + bearing / path distance to the nearest reachable frontier
+    actions: extended           # + turning in place (the three arcs alone cannot pass doors)
+    beam_sampling: min          # thin obstacles between sampled beams are not missed
+    start: random               # domain randomisation of the start pose
+    world_episodes: 4           # episodes per drawn world (spreads the generation cost)
+    collision_clearance: 0.03   # training safety margin, m
+    guide_lookahead: 0.35       # the frontier explorer's pure-pursuit look-ahead
+    guide_range: 5.0
+  reward:
+    uncertainty_scale: 0.0005   # f_ref: tanh(f_ref / f(Σ)) spans its range for gtsam's f(Σ)
+    penalised_terminations: [collision, lidar_static]
   explore:
-    frontier: {potential_scale: 0.001}
-run: {world: env1, seed: 0, n_envs: 2, backend: gtsam}
+    planner:
+      replan_period: 2.0        # the guide's replanning period (s)
+  train:
+    total_timesteps: 3000000
+    pretrain_steps: 60000       # behaviour-cloning warm start from the frontier explorer
+    pretrain_epochs: 30
+    learning_rate: 0.0001       # fine-tuning the warm start
+    ent_coef: 0.001
+    eval_every: 100000
+    eval_episodes: 4
+    eval_max_steps: 2500
+    eval_world: "generated:all:validation"
+    checkpoint_every: 50000
+    keep_checkpoints: 40
+run: {world: "generated:all", seed: 0, n_envs: 2, backend: odometry}
