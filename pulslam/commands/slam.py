@@ -58,11 +58,7 @@ def slam(
         if g2o is not None:
             summary = _optimise_g2o(g2o, out_dir, method, robust, ignore_unknown)
         elif log is not None:
-            from pulslam.slam.offline import run_carmen_log
-
-            summary = run_carmen_log(
-                log, out_dir, backend=backend, config=cfg, seed=seed, odom_noise=noise
-            )
+            summary = _run_log(log, out_dir, backend, cfg, seed, noise)
         else:
             from pulslam.interop.rosbag import run_bag_slam
 
@@ -71,6 +67,30 @@ def slam(
                 odom_topic=odom_topic, max_dt=max_dt,
             )
     _print_summary(summary, out_dir)
+
+
+def _run_log(
+    log: Path, out_dir: Path, backend: str, cfg: Any, seed: int,
+    noise: tuple[float, float, float, float],
+) -> dict[str, Any]:
+    """``--log``: offline SLAM; a stamp warning becomes one stderr line."""
+    import sys
+    import warnings
+
+    from pulslam.interop.carmen_log import run_carmen_log
+    from pulslam.slam.stamps import StampWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", StampWarning)
+        summary = run_carmen_log(log, out_dir, backend=backend, config=cfg, seed=seed,
+                                 odom_noise=noise)
+    for warning in caught:
+        if issubclass(warning.category, StampWarning):
+            print(f"pulslam: warning: {warning.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                                   warning.lineno)
+    return summary
 
 
 def _optimise_g2o(

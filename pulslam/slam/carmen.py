@@ -38,6 +38,21 @@ MAX_LOG_BYTES = 1 << 30
 """Largest (decompressed) CARMEN log accepted, 1 GiB: the public logs are tens of MB, and a
 small gzip "bomb" would otherwise be inflated into memory whole."""
 
+MAX_COORDINATE = 1e6
+"""Largest |x|, |y| of a pose accepted, m (1,000 km): beyond it a value is corrupt, and GTSAM
+cannot solve a graph that mixes it with centimetre increments."""
+
+MAX_ANGLE = 1e3
+"""Largest |theta| accepted, rad (logs store wrapped or slightly unwrapped headings)."""
+
+MAX_RANGE = 1e4
+"""Largest range reading accepted, m (SICK scanners report at most about 82 m)."""
+
+MAX_STAMP = 1e12
+"""Largest |time stamp| accepted, s (Unix times are about 1.7e9 s)."""
+
+_POSE_FIELDS = ("x", "y", "theta")
+
 
 @dataclass(frozen=True)
 class CarmenLaser:
@@ -138,6 +153,23 @@ def _floats(tokens: list[str], path: Path, lineno: int, what: str) -> list[float
     return out
 
 
+def _check_range(
+    values: list[float], names: tuple[str, ...], limits: tuple[float, ...], path: Path,
+    lineno: int, what: str,
+) -> None:
+    """Refuse a value whose magnitude exceeds its field's limit (a corrupt number)."""
+    for v, name, limit in zip(values, names, limits, strict=True):
+        if abs(v) > limit:
+            raise DataFormatError(
+                f"{path}:{lineno}: {what} field {name} = {v!r} is beyond ±{limit:g}; "
+                "the line is corrupt"
+            )
+
+
+def _pose_limits() -> tuple[float, float, float]:
+    return (MAX_COORDINATE, MAX_COORDINATE, MAX_ANGLE)
+
+
 def read_carmen(
     path: str | os.PathLike[str],
     *,
@@ -158,7 +190,10 @@ def read_carmen(
 
     Raises:
         DataFormatError: unreadable file, truncated gzip, or a malformed ``ODOM`` /
-            ``FLASER`` line (the message names the line number).
+            ``FLASER`` line (the message names the line number and field): too few fields,
+            a value that is not a finite number, a negative range, or a value beyond
+            :data:`MAX_COORDINATE` / :data:`MAX_ANGLE` / :data:`MAX_RANGE` /
+            :data:`MAX_STAMP`.
     """
     p = Path(path)
     if not fov > 0 or not math.isfinite(fov):
@@ -179,6 +214,8 @@ def read_carmen(
                     f"{len(tokens) - 1} fields"
                 )
             v = _floats(tokens[1:8], p, lineno, "ODOM")
+            _check_range([*v[0:3], v[6]], (*_POSE_FIELDS, "timestamp"),
+                         (*_pose_limits(), MAX_STAMP), p, lineno, "ODOM")
             odometry.append(CarmenOdometry(pose=np.array(v[0:3]), tv=v[3], rv=v[4], time=v[6],
                                            line=lineno))
         elif kind == "FLASER":
@@ -202,6 +239,15 @@ def read_carmen(
             ranges = np.array(v[:n], dtype=np.float64)
             if np.any(ranges < 0):
                 raise DataFormatError(f"{p}:{lineno}: FLASER has a negative range")
+            if np.any(ranges > MAX_RANGE):
+                k = int(np.argmax(ranges > MAX_RANGE))
+                raise DataFormatError(
+                    f"{p}:{lineno}: FLASER range r_{k + 1} = {ranges[k]!r} is beyond "
+                    f"{MAX_RANGE:g} m; the line is corrupt"
+                )
+            _check_range(v[n:n + 7],
+                         (*_POSE_FIELDS, "odom_x", "odom_y", "odom_theta", "timestamp"),
+                         (*_pose_limits(), *_pose_limits(), MAX_STAMP), p, lineno, "FLASER")
             raw_lasers.append((ranges, np.array(v[n:n + 3]), np.array(v[n + 3:n + 6]),
                                v[n + 6], lineno))
         else:

@@ -7,38 +7,31 @@ the earlier scan) the backend receives ``ũ_k = u_k + ε_k`` with independent Ga
 ``σ_r = rot_frac·|u_k,θ| + rot_abs`` [rad], drawn from ``numpy.random.default_rng(seed)``
 in scan order (x, y, θ per increment), and the same diagonal as the odometry covariance.
 
-Outputs in the result folder (each written atomically):
-
-* ``trajectory.tum`` — the backend's trajectory, one pose per scan, stamped with the
-  scan's log time (TUM: ``t x y z qx qy qz qw``);
-* ``map.pgm`` + ``map.yaml`` — the occupancy grid as a ROS map (beams clear free space up to
-  ``slam.grid.max_range``, or :data:`MAP_MAX_RANGE` when that is unset);
-* ``graph.g2o`` — the pose graph (keyframes and constraints; for backends without a graph,
-  the odometry chain of all scans);
-* ``summary.json`` — ATE RMSE against the reference (``ate_rmse_m``: after the least-squares
-  rigid alignment of Sturm et al. 2012, the TUM benchmark's definition;
-  ``ate_rmse_anchored_m``: without alignment, both trajectories starting at the reference's
-  first pose), mean translation/rotation error of the relative pose of
-  consecutive keyframe pairs, for the SLAM estimate and for the noisy odometry alone (over
-  the same pairs), closures, degraded updates and run time.
+:func:`run_offline` drives a backend over the scans and returns the estimate, the noisy
+odometry and the metrics (:mod:`pulslam.slam.metrics`; poses are paired with the reference
+by scan order, never by time stamp). Writing the result folder (TUM trajectory, map, g2o
+graph, ``summary.json``) is :func:`pulslam.interop.carmen_log.run_carmen_log`.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
-from pathlib import Path
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from pulslam.atomic import write_json
-from pulslam.config import PulslamConfig
-from pulslam.errors import DataFormatError, InvalidArgumentError
-from pulslam.slam.base import make_backend
-from pulslam.slam.carmen import read_carmen
+from pulslam.errors import InvalidArgumentError
+from pulslam.slam.base import SlamBackend, make_backend
+from pulslam.slam.carmen import CarmenLaser
+from pulslam.slam.config import SlamConfig
+from pulslam.slam.metrics import ate_rmse, relative_errors
+from pulslam.slam.stamps import StampCheck, check_stamps
 from pulslam.types import FloatArray, Odometry, between, compose, wrap_angle
+
+__all__ = ["MAP_MAX_RANGE", "OfflineRun", "ate_rmse", "drift_increments",
+           "integrate_increments", "relative_errors", "run_offline"]
 
 MAP_MAX_RANGE = 20.0
 """Map range used when ``slam.grid.max_range`` is unset, m: beams (and no-returns) clear free
@@ -83,80 +76,57 @@ def integrate_increments(start: FloatArray, increments: FloatArray) -> FloatArra
     return np.array(poses)
 
 
-def ate_rmse(estimate: FloatArray, reference: FloatArray, *, align: bool = False) -> float:
-    """RMS position error ``(K, 3)`` vs ``(K, 3)``, optionally after a best-fit SE(2) alignment."""
-    est = estimate[:, :2]
-    ref = reference[:, :2]
-    if align:
-        mu_e, mu_r = est.mean(axis=0), ref.mean(axis=0)
-        h = (est - mu_e).T @ (ref - mu_r)
-        u, _, vt = np.linalg.svd(h)
-        rot = vt.T @ u.T
-        if np.linalg.det(rot) < 0:
-            vt[-1] *= -1
-            rot = vt.T @ u.T
-        est = (rot @ (est - mu_e).T).T + mu_r
-    return float(np.sqrt(np.mean(np.sum((est - ref) ** 2, axis=1))))
+@dataclass
+class OfflineRun:
+    """One backend run over a log's scans (arrays in scan order, world frame).
 
-
-def relative_errors(
-    estimate: FloatArray, reference: FloatArray, rows: FloatArray
-) -> tuple[float, float]:
-    """Mean translation [m] and rotation [rad] error of consecutive pairs of ``rows``.
-
-    For each pair ``(a, b)`` of consecutive indices in ``rows``: the error of the estimated
-    relative pose ``est_a⁻¹ ⊕ est_b`` against ``ref_a⁻¹ ⊕ ref_b``.
+    Attributes:
+        backend: the backend after the last scan (its grid, graph, trajectory).
+        reference: ``(K, 3)`` the log's poses.
+        trajectory: ``(K, 3)`` the backend's estimate of every scan's pose.
+        odometry_only: ``(K, 3)`` the noisy odometry integrated from the first pose.
+        increments: ``(K−1, 3)`` noisy odometry increments; ``sigmas`` their std devs.
+        keyframe_rows: scan index of each keyframe (all scans for keyframe-less backends).
+        stamps: the log's stamps and the strictly increasing ones written
+            (:mod:`pulslam.slam.stamps`).
+        stats: metrics and counters (the offline ``summary.json`` fields).
     """
-    idx = np.asarray(rows, dtype=np.int64)
-    if len(idx) < 2:
-        return float("nan"), float("nan")
-    et, er = [], []
-    for a, b in itertools.pairwise(idx):
-        err = between(between(reference[a], reference[b]), between(estimate[a], estimate[b]))
-        et.append(math.hypot(err[0], err[1]))
-        er.append(abs(err[2]))
-    return float(np.mean(et)), float(np.mean(er))
+
+    backend: SlamBackend
+    reference: FloatArray
+    trajectory: FloatArray
+    odometry_only: FloatArray
+    increments: FloatArray
+    sigmas: FloatArray
+    keyframe_rows: FloatArray
+    stamps: StampCheck
+    stats: dict[str, Any] = field(default_factory=dict)
 
 
-def run_carmen_log(
-    log: Path,
-    out: Path,
+def run_offline(
+    lasers: list[CarmenLaser],
     *,
     backend: str,
-    config: PulslamConfig,
+    config: SlamConfig,
     seed: int,
     odom_noise: tuple[float, float, float, float],
-    max_scans: int | None = None,
-) -> dict[str, Any]:
-    """Run ``backend`` on the CARMEN ``log`` with simulated odometry drift; write ``out``.
+) -> OfflineRun:
+    """Run ``backend`` over ``lasers`` (scan order) with simulated odometry drift.
 
     Args:
-        log: a CARMEN log (``.log`` or gzip) with ``FLASER`` lines carrying corrected poses.
-        out: result folder (created).
+        lasers: the log's scans with their reference poses (at least 2).
         backend: registered SLAM backend name.
-        config: the run's configuration (its ``slam`` section builds the backend).
+        config: SLAM settings; an unset ``grid.max_range`` becomes :data:`MAP_MAX_RANGE`.
         seed: seed of the odometry drift.
         odom_noise: ``(trans_frac, trans_abs_m, rot_frac, rot_abs_deg)`` per increment.
-        max_scans: use only the first this many scans (``None`` = all).
-
-    Returns:
-        The summary written to ``summary.json``.
     """
-    from pulslam.interop.g2o import write_g2o_arrays
-    from pulslam.interop.tum import write_tum
-
-    data = read_carmen(log)
-    lasers = data.lasers if max_scans is None else data.lasers[:max_scans]
     if len(lasers) < 2:
-        raise DataFormatError(f"{log}: need at least 2 FLASER scans, found {len(lasers)}")
+        raise InvalidArgumentError(f"need at least 2 scans, got {len(lasers)}")
     reference = np.array([las.pose for las in lasers])
-    stamps = np.array([las.time for las in lasers])
+    stamps = check_stamps(np.array([las.time for las in lasers]))
     rng = np.random.default_rng(seed)
     _, noisy, sigmas = drift_increments(reference, rng, odom_noise)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-
-    slam_cfg = config.slam
+    slam_cfg = config
     if slam_cfg.grid.max_range is None:
         # SICK no-returns would otherwise clear free space out to 81.83 m.
         slam_cfg = slam_cfg.model_copy(
@@ -172,8 +142,8 @@ def run_carmen_log(
     last = None
     for k in range(1, len(lasers)):
         odo = Odometry(delta=noisy[k - 1], covariance=np.diag(sigmas[k - 1] ** 2),
-                       time=stamps[k])
-        last = slam.update(lasers[k].scan, odo, true_pose=reference[k])
+                       time=float(stamps.stamps[k]))
+        last = slam.update(lasers[k].scan, odo, true_pose=reference[k])  # type: ignore[call-arg]
         degraded += int(last.degraded)
         statuses[last.status] = statuses.get(last.status, 0) + 1
     run_time = time.perf_counter() - t0
@@ -184,26 +154,11 @@ def run_carmen_log(
     kf_rows = kf_rows_fn() if kf_rows_fn is not None else np.arange(len(trajectory))
     slam_t, slam_r = relative_errors(trajectory, reference, kf_rows)
     odo_t, odo_r = relative_errors(odometry_only, reference, kf_rows)
-
-    write_tum(out / "trajectory.tum", stamps, trajectory)
-    slam.grid.save_ros_map(out / "map")
-    graph = getattr(slam, "pose_graph", None)
-    if graph is not None and graph.edges:
-        edges = graph.edges
-        write_g2o_arrays(out / "graph.g2o", slam.keyframe_poses(),  # type: ignore[attr-defined]
-                         [(e.i, e.j) for e in edges], np.array([e.delta for e in edges]),
-                         np.array([e.information for e in edges]))
-    else:
-        info = np.array([np.diag(1.0 / s**2) for s in sigmas])
-        write_g2o_arrays(out / "graph.g2o", trajectory,
-                         [(k, k + 1) for k in range(len(noisy))], noisy, info)
-
-    summary: dict[str, Any] = {
-        "log": str(log),
-        "backend": backend,
-        "seed": seed,
-        "odom_noise": list(odom_noise),
+    path = float(np.sum(np.hypot(*np.diff(reference[:, :2], axis=0).T)))
+    closures_fn = getattr(slam, "closure_records", None)
+    stats: dict[str, Any] = {
         "scans": len(lasers),
+        "path_length_m": path,
         "keyframes": len(kf_rows),
         "ate_rmse_m": ate_rmse(trajectory, reference, align=True),
         "ate_rmse_anchored_m": ate_rmse(trajectory, reference),
@@ -216,11 +171,16 @@ def run_carmen_log(
         "loop_closures": int(last.loop_closures) if last is not None else 0,
         "rejected_loop_closures": int(last.rejected_loop_closures) if last is not None else 0,
         "degraded_updates": degraded,
+        "stamps_synthesised": stamps.synthesised,
+        "stamps_non_increasing": stamps.non_increasing,
+        "stamps_period_s": stamps.period if stamps.synthesised else None,
         "statuses": statuses,
         "known_area_m2": float(slam.grid.known_area),
         "map_max_range_m": slam_cfg.grid.max_range,
         "run_time_s": run_time,
         "ms_per_scan": 1e3 * run_time / max(len(lasers) - 1, 1),
     }
-    write_json(out / "summary.json", summary)
-    return summary
+    if closures_fn is not None:
+        stats["closures"] = closures_fn()
+    return OfflineRun(slam, reference, trajectory, odometry_only, noisy, sigmas, kf_rows, stamps,
+                      stats)

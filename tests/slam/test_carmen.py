@@ -12,6 +12,7 @@ import pytest
 
 from pulslam.config import PulslamConfig
 from pulslam.errors import DataFormatError
+from pulslam.interop.carmen_log import run_carmen_log
 from pulslam.interop.g2o import read_g2o
 from pulslam.interop.tum import read_tum
 from pulslam.slam.carmen import read_carmen
@@ -20,7 +21,6 @@ from pulslam.slam.offline import (
     drift_increments,
     integrate_increments,
     relative_errors,
-    run_carmen_log,
 )
 from pulslam.types import compose
 
