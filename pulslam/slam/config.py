@@ -236,6 +236,42 @@ class LoopClosureConfig(BaseModel):
         "cauchy", description="robust noise model of closure factors"
     )
     kernel_width: float = Field(3.0, gt=0, description="robust kernel width (whitened units)")
+    window_search: bool = Field(
+        True, description="also search a window that grows with the distance travelled since "
+        "the last closure (correlative matching), whatever the covariance says",
+    )
+    window_min_travel: float = Field(
+        10.0, ge=0, description="no window search until this far since the last closure, m",
+    )
+    window_every: int = Field(4, ge=1, description="window search at every n-th keyframe")
+    window_drift: float = Field(
+        0.04, ge=0, description="window half-width grows by this fraction of the travel, m/m"
+    )
+    window_base: float = Field(1.0, ge=0, description="window half-width at zero travel, m")
+    window_max: float = Field(8.0, gt=0, description="largest window half-width, m")
+    window_theta_base: float = Field(
+        0.1, ge=0, description="heading half-width of the window at zero travel, rad"
+    )
+    window_theta_drift: float = Field(
+        0.001, ge=0, description="heading half-width growth per metre travelled, rad/m"
+    )
+    window_theta_max: float = Field(0.35, gt=0, description="largest heading half-width, rad")
+    window_map_keyframes: int = Field(
+        3, ge=0, description="a window candidate's map: its scan and this many on each side"
+    )
+    window_min_score: float = Field(
+        0.55, ge=0, le=1, description="correlative score (mean likelihood) a match needs"
+    )
+    window_confirm_distance: float = Field(
+        0.3, gt=0, description="two window matches confirm each other when the corrections "
+        "they imply agree this well, m (a single one is never trusted)",
+    )
+    window_confirm_rotation: float = Field(
+        0.05, gt=0, description="... and in heading, rad"
+    )
+    window_confirm_keyframes: int = Field(
+        12, ge=1, description="a window match waits this many keyframes for its confirmation"
+    )
 
 
 class SlamConfig(BaseModel):

@@ -302,89 +302,48 @@ class KissIcpMatcher:
     """KISS-ICP registration of 2D scans lifted to z = 0, with a point-to-line covariance.
 
     Args:
-        voxel_size: KISS-ICP voxel size, m; the source is down-sampled at half of it.
-        min_range, max_range: returns outside ``[min_range, max_range]`` (m, from the frame's
-            origin) are ignored in both point sets.
-        max_iterations, convergence: KISS-ICP's total iteration cap (run in chunks of 5, stopped
-            when a chunk moves the pose by < ``chunk_tolerance`` m and rad) and its own
-            convergence criterion.
-        max_correspondence: largest correspondence distance, m (KISS-ICP and refinement).
-        kernel: KISS-ICP's robust kernel scale, m.
-        refine_iterations: point-to-line Gauss–Newton steps after KISS-ICP.
-        inlier_distance: |point-to-line residual| counted as an inlier, m.
-        min_points: fewer valid points in either set → ``too_few_points``.
-        min_fitness, max_rmse: below / above these the match is ``poor_fit`` (not converged).
-        min_sigma_xy, min_sigma_theta, max_sigma, covariance_scale: see
-            :func:`covariance_from_hessian`.
-        range_sigma_floor, range_sigma_fraction: range noise model of a return at range
-            ``r``: ``σ(r) = √(floor² + (fraction·r)²)`` m (default: LDS-01-like, 2.5 %);
-            residuals are weighted by ``1 / (2 σ(r)²)``.
-        normal_neighbours, normal_radius: a target point's line normal comes from its
-            ``normal_neighbours`` nearest neighbours within ``normal_radius`` m.
+        config: the matcher section (:class:`~pulslam.slam.config.MatcherConfig`; its field
+            docs are the reference): voxel size (the source is down-sampled at half of it),
+            the range window applied to both point sets, KISS-ICP's iteration cap (run in
+            chunks of 5, stopped when a chunk moves the pose by < ``chunk_tolerance``) and
+            kernel, the inlier and fit thresholds, the covariance floor / cap / scale (see
+            :func:`covariance_from_hessian`), the range noise model ``σ(r) = √(floor² +
+            (fraction·r)²)`` that weights residuals by ``1 / (2 σ(r)²)``, and the target
+            normals' neighbourhood. ``None`` = defaults.
     """
 
-    def __init__(
-        self,
-        voxel_size: float = 0.1,
-        min_range: float = 0.0,
-        max_range: float = 30.0,
-        max_iterations: int = 50,
-        convergence: float = 1e-4,
-        max_correspondence: float = 0.5,
-        kernel: float = 0.1,
-        refine_iterations: int = 0,
-        inlier_distance: float = 0.1,
-        min_points: int = 20,
-        min_fitness: float = 0.3,
-        max_rmse: float = 0.15,
-        min_sigma_xy: float = 0.005,
-        min_sigma_theta: float = 0.002,
-        max_sigma: float = 10.0,
-        covariance_scale: float = 4.0,
-        range_sigma_floor: float = 0.01,
-        range_sigma_fraction: float = 0.01,
-        normal_neighbours: int = 6,
-        normal_radius: float = 0.3,
-        chunk_tolerance: float = 1e-4,
-    ) -> None:
+    def __init__(self, config: MatcherConfig | None = None) -> None:
+        cfg = config or MatcherConfig()
         from kiss_icp.registration import Registration
 
-        if voxel_size <= 0 or max_range <= min_range:
+        if cfg.max_range <= cfg.min_range:
             raise InvalidArgumentError(
-                f"need voxel_size > 0 and max_range > min_range, got voxel_size={voxel_size}, "
-                f"range [{min_range}, {max_range}]"
+                f"matcher needs max_range > min_range, got [{cfg.min_range}, {cfg.max_range}]"
             )
-        self.voxel_size = voxel_size
-        self.min_range = min_range
-        self.max_range = max_range
-        self.max_correspondence = max_correspondence
-        self.kernel = kernel
-        self.refine_iterations = refine_iterations
-        self.inlier_distance = inlier_distance
-        self.min_points = min_points
-        self.min_fitness = min_fitness
-        self.max_rmse = max_rmse
-        self.min_sigma_xy = min_sigma_xy
-        self.min_sigma_theta = min_sigma_theta
-        self.max_sigma = max_sigma
-        self.covariance_scale = covariance_scale
-        self.range_sigma_floor = range_sigma_floor
-        self.range_sigma_fraction = range_sigma_fraction
-        self.normal_neighbours = normal_neighbours
-        self.normal_radius = normal_radius
-        self.max_iterations = max_iterations
-        self.chunk_tolerance = chunk_tolerance
-        self._chunk = min(5, max_iterations)
+        self.config = cfg
+        # Read on every match: plain attributes, their values (and defaults) from the config.
+        self.voxel_size, self.min_range, self.max_range = (cfg.voxel_size, cfg.min_range,
+                                                           cfg.max_range)
+        self.max_correspondence, self.kernel = cfg.max_correspondence, cfg.kernel
+        self.refine_iterations, self.inlier_distance = cfg.refine_iterations, cfg.inlier_distance
+        self.min_points, self.min_fitness, self.max_rmse = (cfg.min_points, cfg.min_fitness,
+                                                            cfg.max_rmse)
+        self.min_sigma_xy, self.min_sigma_theta = cfg.min_sigma_xy, cfg.min_sigma_theta
+        self.max_sigma, self.covariance_scale = cfg.max_sigma, cfg.covariance_scale
+        self.range_sigma_floor = cfg.range_sigma_floor
+        self.range_sigma_fraction = cfg.range_sigma_fraction
+        self.normal_neighbours, self.normal_radius = cfg.normal_neighbours, cfg.normal_radius
+        self.max_iterations, self.chunk_tolerance = cfg.max_iterations, cfg.chunk_tolerance
+        self._chunk = min(5, cfg.max_iterations)
         self._registration = Registration(
-            max_num_iterations=self._chunk, convergence_criterion=convergence,
+            max_num_iterations=self._chunk, convergence_criterion=cfg.convergence,
             max_num_threads=1,
         )
 
     @classmethod
     def from_config(cls, config: MatcherConfig) -> KissIcpMatcher:
-        """Build from a :class:`MatcherConfig`."""
-        fields = config.model_dump(exclude={"kind"})
-        return cls(**fields)
+        """Build from a :class:`MatcherConfig` (same as the constructor)."""
+        return cls(config)
 
     def _downsample(self, points: FloatArray) -> FloatArray:
         """One point per ``voxel_size / 2`` voxel (KISS-ICP's voxel filter), ``(M', 2)``."""
@@ -492,20 +451,8 @@ class Open3dMatcher:
     of :func:`covariance_from_hessian`. Fitness and RMSE are Open3D's.
     """
 
-    def __init__(
-        self,
-        max_correspondence: float = 0.5,
-        max_iterations: int = 100,
-        min_range: float = 0.0,
-        max_range: float = 30.0,
-        min_points: int = 20,
-        min_fitness: float = 0.5,
-        max_rmse: float = 0.08,
-        min_sigma_xy: float = 0.005,
-        min_sigma_theta: float = 0.002,
-        max_sigma: float = 10.0,
-        covariance_scale: float = 4.0,
-    ) -> None:
+    def __init__(self, config: MatcherConfig | None = None) -> None:
+        cfg = config or MatcherConfig()
         try:
             import open3d  # noqa: F401
         except (ImportError, OSError) as err:
@@ -513,24 +460,18 @@ class Open3dMatcher:
                 "the 'open3d' scan matcher needs the optional extra: pip install 'pulslam[open3d]'"
                 " (and the system library libusb-1.0-0)"
             ) from err
-        self.max_correspondence = max_correspondence
-        self.max_iterations = max_iterations
-        self.min_range, self.max_range = min_range, max_range
-        self.min_points = min_points
-        self.min_fitness, self.max_rmse = min_fitness, max_rmse
-        self.min_sigma_xy, self.min_sigma_theta = min_sigma_xy, min_sigma_theta
-        self.max_sigma, self.covariance_scale = max_sigma, covariance_scale
+        self.config = cfg  # KISS-ICP-only fields are ignored
+        self.max_correspondence, self.max_iterations = cfg.max_correspondence, cfg.max_iterations
+        self.min_range, self.max_range = cfg.min_range, cfg.max_range
+        self.min_points = cfg.min_points
+        self.min_fitness, self.max_rmse = cfg.min_fitness, cfg.max_rmse
+        self.min_sigma_xy, self.min_sigma_theta = cfg.min_sigma_xy, cfg.min_sigma_theta
+        self.max_sigma, self.covariance_scale = cfg.max_sigma, cfg.covariance_scale
 
     @classmethod
     def from_config(cls, config: MatcherConfig) -> Open3dMatcher:
-        """Build from a :class:`MatcherConfig` (KISS-ICP-only fields are ignored)."""
-        return cls(
-            max_correspondence=config.max_correspondence, max_iterations=config.max_iterations,
-            min_range=config.min_range, max_range=config.max_range, min_points=config.min_points,
-            min_fitness=config.min_fitness, max_rmse=config.max_rmse,
-            min_sigma_xy=config.min_sigma_xy, min_sigma_theta=config.min_sigma_theta,
-            max_sigma=config.max_sigma, covariance_scale=config.covariance_scale,
-        )
+        """Build from a :class:`MatcherConfig` (same as the constructor)."""
+        return cls(config)
 
     def prepare(self, points: FloatArray) -> LineTarget:
         """Wrap a point set for :func:`combine_targets` (Open3D needs no normals)."""

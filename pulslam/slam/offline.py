@@ -30,12 +30,17 @@ from pulslam.slam.metrics import ate_rmse, relative_errors
 from pulslam.slam.stamps import StampCheck, check_stamps
 from pulslam.types import FloatArray, Odometry, between, compose, wrap_angle
 
-__all__ = ["MAP_MAX_RANGE", "OfflineRun", "ate_rmse", "drift_increments",
+__all__ = ["MAP_MAX_RANGE", "OFFLINE_REINTEGRATE", "OfflineRun", "ate_rmse", "drift_increments",
            "integrate_increments", "relative_errors", "run_offline"]
 
 MAP_MAX_RANGE = 20.0
 """Map range used when ``slam.grid.max_range`` is unset, m: beams (and no-returns) clear free
 space only up to here; laser logs report no-returns at the sensor maximum (81.83 m)."""
+
+
+OFFLINE_REINTEGRATE = 1e9
+"""``pose_graph.reintegrate_threshold`` of offline runs, m: the map is rebuilt once at the end
+(``rebuild_map``) instead of after every closure."""
 
 
 def drift_increments(
@@ -131,7 +136,14 @@ def run_offline(
         # SICK no-returns would otherwise clear free space out to 81.83 m.
         slam_cfg = slam_cfg.model_copy(
             update={"grid": slam_cfg.grid.model_copy(update={"max_range": MAP_MAX_RANGE})})
+    # The map is only written at the end: re-integrating it after every closure (most of the
+    # run time on long logs) is skipped and done once, below, where the backend can.
+    rebuild = None
+    if slam_cfg.pose_graph.reintegrate_threshold < OFFLINE_REINTEGRATE:
+        slam_cfg = slam_cfg.model_copy(update={"pose_graph": slam_cfg.pose_graph.model_copy(
+            update={"reintegrate_threshold": OFFLINE_REINTEGRATE})})
     slam = make_backend(backend, slam_cfg)
+    rebuild = getattr(slam, "rebuild_map", None)
     t0 = time.perf_counter()
     try:
         slam.reset(reference[0], scan=lasers[0].scan)  # type: ignore[call-arg]
@@ -146,6 +158,8 @@ def run_offline(
         last = slam.update(lasers[k].scan, odo, true_pose=reference[k])  # type: ignore[call-arg]
         degraded += int(last.degraded)
         statuses[last.status] = statuses.get(last.status, 0) + 1
+    if rebuild is not None:
+        rebuild()
     run_time = time.perf_counter() - t0
 
     trajectory = slam.trajectory()

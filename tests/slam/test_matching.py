@@ -124,7 +124,7 @@ def test_helpers_and_factory() -> None:
     np.testing.assert_allclose(np.diag(cov), [1e-10, 4.0, 1e-10], rtol=1e-9)
     assert isinstance(make_matcher(MatcherConfig()), ScanMatcher)
     with pytest.raises(InvalidArgumentError):
-        KissIcpMatcher(voxel_size=0.0)
+        KissIcpMatcher(MatcherConfig(min_range=5.0, max_range=2.0))
 
 
 def test_open3d_missing_names_the_extra() -> None:

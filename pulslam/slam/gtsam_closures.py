@@ -1,0 +1,261 @@
+"""Loop closures of the ``gtsam`` backend: gated search, window search, keyframe re-use.
+
+Three ways an old keyframe joins the current one (each logged in :meth:`closure_records`):
+
+* **gate**: candidates inside the Mahalanobis gate (:mod:`pulslam.slam.loop_closure`),
+  verified by ICP from the prediction; robust (Cauchy) factors;
+* **window**: when the gate finds nothing after a long drive, a correlative search over a
+  window grown with the travel (:mod:`pulslam.slam.loop_search`), confirmed by a second
+  match; Gaussian factors;
+* **reuse**: back at an old keyframe, it becomes the anchor instead of a new node.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pulslam.errors import SlamError
+from pulslam.slam.backends import inverse_pose
+from pulslam.slam.gtsam_keyframes import GtsamState
+from pulslam.slam.loop_closure import Verdict
+from pulslam.slam.loop_search import WindowClosure, implied_correction
+from pulslam.slam.uncertainty import se2_adjoint
+from pulslam.types import FloatArray, Pose, between, compose
+
+
+class ClosureSearch(GtsamState):
+    """Finding, verifying and adding loop closures; re-anchoring on old keyframes."""
+
+    def closure_records(self) -> dict[str, object]:
+        """Loop closures tried so far: counts and one record per verified or rejected match.
+
+        Each record: ``keyframe``, ``candidate`` (and their trajectory ``row`` /
+        ``candidate_row``), ``source`` (``gate``: the Mahalanobis-gated
+        search; ``window``: the travel-grown window search; ``reuse``: keyframe re-use),
+        ``outcome`` (``accepted``, ``rejected``, ``unconfirmed``: a window match never paired),
+        ``reason`` of a rejection, ``correction_m`` (match vs prediction), for verified
+        matches ``delta`` (the candidate-to-keyframe pose measured) and for window matches
+        ``score``.
+        """
+        records = [dict(r) for r in self._closure_log]
+        if self._window.pending is not None:
+            for r in records:
+                if (r["source"] == "window" and r["outcome"] == "pending"
+                        and r["keyframe"] == self._window.pending.keyframe):
+                    r["outcome"] = "waiting"
+        for r in records:
+            if r["outcome"] == "pending":
+                r["outcome"] = "unconfirmed"
+        count: dict[str, int] = {}
+        for r in records:
+            k = f"{r['source']}_{r['outcome']}"
+            count[k] = count.get(k, 0) + 1
+        return {"accepted": self._loops, "rejected": self._rejected,
+                "window_searches": self._window_searches, "by_kind": count,
+                "records": records}
+
+    def _log_closure(self, j: int, c: int, source: str, outcome: str, reason: str,
+                     correction: float, score: float | None = None,
+                     delta: Pose | None = None, ambiguity: float | None = None) -> None:
+        rec: dict[str, object] = {"keyframe": j, "candidate": c,
+                                  "row": self._keyframes[j].row,
+                                  "candidate_row": self._keyframes[c].row, "source": source,
+                                  "outcome": outcome, "reason": reason,
+                                  "correction_m": round(float(correction), 4)}
+        if delta is not None:
+            rec["delta"] = [round(float(v), 5) for v in delta]
+        if score is not None:
+            rec["score"] = round(float(score), 4)
+        if ambiguity is not None:
+            rec["ambiguity"] = round(float(ambiguity), 4)
+        self._closure_log.append(rec)
+
+    def _try_reuse(self, points: FloatArray) -> bool:
+        """Re-anchor on an old keyframe where the robot is back instead of adding a node.
+
+        An old keyframe (≥ ``min_separation`` keyframes older than the newest) within
+        ``reuse_distance`` / ``reuse_rotation`` of the predicted pose whose map the scan
+        matches (loop-closure verification, and a correction of the prediction below
+        ``reuse_max_correction``) becomes the anchor: ``rel`` restarts from the
+        match. The first time two keyframes are joined this way a robust factor links them
+        (the anchor's odometry composed with the inverse match). The graph then grows with
+        the explored area, not with time.
+        """
+        pg = self.config.pose_graph
+        if not pg.reuse_keyframes:
+            return False
+        last = len(self._keyframes) - 1 - self.config.loop_closure.min_separation
+        if last < 0:
+            return False
+        i = self._anchor
+        pred = compose(self._kf_poses[i], self._rel)
+        # A box test first: on a 10,000-keyframe graph the exact distances and angle
+        # differences of every keyframe would cost more than the rest of the update.
+        r = pg.reuse_distance
+        xy = self._kf_poses[self._base : last + 1, :2]
+        near = np.flatnonzero((np.abs(xy[:, 0] - pred[0]) <= r)
+                              & (np.abs(xy[:, 1] - pred[1]) <= r)) + self._base
+        if near.size == 0:
+            return False
+        d = self._kf_poses[near] - pred
+        dist = np.hypot(d[:, 0], d[:, 1])
+        dth = np.abs(np.angle(np.exp(1j * d[:, 2])))
+        ok = (dist <= r) & (dth <= pg.reuse_rotation) & self._has_scan[near]
+        if not np.any(ok):
+            return False
+        c = int(near[ok][np.argmin(dist[ok])])
+        guess = between(self._kf_poses[c], pred)
+        result = self._matcher.match(points, self._candidate_map(c), guess)
+        verdict = self._detector.verify(result, guess)
+        if not verdict.accepted or verdict.correction > pg.reuse_max_correction:
+            return False
+        if c != i and (min(i, c), max(i, c)) not in self._linked:
+            m_inv = inverse_pose(result.delta)
+            meas = compose(self._rel, m_inv)
+            ad = se2_adjoint(result.delta)
+            cov = ad @ (self._rel_cov + result.covariance) @ ad.T
+            cov = 0.5 * (cov + cov.T) + 1e-12 * np.eye(3)
+            lc = self.config.loop_closure
+            self._graph.add_between(i, c, meas, cov, kind="loop", robust=lc.robust_kernel,
+                                    kernel_width=lc.kernel_width)
+            try:
+                self._graph.update()
+            except SlamError:
+                if self._graph.broken:
+                    self._lose_graph()
+                return False
+            self._linked.add((min(i, c), max(i, c)))
+            self._loops += 1
+            self._log_closure(i, c, "reuse", "accepted", "ok", verdict.correction,
+                              delta=result.delta)
+            self._stale = True
+            self._kf_poses[c] = self._graph.estimate(c)
+        self._window.closed()
+        self._anchor = c
+        self._rel = result.delta.copy()
+        self._rel_cov = result.covariance.copy()
+        self._rel_unknown = np.zeros(3, dtype=bool)
+        self._kf_cov = self._graph.marginal_covariance(c)
+        return True
+
+    def _try_loop_closure(self, j: int, points: FloatArray) -> None:
+        cfg = self.config.loop_closure
+        usable = self._has_scan[: j + 1].copy()
+        usable[: self._base] = False  # keyframes before a graph restart are no longer nodes
+        cands = self._detector.candidates(j, self._kf_poses[j], self._kf_cov,
+                                          self._kf_poses[: j + 1], usable)
+        accepted = False
+        largest = 0.0
+        for cand in cands:
+            target = self._candidate_map(cand.index)
+            predicted = between(self._kf_poses[cand.index], self._kf_poses[j])
+            result = self._matcher.match(points, target, predicted)
+            verdict = self._detector.verify(result, predicted)
+            if not verdict.accepted:
+                self._rejected += 1
+                self._log_closure(j, cand.index, "gate", "rejected", verdict.reason,
+                                  verdict.correction)
+                continue
+            self._graph.add_between(cand.index, j, result.delta, result.covariance, kind="loop",
+                                    robust=cfg.robust_kernel, kernel_width=cfg.kernel_width)
+            try:
+                self._graph.update()
+            except SlamError:
+                self._rejected += 1
+                self._log_closure(j, cand.index, "gate", "rejected", "optimizer",
+                                  verdict.correction)
+                if self._graph.broken:
+                    # Keyframe j was committed: re-anchor a fresh graph on it.
+                    self._restart_at(j)
+                    return
+                continue
+            self._loops += 1
+            self._log_closure(j, cand.index, "gate", "accepted", "ok", verdict.correction,
+                              delta=result.delta)
+            accepted = True
+            largest = max(largest, verdict.correction)
+        if accepted:
+            self._window.closed()
+        elif self._window.due(j):
+            largest = self._try_window_closure(j, points)
+            accepted = largest > 0.0
+        if not accepted:
+            return
+        pg = self.config.pose_graph
+        # A closure that barely corrects the prediction moves only nearby poses: refreshing
+        # the recent keyframes is enough (O(1)); larger corrections, and every
+        # ``full_refresh_every`` keyframes, copy all estimates and move the trajectory (O(n)).
+        if largest > pg.refresh_threshold or j - self._last_full_refresh >= pg.full_refresh_every:
+            self._full_refresh()
+        else:
+            self._set_kf_pose(j, self._graph.estimate(j))
+            self._refresh_recent(j)
+            self._stale = True
+        self._kf_cov = self._graph.marginal_covariance(j)
+
+    def _try_window_closure(self, j: int, points: FloatArray) -> float:
+        """The travel-grown window search (:mod:`pulslam.slam.loop_search`).
+
+        Returns the largest correction (m) of the closures added, 0 when none was.
+        """
+        cfg = self.config.loop_closure
+        usable = self._has_scan[: j + 1].copy()
+        usable[: self._base] = False
+        pick = self._window.candidate(j, self._kf_poses[j], self._kf_poses[: j + 1], usable,
+                                      self._kf_chain[: j + 1])
+        if pick is None:
+            return 0.0
+        c, path = pick
+        self._window_searches += 1
+        predicted = between(self._kf_poses[c], self._kf_poses[j])
+        found = self._window.match(points, self._candidate_points(c, cfg.window_map_keyframes),
+                                   predicted, path)
+        w, wt = self._window.window(path)
+        if found.score < cfg.window_min_score:
+            return 0.0
+        result = self._matcher.match(points, self._candidate_map(c, cfg.window_map_keyframes),
+                                     found.pose)
+        verdict = self._detector.verify(result, found.pose)
+        shift = between(predicted, result.delta)
+        correction = math.hypot(shift[0], shift[1])
+        if verdict.accepted and (max(abs(shift[0]), abs(shift[1])) > w or abs(shift[2]) > wt):
+            verdict = Verdict(False, "window", verdict.correction)  # ICP left the window
+        if not verdict.accepted:
+            self._rejected += 1
+            self._log_closure(j, c, "window", "rejected", verdict.reason, correction,
+                              found.score, ambiguity=found.ambiguity)
+            return 0.0
+        closure = WindowClosure(
+            keyframe=j, candidate=c, delta=result.delta, covariance=result.covariance,
+            correction=implied_correction(self._kf_poses[c], self._kf_poses[j], result.delta),
+            score=found.score)
+        self._log_closure(j, c, "window", "pending", "ok", correction, found.score,
+                          delta=result.delta, ambiguity=found.ambiguity)
+        pair = self._window.confirm(closure, self._kf_poses[j])
+        if not pair:
+            return 0.0
+        for cl in pair:
+            # Gaussian, not robust: after a long drift a true closure's residual is many σ.
+            self._graph.add_between(cl.candidate, cl.keyframe, cl.delta,
+                                    cl.covariance + 1e-12 * np.eye(3), kind="loop")
+        try:
+            self._graph.update(extra_iterations=2)
+        except SlamError:
+            self._rejected += 2
+            self._mark_window(pair, "rejected", "optimizer")
+            if self._graph.broken:
+                self._restart_at(j)
+            return 0.0
+        self._loops += 2
+        self._mark_window(pair, "accepted", "ok")
+        self._window.closed()
+        return max(correction, self.config.pose_graph.refresh_threshold * 2)
+
+    def _mark_window(self, pair: list[WindowClosure], outcome: str, reason: str) -> None:
+        """Set the outcome of the logged window matches of ``pair``."""
+        keys = {(cl.keyframe, cl.candidate) for cl in pair}
+        for rec in self._closure_log:
+            if rec["source"] == "window" and (rec["keyframe"], rec["candidate"]) in keys:
+                rec["outcome"], rec["reason"] = outcome, reason

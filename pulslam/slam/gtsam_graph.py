@@ -1,0 +1,224 @@
+"""The pose graph side of the ``gtsam`` backend: adding keyframes and surviving failures.
+
+A keyframe's scan is matched to the local map of the last keyframes; a match that agrees with
+odometry adds a match factor beside the odometry factor; iSAM2 gets only the new factors. A
+GTSAM failure falls back to the inflated odometry factor; a graph that cannot be rebuilt is
+dead-reckoned and restarted at the next keyframe (see :mod:`pulslam.slam.gtsam_backend`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pulslam.errors import InvalidArgumentError, SlamError
+from pulslam.slam.backends import inverse_pose
+from pulslam.slam.gtsam_keyframes import GtsamState, Keyframe
+from pulslam.slam.matching import combine_targets
+from pulslam.slam.uncertainty import se2_adjoint
+from pulslam.types import FloatArray, Pose, Scan, between, compose
+
+UNKNOWN_AXIS_SIGMA = 1.0
+"""Std (m or rad) substituted for an ``inf`` odometry variance when GTSAM needs a value."""
+
+
+class GraphKeeping(GtsamState):
+    """Keyframe nodes, their match and odometry factors, fallbacks and graph restarts."""
+
+    def _add_keyframe(
+        self, scan: Scan, points: FloatArray | None
+    ) -> tuple[str, bool, dict[str, float], bool]:
+        """Add keyframe ``j``; returns ``(status, degraded, extras, made)``.
+
+        ``made`` is ``False`` only when the graph broke and could not be restarted: the
+        update is then dead-reckoned (see the module docstring).
+        """
+        pg = self.config.pose_graph
+        j = len(self._keyframes)
+        i = self._anchor
+        prev_pose = self._kf_poses[i]
+        guess_pose = compose(prev_pose, self._rel)
+        status, degraded = "ok", False
+        extras: dict[str, float] = {}
+        ref = self._reference()
+        match_delta = match_cov = None
+        if points is None:
+            status, degraded = "scan_invalid", True
+        elif ref is not None:
+            pred, pred_cov = self._rel.copy(), self._rel_cov  # ref is the anchor i
+            target = self._local_map(ref, pg.submap_keyframes)
+            result = self._matcher.match(points, target, pred)
+            extras["match_fitness"] = result.fitness
+            extras["match_rmse"] = result.rmse
+            if result.converged:
+                d = between(pred, result.delta)
+                s = pred_cov + result.covariance
+                s = s + np.diag(np.where(self._rel_unknown, UNKNOWN_AXIS_SIGMA**2, 0.0))
+                try:
+                    m2 = float(d @ np.linalg.solve(s, d))
+                except np.linalg.LinAlgError:
+                    m2 = float("inf")
+                extras["match_mahalanobis"] = m2
+                if m2 <= pg.max_odometry_mahalanobis:
+                    match_delta, match_cov = result.delta, result.covariance
+                    guess_pose = compose(self._kf_poses[ref], result.delta)
+                else:
+                    status, degraded = "matcher_diverged", True
+            else:
+                status, degraded = "matcher_diverged", True
+
+        self._graph.add_pose(j, guess_pose)
+        self._add_odometry_factor(i, j, inflate=match_delta is None and ref is not None)
+        if match_delta is not None:
+            assert ref is not None and match_cov is not None
+            self._graph.add_between(ref, j, match_delta, match_cov, kind="match")
+            assert points is not None
+            self._extra_matches(ref, j, points, guess_pose)
+        try:
+            self._graph.update()
+        except SlamError:
+            status, degraded = "optimizer_failed", True
+            if not self._fallback_keyframe(i, j, compose(prev_pose, self._rel)):
+                # Even odometry alone cannot be solved: start a fresh graph here (or keep
+                # dead-reckoning until that works) instead of letting the error escape.
+                self._lose_graph()
+                return status, degraded, extras, self._try_restart(scan, points)
+        if degraded:
+            self._degraded_keyframes += 1
+
+        self._keyframes.append(Keyframe(
+            points=points, scan=scan if points is not None else None, row=self._n_rows,
+            target=self._matcher.prepare(points) if points is not None else None))
+        self._set_kf_pose(j, self._graph.estimate(j))
+        self._grid_poses[j] = self._kf_poses[j]  # the base class integrates the scan here
+        if points is not None:  # a new index: _has_scan[j] is still False
+            self._mark_scan(j, scan)
+        self._kf_poses[i] = self._graph.estimate(i)
+        step = math.hypot(self._rel[0], self._rel[1])
+        self._window.add_travel(step)
+        self._kf_chain[j] = self._kf_chain[j - 1] + step
+        self._anchor = j
+        self._kf_cov = self._graph.marginal_covariance(j)
+        self._rel = np.zeros(3)
+        self._rel_cov = np.zeros((3, 3))
+        self._rel_unknown = np.zeros(3, dtype=bool)
+
+        cfg = self.config.loop_closure
+        if cfg.enabled and points is not None and j % cfg.every == 0:
+            self._try_loop_closure(j, points)
+        return status, degraded, extras, True
+
+    def _fallback_keyframe(self, i: int, j: int, guess: Pose) -> bool:
+        """Node ``j`` with only the inflated odometry factor; ``False`` if GTSAM fails."""
+        if self._graph.broken:
+            return False
+        try:
+            self._graph.add_pose(j, guess)
+            self._add_odometry_factor(i, j, inflate=True, fill_unknown=True)
+            self._graph.update()
+        except SlamError:
+            return False
+        return True
+
+    def _extra_matches(self, ref: int, j: int, points: FloatArray, pose: Pose) -> None:
+        """Match keyframe ``j`` to each of ``extra_match_keyframes`` older scans alone."""
+        count = self.config.pose_graph.extra_match_keyframes
+        k = ref - 1
+        while count > 0 and k >= self._base:
+            kf = self._keyframes[k]
+            if kf.target is not None:
+                count -= 1
+                guess = between(self._kf_poses[k], pose)
+                result = self._matcher.match(points, combine_targets([(np.zeros(3), kf.target)]),
+                                             guess)
+                corr = between(guess, result.delta)
+                if result.converged and math.hypot(corr[0], corr[1]) < 0.2:
+                    self._graph.add_between(k, j, result.delta, result.covariance, kind="match")
+            k -= 1
+
+    def _add_odometry_factor(
+        self, i: int, j: int, *, inflate: bool, fill_unknown: bool = False
+    ) -> None:
+        pg = self.config.pose_graph
+        if not pg.use_odometry_factor and not inflate and not fill_unknown:
+            return
+        cov = self._rel_cov * (pg.degraded_inflation if inflate else 1.0)
+        unknown = self._rel_unknown
+        if fill_unknown and np.any(unknown):
+            cov = cov + np.diag(np.where(unknown, UNKNOWN_AXIS_SIGMA**2, 0.0))
+            unknown = np.zeros(3, dtype=bool)
+        if np.any(unknown):
+            known = ~unknown
+            info = np.zeros((3, 3))
+            sub = cov[np.ix_(known, known)]
+            info[np.ix_(known, known)] = np.linalg.inv(sub + 1e-12 * np.eye(len(sub)))
+            self._graph.add_between(i, j, self._rel, information=info, kind="odometry")
+        else:
+            self._graph.add_between(i, j, self._rel, cov + 1e-12 * np.eye(3), kind="odometry")
+
+    def _dead_reckoned_cov(self) -> FloatArray:
+        """Covariance of ``anchor ⊕ rel``; ``rel``'s part inflated while the graph is lost."""
+        ad = se2_adjoint(inverse_pose(self._rel))
+        rel_cov = self._rel_cov * (self.config.pose_graph.degraded_inflation if self._lost
+                                   else 1.0)
+        cov = ad @ self._kf_cov @ ad.T + rel_cov
+        if np.any(self._rel_unknown):
+            cov = cov + np.diag(np.where(self._rel_unknown, UNKNOWN_AXIS_SIGMA**2, 0.0))
+        return 0.5 * (cov + cov.T)
+
+    def _lose_graph(self) -> None:
+        """The graph is broken: dead-reckon from the anchor until a restart succeeds.
+
+        The keyframe poses keep their last copied estimates (a broken iSAM2 is not asked
+        again); the trajectory rows are moved onto them.
+        """
+        self._lost = True
+        if self._stale:
+            self._row_move = None  # superseded: every row is moved onto the current poses
+            self._move_rows(self._n_rows, self._kf_poses)
+            self._stale = False
+
+    def _try_restart(self, scan: Scan, points: FloatArray | None) -> bool:
+        """A fresh pose graph whose first node is a new keyframe at the dead-reckoned pose.
+
+        Its prior is the dead-reckoned pose and covariance, so the uncertainty carries over.
+        Returns whether it worked (else the backend keeps dead-reckoning).
+        """
+        j = len(self._keyframes)
+        pose = compose(self._kf_poses[self._anchor], self._rel)
+        cov = self._dead_reckoned_cov() + 1e-12 * np.eye(3)
+        try:
+            self._graph.restart(j, pose, cov, self._kf_poses[:j])
+            kf_cov = self._graph.marginal_covariance(j)
+        except (SlamError, InvalidArgumentError):
+            return False
+        self._restarts += 1
+        self._lost = False
+        self._base = j
+        self._keyframes.append(Keyframe(
+            points=points, scan=scan if points is not None else None, row=self._n_rows,
+            target=self._matcher.prepare(points) if points is not None else None))
+        self._set_kf_pose(j, pose)
+        self._grid_poses[j] = pose
+        self._kf_chain[j] = self._kf_chain[j - 1] if j > 0 else 0.0
+        if points is not None:  # a new index: _has_scan[j] is still False
+            self._mark_scan(j, scan)
+        self._anchor = j
+        self._kf_cov = kf_cov
+        self._rel = np.zeros(3)
+        self._rel_cov = np.zeros((3, 3))
+        self._rel_unknown = np.zeros(3, dtype=bool)
+        self._degraded_keyframes += 1
+        return True
+
+    def _restart_at(self, j: int) -> None:
+        """Restart the broken graph at existing keyframe ``j`` (its pose and covariance)."""
+        try:
+            self._graph.restart(j, self._kf_poses[j], self._kf_cov + 1e-12 * np.eye(3),
+                                self._kf_poses[:j])
+        except (SlamError, InvalidArgumentError):
+            self._lose_graph()
+            return
+        self._restarts += 1
+        self._base = j

@@ -1,0 +1,157 @@
+"""Loop-closure search over a window that grows with the distance travelled (not the gate).
+
+The Mahalanobis gate of :mod:`pulslam.slam.loop_closure` finds revisits only when the
+marginal covariance covers the drift. After a long loop it often does not, and ICP started
+from a prediction metres off does not converge. This search, like Karto / SLAM Toolbox and
+Cartographer, ignores the covariance:
+
+1. **When**: at every ``window_every``-th keyframe once ``window_min_travel`` metres have
+   been driven since the last accepted closure (of any kind).
+2. **Where**: the older keyframe (≥ ``min_separation`` keyframes back) nearest to the
+   current estimate within ``w + search_radius``, with the window half-width
+   ``w = min(window_base + window_drift · s, window_max)`` and heading half-width
+   ``min(window_theta_base + window_theta_drift · s, window_theta_max)``, where ``s`` is
+   the smaller of the travel since the last closure and the path along the keyframe chain
+   from the candidate to the current keyframe: the drift between two poses cannot exceed
+   what was driven between them, so a long corridor's repeating doors a few metres away
+   are not accepted as a revisit of a place passed a minute ago.
+3. **Match**: correlative search (:mod:`pulslam.slam.correlative`) of the current scan
+   against that keyframe's scan and ``window_map_keyframes`` neighbours on each side, over the
+   window around the predicted relative pose; a score ≥ ``window_min_score`` is refined by
+   ICP and verified like any closure (fitness, RMSE, ICP within ``max_correction`` of the
+   correlative pose).
+4. **Confirm**: a single match is never trusted (corridors repeat). It waits up to
+   ``window_confirm_keyframes`` keyframes (searching at every loop-closure keyframe
+   meanwhile) for a second verified window match, from another keyframe, whose implied
+   correction of the drift (a rigid transform of the estimate) agrees within
+   ``window_confirm_distance`` / ``window_confirm_rotation``; then both enter the graph.
+   Their factors are Gaussian: the residual of a true closure after a long drift is many
+   match σ, which a robust kernel would treat as an outlier and ignore.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pulslam.slam.config import LoopClosureConfig
+from pulslam.slam.correlative import CorrelativeResult, correlative_match
+from pulslam.types import FloatArray, Pose, between, compose
+
+
+@dataclass(frozen=True)
+class WindowClosure:
+    """A verified window-search match.
+
+    Attributes:
+        keyframe: the current keyframe ``j``.
+        candidate: the older keyframe ``i`` it was matched to.
+        delta: ``(3,)`` pose of ``j`` in ``i``'s frame (the closure's measurement).
+        covariance: ``(3, 3)`` its covariance (local frame).
+        correction: ``(3,)`` world transform ``C`` with ``C ⊕ est_j = est_i ⊕ delta``: the
+            rigid correction of the drift the closure implies.
+        score: correlative score.
+    """
+
+    keyframe: int
+    candidate: int
+    delta: Pose
+    covariance: FloatArray
+    correction: Pose
+    score: float
+
+
+def _inverse(p: Pose) -> Pose:
+    c, s = math.cos(p[2]), math.sin(p[2])
+    return np.array([-c * p[0] - s * p[1], s * p[0] - c * p[1], -p[2]])
+
+
+def implied_correction(candidate_pose: Pose, current_pose: Pose, delta: Pose) -> Pose:
+    """``C`` with ``C ⊕ current_pose = candidate_pose ⊕ delta`` (world frame)."""
+    return compose(compose(candidate_pose, delta), _inverse(current_pose))
+
+
+class WindowSearch:
+    """State of the window search: travel since the last closure, a match awaiting its pair.
+
+    Args:
+        config: the loop-closure settings (``window_*`` fields).
+    """
+
+    def __init__(self, config: LoopClosureConfig) -> None:
+        self.config = config
+        self.travelled = 0.0
+        self.pending: WindowClosure | None = None
+        self._last_search = -(10**9)
+
+    def add_travel(self, distance: float) -> None:
+        """The robot moved ``distance`` m (between keyframes)."""
+        self.travelled += distance
+
+    def closed(self) -> None:
+        """A closure was accepted: the drift is corrected, the window shrinks again."""
+        self.travelled = 0.0
+        self.pending = None
+
+    def due(self, j: int) -> bool:
+        """Whether keyframe ``j`` searches."""
+        cfg = self.config
+        if not cfg.window_search or self.travelled < cfg.window_min_travel:
+            return False
+        if self.pending is not None and j - self.pending.keyframe > cfg.window_confirm_keyframes:
+            self.pending = None
+        if self.pending is None and j - self._last_search < cfg.window_every:
+            return False  # a pending match searches at once for its confirmation
+        self._last_search = j
+        return True
+
+    def window(self, path: float = math.inf) -> tuple[float, float]:
+        """``(half-width m, heading half-width rad)`` for a candidate ``path`` m back."""
+        cfg = self.config
+        s = min(self.travelled, path)
+        return (min(cfg.window_base + cfg.window_drift * s, cfg.window_max),
+                min(cfg.window_theta_base + cfg.window_theta_drift * s, cfg.window_theta_max))
+
+    def candidate(self, j: int, pose: Pose, poses: FloatArray, eligible: FloatArray,
+                  chain: FloatArray) -> tuple[int, float] | None:
+        """``(keyframe, path m)`` of the nearest older keyframe within its window, or ``None``.
+
+        ``chain``: ``(K,)`` distance along the keyframe chain at each keyframe, m.
+        """
+        last = j - self.config.min_separation
+        if last < 0:
+            return None
+        d = np.hypot(poses[: last + 1, 0] - pose[0], poses[: last + 1, 1] - pose[1])
+        path = chain[j] - chain[: last + 1]
+        cfg = self.config
+        reach = np.minimum(cfg.window_base + cfg.window_drift * np.minimum(path, self.travelled),
+                           cfg.window_max) + cfg.search_radius
+        d = np.where(eligible[: last + 1] & (d <= reach), d, np.inf)
+        k = int(np.argmin(d))
+        return (k, float(path[k])) if math.isfinite(d[k]) else None
+
+    def match(self, points: FloatArray, target: FloatArray, predicted: Pose,
+              path: float) -> CorrelativeResult:
+        """Correlative search of ``points`` against ``target`` around ``predicted``."""
+        w, wt = self.window(path)
+        return correlative_match(points, target, predicted, window_xy=w, window_theta=wt)
+
+    def confirm(self, closure: WindowClosure, current_pose: Pose) -> list[WindowClosure]:
+        """Both closures if ``closure`` agrees with the pending one, else ``[]`` (it waits).
+
+        The corrections are compared where they act: each moves ``current_pose`` (the
+        estimate of ``closure.keyframe``); the two results must agree.
+        """
+        cfg = self.config
+        pending = self.pending
+        if pending is not None and pending.keyframe != closure.keyframe:
+            diff = between(compose(pending.correction, current_pose),
+                           compose(closure.correction, current_pose))
+            if (math.hypot(diff[0], diff[1]) <= cfg.window_confirm_distance
+                    and abs(diff[2]) <= cfg.window_confirm_rotation):
+                self.pending = None
+                return [pending, closure]
+        self.pending = closure
+        return []
