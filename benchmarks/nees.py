@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from pulslam.atomic import write_json
-from pulslam.config import PulslamConfig
+from pulslam.config import load_config
 from pulslam.explore.base import make_explorer
 from pulslam.run import ExplorationRun
 from pulslam.types import between
@@ -39,9 +39,10 @@ CHI2_95_3DOF = 7.814727903251178
 WORLDS = ("env2", "env3", "env4", "generated:rooms/1", "generated:house/2")
 
 
-def nees_of_drive(world: str, backend: str, seed: int, max_time: float) -> dict[str, Any]:
+def nees_of_drive(world: str, backend: str, seed: int, max_time: float,
+                  overrides: tuple[str, ...] = ()) -> dict[str, Any]:
     """Drive ``world`` with the frontier explorer and return the NEES statistics."""
-    config = PulslamConfig()
+    config = load_config(None, overrides)
     run = ExplorationRun(world, backend, config, seed=seed)
     run.reset(seed=seed)
     explorer = make_explorer("frontier", config, seed=seed)
@@ -75,6 +76,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
     parser.add_argument("--time", type=float, default=300.0, help="simulated s per drive")
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        help="config override key=value (repeatable)")
     args = parser.parse_args(argv)
     rows = []
     print(f"{'world':<20} {'backend':<9} {'seed':>4} {'steps':>6} {'mean':>7} {'median':>7} "
@@ -82,7 +85,7 @@ def main(argv: list[str] | None = None) -> None:
     for world in args.worlds:
         for backend in args.backends:
             for seed in args.seeds:
-                r = nees_of_drive(world, backend, seed, args.time)
+                r = nees_of_drive(world, backend, seed, args.time, tuple(args.overrides))
                 rows.append(r)
                 print(f"{world:<20} {backend:<9} {seed:>4} {r['steps']:>6} "
                       f"{r['mean_nees']:>7.2f} {r['median_nees']:>7.2f} "
@@ -95,7 +98,8 @@ def main(argv: list[str] | None = None) -> None:
             summary[f"{world}|{backend}"] = {"mean_nees": float(np.mean(means)),
                                              "in_bar": bool(1.0 <= np.mean(means) <= 6.0)}
     if args.json is not None:
-        write_json(args.json, {"time_s": args.time, "seeds": args.seeds, "runs": rows,
+        write_json(args.json, {"time_s": args.time, "seeds": args.seeds,
+                               "overrides": args.overrides, "runs": rows,
                                "per_world_backend": summary})
 
 

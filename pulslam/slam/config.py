@@ -196,6 +196,9 @@ class PoseGraphConfig(BaseModel):
     reuse_max_correction: float = Field(
         0.05, gt=0, description="re-use only when the match corrects the prediction less, m"
     )
+    reuse_max_rotation: float = Field(
+        0.05, gt=0, description="... and a heading correction below this, rad"
+    )
     reintegrate_threshold: float = Field(
         0.05, gt=0, description="re-integrate the grid when a closure moves a keyframe this far, m"
     )
@@ -236,6 +239,10 @@ class LoopClosureConfig(BaseModel):
         "cauchy", description="robust noise model of closure factors"
     )
     kernel_width: float = Field(3.0, gt=0, description="robust kernel width (whitened units)")
+    covariance_scale: float = Field(
+        4.0, gt=0, description="factor on the matcher's covariance for closure and re-use "
+        "matches (other viewpoints, minutes apart: less certain than consecutive scans)",
+    )
     window_search: bool = Field(
         True, description="also search a window that grows with the distance travelled since "
         "the last closure (correlative matching), whatever the covariance says",
@@ -245,10 +252,13 @@ class LoopClosureConfig(BaseModel):
     )
     window_every: int = Field(4, ge=1, description="window search at every n-th keyframe")
     window_drift: float = Field(
-        0.04, ge=0, description="window half-width grows by this fraction of the travel, m/m"
+        0.02, ge=0, description="window half-width grows by this fraction of the travel "
+        "between candidate and keyframe through the graph, m/m",
     )
     window_base: float = Field(1.0, ge=0, description="window half-width at zero travel, m")
-    window_max: float = Field(8.0, gt=0, description="largest window half-width, m")
+    window_max: float = Field(
+        10.0, gt=0, description="keyframes whose window would be wider are not searched, m"
+    )
     window_theta_base: float = Field(
         0.1, ge=0, description="heading half-width of the window at zero travel, rad"
     )

@@ -142,7 +142,9 @@ class GtsamBackend(ClosureSearch, GraphKeeping, KeyframeStore):
         self._degraded_keyframes = 0
         self._has_scan = np.zeros(256, dtype=bool)
         self._grid_poses = np.zeros((256, 3))  # pose each keyframe scan was last integrated at
-        self._kf_chain = np.zeros(256)  # distance along the keyframe chain, m
+        self._links: list[tuple[int, int, float]] = []  # (i, j, travel m) of the graph
+        self._odometer = np.zeros(256)  # distance driven when each keyframe was made, m
+        self._travel_cache: tuple[int, FloatArray] | None = None
         self._last_full_refresh = 0
         self._stale = False  # keyframe poses / trajectory rows lag iSAM2 after small closures
         # Trajectory rows are moved onto refreshed keyframe poses only when someone asks for

@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from pulslam.errors import SlamError
 from pulslam.slam.backends import inverse_pose
@@ -58,19 +60,31 @@ class ClosureSearch(GtsamState):
 
     def _log_closure(self, j: int, c: int, source: str, outcome: str, reason: str,
                      correction: float, score: float | None = None,
-                     delta: Pose | None = None, ambiguity: float | None = None) -> None:
+                     delta: Pose | None = None, ambiguity: float | None = None,
+                     covariance: FloatArray | None = None, row: int | None = None) -> None:
         rec: dict[str, object] = {"keyframe": j, "candidate": c,
-                                  "row": self._keyframes[j].row,
+                                  "row": self._keyframes[j].row if row is None else row,
                                   "candidate_row": self._keyframes[c].row, "source": source,
                                   "outcome": outcome, "reason": reason,
                                   "correction_m": round(float(correction), 4)}
         if delta is not None:
             rec["delta"] = [round(float(v), 5) for v in delta]
+        if covariance is not None:
+            rec["covariance"] = [[float(v) for v in r] for r in np.asarray(covariance)]
         if score is not None:
             rec["score"] = round(float(score), 4)
         if ambiguity is not None:
             rec["ambiguity"] = round(float(ambiguity), 4)
         self._closure_log.append(rec)
+
+    def _closure_cov(self, covariance: FloatArray) -> FloatArray:
+        """A closure match's covariance: the matcher's × ``loop_closure.covariance_scale``.
+
+        Scans of one place taken minutes apart from other viewpoints disagree more than
+        consecutive scans: the matcher's covariance, calibrated on consecutive pairs, is
+        over-confident for them (``benchmarks/nees.py``).
+        """
+        return self.config.loop_closure.covariance_scale * np.asarray(covariance)
 
     def _try_reuse(self, points: FloatArray) -> bool:
         """Re-anchor on an old keyframe where the robot is back instead of adding a node.
@@ -78,10 +92,10 @@ class ClosureSearch(GtsamState):
         An old keyframe (≥ ``min_separation`` keyframes older than the newest) within
         ``reuse_distance`` / ``reuse_rotation`` of the predicted pose whose map the scan
         matches (loop-closure verification, and a correction of the prediction below
-        ``reuse_max_correction``) becomes the anchor: ``rel`` restarts from the
-        match. The first time two keyframes are joined this way a robust factor links them
-        (the anchor's odometry composed with the inverse match). The graph then grows with
-        the explored area, not with time.
+        ``reuse_max_correction`` and ``reuse_max_rotation``) becomes the anchor: ``rel``
+        restarts from the match. The first time two keyframes are joined this way a robust
+        factor links them (the anchor's odometry composed with the inverse match). The graph
+        then grows with the explored area, not with time.
         """
         pg = self.config.pose_graph
         if not pg.reuse_keyframes:
@@ -109,13 +123,15 @@ class ClosureSearch(GtsamState):
         guess = between(self._kf_poses[c], pred)
         result = self._matcher.match(points, self._candidate_map(c), guess)
         verdict = self._detector.verify(result, guess)
-        if not verdict.accepted or verdict.correction > pg.reuse_max_correction:
+        turn = abs(between(guess, result.delta)[2])
+        if (not verdict.accepted or verdict.correction > pg.reuse_max_correction
+                or turn > pg.reuse_max_rotation):
             return False
         if c != i and (min(i, c), max(i, c)) not in self._linked:
             m_inv = inverse_pose(result.delta)
             meas = compose(self._rel, m_inv)
             ad = se2_adjoint(result.delta)
-            cov = ad @ (self._rel_cov + result.covariance) @ ad.T
+            cov = ad @ (self._rel_cov + self._closure_cov(result.covariance)) @ ad.T
             cov = 0.5 * (cov + cov.T) + 1e-12 * np.eye(3)
             lc = self.config.loop_closure
             self._graph.add_between(i, c, meas, cov, kind="loop", robust=lc.robust_kernel,
@@ -127,15 +143,18 @@ class ClosureSearch(GtsamState):
                     self._lose_graph()
                 return False
             self._linked.add((min(i, c), max(i, c)))
+            self._links.append((i, c, 0.0))
             self._loops += 1
             self._log_closure(i, c, "reuse", "accepted", "ok", verdict.correction,
-                              delta=result.delta)
+                              delta=result.delta,
+                              covariance=self._closure_cov(result.covariance),
+                              row=self._n_rows)
             self._stale = True
             self._kf_poses[c] = self._graph.estimate(c)
         self._window.closed()
         self._anchor = c
         self._rel = result.delta.copy()
-        self._rel_cov = result.covariance.copy()
+        self._rel_cov = self._closure_cov(result.covariance)
         self._rel_unknown = np.zeros(3, dtype=bool)
         self._kf_cov = self._graph.marginal_covariance(c)
         return True
@@ -145,7 +164,7 @@ class ClosureSearch(GtsamState):
         usable = self._has_scan[: j + 1].copy()
         usable[: self._base] = False  # keyframes before a graph restart are no longer nodes
         cands = self._detector.candidates(j, self._kf_poses[j], self._kf_cov,
-                                          self._kf_poses[: j + 1], usable)
+                                          self._kf_poses[: j + 1], usable & self._trusted(j))
         accepted = False
         largest = 0.0
         for cand in cands:
@@ -158,7 +177,8 @@ class ClosureSearch(GtsamState):
                 self._log_closure(j, cand.index, "gate", "rejected", verdict.reason,
                                   verdict.correction)
                 continue
-            self._graph.add_between(cand.index, j, result.delta, result.covariance, kind="loop",
+            self._graph.add_between(cand.index, j, result.delta,
+                                    self._closure_cov(result.covariance), kind="loop",
                                     robust=cfg.robust_kernel, kernel_width=cfg.kernel_width)
             try:
                 self._graph.update()
@@ -172,8 +192,10 @@ class ClosureSearch(GtsamState):
                     return
                 continue
             self._loops += 1
+            self._links.append((cand.index, j, 0.0))
             self._log_closure(j, cand.index, "gate", "accepted", "ok", verdict.correction,
-                              delta=result.delta)
+                              delta=result.delta,
+                              covariance=self._closure_cov(result.covariance))
             accepted = True
             largest = max(largest, verdict.correction)
         if accepted:
@@ -204,7 +226,7 @@ class ClosureSearch(GtsamState):
         usable = self._has_scan[: j + 1].copy()
         usable[: self._base] = False
         pick = self._window.candidate(j, self._kf_poses[j], self._kf_poses[: j + 1], usable,
-                                      self._kf_chain[: j + 1])
+                                      self._travel_to(j))
         if pick is None:
             return 0.0
         c, path = pick
@@ -228,11 +250,13 @@ class ClosureSearch(GtsamState):
                               found.score, ambiguity=found.ambiguity)
             return 0.0
         closure = WindowClosure(
-            keyframe=j, candidate=c, delta=result.delta, covariance=result.covariance,
+            keyframe=j, candidate=c, delta=result.delta,
+            covariance=self._closure_cov(result.covariance),
             correction=implied_correction(self._kf_poses[c], self._kf_poses[j], result.delta),
             score=found.score)
         self._log_closure(j, c, "window", "pending", "ok", correction, found.score,
-                          delta=result.delta, ambiguity=found.ambiguity)
+                          delta=result.delta, ambiguity=found.ambiguity,
+                          covariance=self._closure_cov(result.covariance))
         pair = self._window.confirm(closure, self._kf_poses[j])
         if not pair:
             return 0.0
@@ -249,9 +273,49 @@ class ClosureSearch(GtsamState):
                 self._restart_at(j)
             return 0.0
         self._loops += 2
+        self._links.extend((cl.candidate, cl.keyframe, 0.0) for cl in pair)
         self._mark_window(pair, "accepted", "ok")
         self._window.closed()
         return max(correction, self.config.pose_graph.refresh_threshold * 2)
+
+    def _trusted(self, j: int) -> FloatArray:
+        """``(j+1,) bool``: keyframes close enough to ``j`` in travel for a local search.
+
+        A keyframe whose drift bound (``window_base + window_drift · travel``) exceeds
+        ``window_max`` may be metres from where the estimate puts it; a match found near the
+        estimate (a corridor's next door) would lock that drift in. The odometer gives an upper
+        bound of the travel; the graph search runs only when that bound is not enough.
+        """
+        cfg = self.config.loop_closure
+        n = j + 1
+        if not cfg.window_search:
+            return np.ones(n, dtype=bool)
+        limit = (cfg.window_max - cfg.window_base) / max(cfg.window_drift, 1e-12)
+        odometer = self._odometer[:n]
+        if odometer[j] - odometer[0] <= limit:
+            return np.ones(n, dtype=bool)
+        return self._travel_to(j) <= limit
+
+    def _travel_to(self, j: int) -> FloatArray:
+        """``(j+1,)`` shortest travel (m) from each keyframe to ``j`` through the graph.
+
+        Odometry links weigh the distance driven, loop closures and re-use links nothing:
+        the drift between two keyframes is bounded by the travel that separates them.
+        Unconnected keyframes (before a graph restart) are ``inf`` away.
+        """
+        n = j + 1
+        if self._travel_cache is not None and self._travel_cache[0] == j:
+            return self._travel_cache[1]
+        links = [(a, b, w) for a, b, w in self._links if a < n and b < n]
+        if not links:
+            return np.full(n, np.inf)
+        a, b, w = (np.array(v) for v in zip(*links, strict=True))
+        # Zero-weight links would vanish from a sparse matrix: a tiny positive weight keeps them.
+        w = np.maximum(w.astype(np.float64), 1e-9)
+        graph = csr_matrix((w, (a.astype(np.int64), b.astype(np.int64))), shape=(n, n))
+        travel = np.asarray(dijkstra(graph, directed=False, indices=j), dtype=np.float64)
+        self._travel_cache = (j, travel)
+        return travel
 
     def _mark_window(self, pair: list[WindowClosure], outcome: str, reason: str) -> None:
         """Set the outcome of the logged window matches of ``pair``."""

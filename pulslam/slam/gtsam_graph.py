@@ -97,7 +97,8 @@ class GraphKeeping(GtsamState):
         self._kf_poses[i] = self._graph.estimate(i)
         step = math.hypot(self._rel[0], self._rel[1])
         self._window.add_travel(step)
-        self._kf_chain[j] = self._kf_chain[j - 1] + step
+        self._links.append((i, j, step))
+        self._odometer[j] = self._odometer[j - 1] + step
         self._anchor = j
         self._kf_cov = self._graph.marginal_covariance(j)
         self._rel = np.zeros(3)
@@ -201,7 +202,8 @@ class GraphKeeping(GtsamState):
             target=self._matcher.prepare(points) if points is not None else None))
         self._set_kf_pose(j, pose)
         self._grid_poses[j] = pose
-        self._kf_chain[j] = self._kf_chain[j - 1] if j > 0 else 0.0
+        if j > 0:
+            self._odometer[j] = self._odometer[j - 1] + math.hypot(self._rel[0], self._rel[1])
         if points is not None:  # a new index: _has_scan[j] is still False
             self._mark_scan(j, scan)
         self._anchor = j

@@ -57,7 +57,9 @@ class GtsamState(GridBackend):
     _degraded_keyframes: int
     _has_scan: FloatArray  # (capacity,) bool
     _grid_poses: FloatArray  # (capacity, 3) pose each keyframe scan was last integrated at
-    _kf_chain: FloatArray  # (capacity,) distance along the keyframe chain, m
+    _links: list[tuple[int, int, float]]  # keyframe pairs joined in the graph, travel m
+    _odometer: FloatArray  # (capacity,) distance driven when each keyframe was made, m
+    _travel_cache: tuple[int, FloatArray] | None  # (j, travel of every keyframe to j)
     _last_full_refresh: int
     _stale: bool
     _row_move: tuple[int, FloatArray] | None
@@ -139,7 +141,7 @@ class KeyframeStore(GtsamState):
             self._kf_poses = grown
             self._has_scan = np.concatenate((self._has_scan, np.zeros_like(self._has_scan)))
             self._grid_poses = np.concatenate((self._grid_poses, np.zeros_like(self._grid_poses)))
-            self._kf_chain = np.concatenate((self._kf_chain, np.zeros_like(self._kf_chain)))
+            self._odometer = np.concatenate((self._odometer, np.zeros_like(self._odometer)))
         self._kf_poses[i] = pose
 
     def _mark_scan(self, j: int, scan: Scan) -> None:

@@ -9,12 +9,13 @@ Cartographer, ignores the covariance:
    been driven since the last accepted closure (of any kind).
 2. **Where**: the older keyframe (≥ ``min_separation`` keyframes back) nearest to the
    current estimate within ``w + search_radius``, with the window half-width
-   ``w = min(window_base + window_drift · s, window_max)`` and heading half-width
-   ``min(window_theta_base + window_theta_drift · s, window_theta_max)``, where ``s`` is
-   the smaller of the travel since the last closure and the path along the keyframe chain
-   from the candidate to the current keyframe: the drift between two poses cannot exceed
-   what was driven between them, so a long corridor's repeating doors a few metres away
-   are not accepted as a revisit of a place passed a minute ago.
+   ``w = window_base + window_drift · s`` and heading half-width
+   ``min(window_theta_base + window_theta_drift · s, window_theta_max)``, where ``s`` is the
+   shortest travel from that keyframe to the current one through the graph (odometry links
+   weigh the distance driven, closures nothing): the drift between two poses is bounded by
+   what was driven between them. A keyframe whose window would exceed ``window_max`` is not
+   searched: the true match may lie outside any window affordable, and a long corridor's
+   repeating doors inside it would be accepted instead.
 3. **Match**: correlative search (:mod:`pulslam.slam.correlative`) of the current scan
    against that keyframe's scan and ``window_map_keyframes`` neighbours on each side, over the
    window around the predicted relative pose; a score ≥ ``window_min_score`` is refined by
@@ -107,35 +108,34 @@ class WindowSearch:
         self._last_search = j
         return True
 
-    def window(self, path: float = math.inf) -> tuple[float, float]:
-        """``(half-width m, heading half-width rad)`` for a candidate ``path`` m back."""
+    def window(self, travel: float) -> tuple[float, float]:
+        """``(half-width m, heading half-width rad)`` for a candidate ``travel`` m away."""
         cfg = self.config
-        s = min(self.travelled, path)
-        return (min(cfg.window_base + cfg.window_drift * s, cfg.window_max),
-                min(cfg.window_theta_base + cfg.window_theta_drift * s, cfg.window_theta_max))
+        return (cfg.window_base + cfg.window_drift * travel,
+                min(cfg.window_theta_base + cfg.window_theta_drift * travel,
+                    cfg.window_theta_max))
 
     def candidate(self, j: int, pose: Pose, poses: FloatArray, eligible: FloatArray,
-                  chain: FloatArray) -> tuple[int, float] | None:
-        """``(keyframe, path m)`` of the nearest older keyframe within its window, or ``None``.
+                  travel: FloatArray) -> tuple[int, float] | None:
+        """``(keyframe, travel m)`` of the nearest older keyframe within its window, or ``None``.
 
-        ``chain``: ``(K,)`` distance along the keyframe chain at each keyframe, m.
+        ``travel``: ``(j+1,)`` shortest travel from each keyframe to ``j`` through the graph.
         """
         last = j - self.config.min_separation
         if last < 0:
             return None
-        d = np.hypot(poses[: last + 1, 0] - pose[0], poses[: last + 1, 1] - pose[1])
-        path = chain[j] - chain[: last + 1]
         cfg = self.config
-        reach = np.minimum(cfg.window_base + cfg.window_drift * np.minimum(path, self.travelled),
-                           cfg.window_max) + cfg.search_radius
-        d = np.where(eligible[: last + 1] & (d <= reach), d, np.inf)
+        d = np.hypot(poses[: last + 1, 0] - pose[0], poses[: last + 1, 1] - pose[1])
+        w = cfg.window_base + cfg.window_drift * travel[: last + 1]
+        ok = eligible[: last + 1] & (w <= cfg.window_max) & (d <= w + cfg.search_radius)
+        d = np.where(ok, d, np.inf)
         k = int(np.argmin(d))
-        return (k, float(path[k])) if math.isfinite(d[k]) else None
+        return (k, float(travel[k])) if math.isfinite(d[k]) else None
 
     def match(self, points: FloatArray, target: FloatArray, predicted: Pose,
-              path: float) -> CorrelativeResult:
+              travel: float) -> CorrelativeResult:
         """Correlative search of ``points`` against ``target`` around ``predicted``."""
-        w, wt = self.window(path)
+        w, wt = self.window(travel)
         return correlative_match(points, target, predicted, window_xy=w, window_theta=wt)
 
     def confirm(self, closure: WindowClosure, current_pose: Pose) -> list[WindowClosure]:
