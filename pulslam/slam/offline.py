@@ -138,13 +138,12 @@ def run_offline(
             update={"grid": slam_cfg.grid.model_copy(update={"max_range": MAP_MAX_RANGE})})
     # The map is only written at the end: re-integrating it after every closure (most of the
     # run time on long logs) is skipped and done once, below, where the backend can.
-    rebuild = None
     if slam_cfg.pose_graph.reintegrate_threshold < OFFLINE_REINTEGRATE:
         slam_cfg = slam_cfg.model_copy(update={"pose_graph": slam_cfg.pose_graph.model_copy(
             update={"reintegrate_threshold": OFFLINE_REINTEGRATE})})
     slam = make_backend(backend, slam_cfg)
     rebuild = getattr(slam, "rebuild_map", None)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         slam.reset(reference[0], scan=lasers[0].scan)  # type: ignore[call-arg]
     except TypeError:
@@ -161,6 +160,7 @@ def run_offline(
     if rebuild is not None:
         rebuild()
     run_time = time.perf_counter() - t0
+    cpu_time = time.process_time() - c0
 
     trajectory = slam.trajectory()
     odometry_only = integrate_increments(reference[0], noisy)
@@ -192,6 +192,7 @@ def run_offline(
         "known_area_m2": float(slam.grid.known_area),
         "map_max_range_m": slam_cfg.grid.max_range,
         "run_time_s": run_time,
+        "cpu_time_s": cpu_time,
         "ms_per_scan": 1e3 * run_time / max(len(lasers) - 1, 1),
     }
     if closures_fn is not None:

@@ -1,0 +1,132 @@
+"""Offline SLAM on every bundled CARMEN log: one table, one JSON, one map figure per log.
+
+For each log in ``pulslam/data`` (Intel and the five Radish logs in ``pulslam/data/carmen``)
+the default ``gtsam`` backend runs with the default simulated odometry drift (seed 0, as
+``pulslam slam --log FILE --seed 0``). Reported per log: scans, path length, ATE after
+rigid alignment (poses paired with the reference by scan order), the bar
+``max(0.25 m, 0.1 % of the path)``, odometry-only ATE and the ratio, mean consecutive
+keyframe error, loop closures accepted / rejected (and by kind), wall and CPU time.
+
+Usage::
+
+    python benchmarks/bench_slam_logs.py --json benchmarks/results/bench_slam_logs.json \\
+        --figures docs/figures/slam_logs
+    python benchmarks/bench_slam_logs.py --logs intel seattle     # a subset
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pulslam.atomic import write_json
+from pulslam.config import PulslamConfig
+from pulslam.interop.carmen_log import run_carmen_log
+from pulslam.interop.tum import read_tum
+from pulslam.slam.carmen import read_carmen
+
+DATA = Path(__file__).resolve().parents[1] / "pulslam" / "data"
+LOGS = {
+    "intel": DATA / "intel-corrected.log.gz",
+    "freiburg-079": DATA / "carmen" / "freiburg-079-corrected.log.gz",
+    "freiburg-101": DATA / "carmen" / "freiburg-101-corrected.log.gz",
+    "seattle": DATA / "carmen" / "seattle-corrected.log.gz",
+    "csail": DATA / "carmen" / "csail-corrected.log.gz",
+    "infinite-corridor": DATA / "carmen" / "infinite-corridor-corrected.log.gz",
+}
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True, cwd=DATA).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _read_map(stem: Path) -> tuple[np.ndarray, float, np.ndarray]:
+    """``(state, resolution, origin)`` of a trinary ROS map written by ``save_ros_map``."""
+    import yaml
+
+    meta = yaml.safe_load((stem.with_suffix(".yaml")).read_text())
+    data = stem.with_suffix(".pgm").read_bytes()
+    fields = data.split(maxsplit=4)  # P5, width, height, maxval, pixels
+    w, h = int(fields[1]), int(fields[2])
+    pixels = np.frombuffer(fields[4][: w * h], dtype=np.uint8).reshape(h, w)[::-1]
+    state = np.full((h, w), -1, dtype=np.int8)
+    state[pixels == 0] = 100
+    state[pixels == 254] = 0
+    return state, float(meta["resolution"]), np.asarray(meta["origin"][:2], dtype=np.float64)
+
+
+def bench_log(name: str, seed: int, figures: Path | None) -> dict[str, Any]:
+    """Run one log; returns its row (and draws its map figure if ``figures`` is set)."""
+    import warnings
+
+    from pulslam.slam.stamps import StampWarning
+
+    with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore", StampWarning)
+        out = Path(tmp)
+        s = run_carmen_log(LOGS[name], out, backend="gtsam", config=PulslamConfig(), seed=seed,
+                           odom_noise=(0.05, 0.01, 0.05, 0.5))
+        if figures is not None:
+            from pulslam.plots.maps import plot_slam_map
+
+            figures.mkdir(parents=True, exist_ok=True)
+            state, resolution, origin = _read_map(out / "map")
+            _, est = read_tum(out / "trajectory.tum")
+            ref = read_carmen(LOGS[name]).reference_poses()
+            plot_slam_map(figures / f"{name}.png", state, resolution, origin,
+                          true_path=ref, estimated_path=est,
+                          title=f"{name}: ATE {s['ate_rmse_m']:.3f} m (reference green)",
+                          dpi=110)
+    path = s["path_length_m"]
+    bar = max(0.25, 1e-3 * path)
+    closures = s.get("closures", {})
+    return {
+        "log": name, "scans": s["scans"], "path_m": path, "ate_m": s["ate_rmse_m"],
+        "ate_bar_m": bar, "odometry_ate_m": s["odometry_ate_rmse_m"],
+        "ate_ratio": s["ate_rmse_m"] / s["odometry_ate_rmse_m"],
+        "consecutive_error_m": s["rel_trans_error_m"],
+        "loop_closures": s["loop_closures"], "rejected_loop_closures": s["rejected_loop_closures"],
+        "closures_by_kind": closures.get("by_kind", {}),
+        "stamps_synthesised": s["stamps_synthesised"],
+        "run_time_s": s["run_time_s"], "cpu_time_s": s["cpu_time_s"],
+        "meets_bar": bool(s["ate_rmse_m"] <= bar and s["ate_rmse_m"] <= 0.1 * s[
+            "odometry_ate_rmse_m"] and s["rel_trans_error_m"] <= 0.03),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry (see the module doc)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--logs", nargs="+", default=list(LOGS), choices=list(LOGS))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--figures", type=Path, default=None, help="folder of map PNGs")
+    args = parser.parse_args(argv)
+    print(f"{'log':<18} {'scans':>6} {'path m':>7} {'ATE m':>7} {'bar m':>6} {'odo ATE':>8} "
+          f"{'ratio':>6} {'consec cm':>9} {'closures':>9} {'rej':>5} {'wall s':>7} "
+          f"{'cpu s':>7} bar")
+    rows = []
+    for name in args.logs:
+        r = bench_log(name, args.seed, args.figures)
+        rows.append(r)
+        print(f"{name:<18} {r['scans']:>6} {r['path_m']:>7.0f} {r['ate_m']:>7.3f} "
+              f"{r['ate_bar_m']:>6.3f} {r['odometry_ate_m']:>8.2f} {r['ate_ratio']:>6.3f} "
+              f"{100 * r['consecutive_error_m']:>9.2f} {r['loop_closures']:>9} "
+              f"{r['rejected_loop_closures']:>5} {r['run_time_s']:>7.1f} {r['cpu_time_s']:>7.1f} "
+              f"{'yes' if r['meets_bar'] else 'no'}", flush=True)
+    if args.json is not None:
+        write_json(args.json, {"commit": _commit(), "seed": args.seed, "backend": "gtsam",
+                               "odom_noise": [0.05, 0.01, 0.05, 0.5], "logs": rows})
+
+
+if __name__ == "__main__":
+    main()
