@@ -55,9 +55,16 @@ def _read_map(stem: Path) -> tuple[np.ndarray, float, np.ndarray]:
 
     meta = yaml.safe_load((stem.with_suffix(".yaml")).read_text())
     data = stem.with_suffix(".pgm").read_bytes()
-    fields = data.split(maxsplit=4)  # P5, width, height, maxval, pixels
-    w, h = int(fields[1]), int(fields[2])
-    pixels = np.frombuffer(fields[4][: w * h], dtype=np.uint8).reshape(h, w)[::-1]
+    header: list[bytes] = []
+    pos = 0
+    while len(header) < 4:  # P5, width, height, maxval; '#' lines are comments
+        end = data.index(b"\n", pos)
+        line = data[pos:end]
+        pos = end + 1
+        if not line.startswith(b"#"):
+            header.extend(line.split())
+    w, h = int(header[1]), int(header[2])
+    pixels = np.frombuffer(data[pos : pos + w * h], dtype=np.uint8).reshape(h, w)[::-1]
     state = np.full((h, w), -1, dtype=np.int8)
     state[pixels == 0] = 100
     state[pixels == 254] = 0
