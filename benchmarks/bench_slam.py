@@ -1,6 +1,6 @@
 """Benchmark of the SLAM backends' ``update`` cost (and accuracy) in env4.
 
-Part 1 — a scripted drive (:class:`pulslam.slam.drive.ReactiveDriver`, simulator seed 0) of
+Part 1 — a scripted drive (:class:`pulslam.sims.drive.ReactiveDriver`, simulator seed 0) of
 ``--steps`` steps in env4 (360 beams, default config, keyframing on): mean and p99 time of one
 ``update`` for ``gtsam`` and for ``odometry`` (whose cost is the occupancy-grid integration
 every backend shares), keyframes, loop closures and ATE RMSE.
@@ -12,11 +12,11 @@ re-use) with the default config; reported: the mean per-step cost while the grap
 area, so the cost should stay flat.
 
 Part 3 — the scaling bar: long drives through a large generated world
-(:func:`pulslam.slam.drive.city_world`, 16 × 16 irregular blocks, 2 m streets, about
-130 m × 130 m) with the default config (:class:`~pulslam.slam.drive.RouteDriver` on the true
+(:func:`pulslam.sims.drive.city_world`, 16 × 16 irregular blocks, 2 m streets, about
+130 m × 130 m) with the default config (:class:`~pulslam.sims.drive.RouteDriver` on the true
 pose), each until the graph holds ``--city-keyframes`` (10,000) nodes. Keyframe re-use cannot
 bound these graphs: the drives keep reaching new places. Two routes
-(:func:`~pulslam.slam.drive.city_route`): ``blocks`` goes around each block in turn, closing a
+(:func:`~pulslam.sims.drive.city_route`): ``blocks`` goes around each block in turn, closing a
 loop every block as an explorer would; ``serpentine`` drives every east–west street first
 (2 km without a loop, metres of drift) and closes all loops at once on the north–south pass,
 the worst case. Reported: the mean per-step cost while the graph had 100, 1,000, 3,000,
@@ -50,9 +50,9 @@ import numpy as np
 
 from pulslam.atomic import write_json
 from pulslam.sims import SimStep
+from pulslam.sims.drive import RouteDriver, city_route, city_world, scripted_drive
 from pulslam.slam.base import make_backend
 from pulslam.slam.config import SlamConfig
-from pulslam.slam.drive import RouteDriver, city_route, city_world, scripted_drive
 
 
 def drive(steps: int, seed: int = 0) -> tuple[SimStep, list[SimStep]]:

@@ -151,6 +151,16 @@ def test_offline_intel_first_150_scans(tmp_path: Path) -> None:
     # Without alignment the heading error of the initial in-place spins dominates.
     assert s["ate_rmse_anchored_m"] <= 0.6
     assert s["run_time_s"] > 0
+    # Every closure tried is recorded; the counts agree with the backend's.
+    closures = s["closures"]
+    assert closures["accepted"] == s["loop_closures"] > 0
+    kinds = closures["by_kind"]
+    assert sum(v for k, v in kinds.items() if k.endswith("_accepted")) == s["loop_closures"]
+    assert sum(v for k, v in kinds.items() if k.endswith("_rejected")) == (
+        s["rejected_loop_closures"])
+    for rec in closures["records"]:
+        assert rec["source"] in ("gate", "window", "reuse")
+        assert 0 <= rec["candidate_row"] < 150 and 0 <= rec["row"] < 150
 
 
 @pytest.mark.slow

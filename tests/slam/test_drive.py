@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pulslam.sims import Simulator
-from pulslam.slam.drive import RouteDriver, city_lines, city_route, city_world
+from pulslam.sims.drive import RouteDriver, city_lines, city_route, city_world
 
 
 def test_city_lines_are_seeded_and_irregular() -> None:

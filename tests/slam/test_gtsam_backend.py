@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from pulslam.sims import SimStep, Simulator, load_world
+from pulslam.sims.drive import ReactiveDriver, scripted_drive
 from pulslam.slam.base import SlamBackend, check_backend, make_backend
 from pulslam.slam.config import SlamConfig
-from pulslam.slam.drive import ReactiveDriver, scripted_drive
 from pulslam.slam.gtsam_backend import GtsamBackend
 from pulslam.slam.uncertainty import d_optimality
 from pulslam.types import Odometry, Scan

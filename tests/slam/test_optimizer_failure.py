@@ -10,7 +10,7 @@ import pytest
 
 from pulslam.errors import SlamError
 from pulslam.sims import SimStep
-from pulslam.slam.drive import scripted_drive
+from pulslam.sims.drive import scripted_drive
 from pulslam.slam.gtsam_backend import GtsamBackend
 from pulslam.slam.pose_graph import PoseGraph, key
 from pulslam.types import between, compose

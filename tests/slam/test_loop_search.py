@@ -1,0 +1,132 @@
+"""Correlative matching and the travel-grown window search, against hand-made geometry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pulslam.slam.config import LoopClosureConfig, MatcherConfig
+from pulslam.slam.correlative import correlative_match, likelihood_raster
+from pulslam.slam.loop_search import WindowClosure, WindowSearch, implied_correction
+from pulslam.slam.matching import KissIcpMatcher
+from pulslam.types import between, compose
+
+
+def _segment(a: tuple[float, float], b: tuple[float, float], step: float = 0.05) -> np.ndarray:
+    n = max(int(math.hypot(b[0] - a[0], b[1] - a[1]) / step), 1)
+    t = np.linspace(0.0, 1.0, n + 1)[:, None]
+    return (1 - t) * np.array(a) + t * np.array(b)
+
+
+def _room() -> np.ndarray:
+    """An irregular room (no symmetry): walls and a pillar, world frame."""
+    walls = [((0, 0), (8, 0)), ((8, 0), (8, 3)), ((8, 3), (5, 3)), ((5, 3), (5, 6)),
+             ((5, 6), (0, 6)), ((0, 6), (0, 0)), ((2, 2), (3, 2)), ((3, 2), (3, 2.6))]
+    return np.vstack([_segment(a, b) for a, b in walls])
+
+
+def _in_frame(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """World points expressed in the frame at ``pose``."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    d = points - pose[:2]
+    return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
+
+
+def test_likelihood_raster_is_one_on_points_and_falls_off_as_a_gaussian() -> None:
+    pts = np.array([[0.0, 0.0]])
+    r = likelihood_raster(pts, 0.1, 0.2, 1.0)
+    row, col = np.round((pts[0] - r.origin) / 0.1).astype(int)[::-1]
+    assert r.values[row, col] == pytest.approx(1.0)
+    assert r.values[row, col + 3] == pytest.approx(math.exp(-0.5 * (0.3 / 0.2) ** 2))
+
+
+def test_correlative_match_finds_a_pose_metres_from_the_prediction() -> None:
+    world = _room()
+    target_pose = np.array([1.0, 1.0, 0.0])
+    source_pose = np.array([4.0, 1.5, 0.4])
+    target = _in_frame(world, target_pose)
+    source = _in_frame(world, source_pose)
+    truth = between(target_pose, source_pose)
+    predicted = compose(truth, np.array([1.7, -2.1, 0.12]))  # 2.7 m and 7° off
+    found = correlative_match(source, target, predicted, window_xy=3.0, window_theta=0.2)
+    err = between(truth, found.pose)
+    assert math.hypot(err[0], err[1]) < 0.05 and abs(err[2]) < 0.01
+    assert found.score > 0.9 and found.ambiguity < 0.9
+    # ICP from there lands on the truth (the window search only has to get close).
+    icp = KissIcpMatcher(MatcherConfig()).match(source, target, found.pose)
+    err = between(truth, icp.delta)
+    assert math.hypot(err[0], err[1]) < 0.01 and abs(err[2]) < 0.002
+
+
+def test_repeating_corridor_is_ambiguous() -> None:
+    # Two walls with a door gap every 2 m: shifting by 2 m along the corridor fits as well.
+    walls = []
+    for k in range(-10, 10):
+        walls += [((2 * k, 0.0), (2 * k + 1.5, 0.0)), ((2 * k, 1.5), (2 * k + 1.5, 1.5))]
+    world = np.vstack([_segment(a, b) for a, b in walls])
+    scan = _in_frame(world[np.abs(world[:, 0]) < 6], np.array([0.3, 0.75, 0.0]))
+    found = correlative_match(scan, _in_frame(world, np.zeros(3)), np.array([0.3, 0.75, 0.0]),
+                              window_xy=3.0, window_theta=0.05)
+    assert found.ambiguity > 0.95
+
+
+def test_window_grows_with_travel_and_caps() -> None:
+    cfg = LoopClosureConfig(window_base=1.0, window_drift=0.02, window_max=10.0,
+                            window_theta_base=0.1, window_theta_drift=0.001,
+                            window_theta_max=0.35)
+    ws = WindowSearch(cfg)
+    assert ws.window(100.0) == pytest.approx((3.0, 0.2))
+    assert ws.window(1000.0)[1] == pytest.approx(0.35)
+    # Candidates: the nearest old keyframe whose drift bound fits the cap (450 m of travel).
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [20.0, 0.0, 0.0]] + [[30.0, 0, 0]] * 30)
+    eligible = np.ones(len(poses), dtype=bool)
+    travel = np.full(len(poses), 100.0)
+    j = len(poses) - 1
+    assert ws.candidate(j, np.array([0.5, 0.0, 0.0]), poses, eligible, travel) == (0, 100.0)
+    travel[:2] = 500.0  # keyframes 0 and 1: a 11 m window, beyond the cap: not searched
+    assert ws.candidate(j, np.array([0.5, 0.0, 0.0]), poses, eligible, travel) is None
+    travel[1] = 300.0  # keyframe 1: 7 m window, within reach of the estimate
+    assert ws.candidate(j, np.array([0.5, 0.0, 0.0]), poses, eligible, travel) == (1, 300.0)
+
+
+def _closure(j: int, c: int, cand_pose: np.ndarray, est: np.ndarray,
+             truth: np.ndarray) -> WindowClosure:
+    delta = between(cand_pose, truth)
+    return WindowClosure(j, c, delta, np.eye(3) * 1e-4, implied_correction(cand_pose, est, delta),
+                         0.8)
+
+
+def test_two_agreeing_matches_confirm_each_other() -> None:
+    ws = WindowSearch(LoopClosureConfig())
+    drift = np.array([2.0, -1.0, 0.05])  # the estimate is this rigid transform off the truth
+    true1, true2 = np.array([10.0, 5.0, 0.3]), np.array([10.4, 5.2, 0.3])
+    est1 = compose(drift, true1)
+    est2 = compose(drift, true2)
+    # implied_correction(C) maps the estimate onto the truth: C ⊕ est = truth.
+    a = _closure(40, 3, np.array([9.0, 5.0, 0.0]), est1, true1)
+    np.testing.assert_allclose(compose(a.correction, est1), true1, atol=1e-12)
+    assert ws.confirm(a, est1) == []
+    b = _closure(44, 4, np.array([9.5, 5.0, 0.0]), est2, true2)
+    assert ws.confirm(b, est2) == [a, b]
+    assert ws.pending is None
+    # A match implying a different correction (an aliased place 2 m on) does not confirm.
+    ws.confirm(a, est1)
+    c = _closure(44, 4, np.array([9.5, 5.0, 0.0]), est2, true2 + np.array([2.0, 0.0, 0.0]))
+    assert ws.confirm(c, est2) == [] and ws.pending is c
+
+
+def test_window_search_waits_for_travel() -> None:
+    ws = WindowSearch(LoopClosureConfig(window_min_travel=10.0, window_every=4))
+    assert not ws.due(100)
+    ws.add_travel(12.0)
+    assert ws.due(100) and not ws.due(101) and ws.due(104)
+    ws.closed()
+    assert ws.travelled == 0.0 and not ws.due(200)
+
+
+def test_matchers_take_their_config_section() -> None:
+    m = KissIcpMatcher(MatcherConfig(voxel_size=0.2, covariance_scale=8.0))
+    assert m.voxel_size == 0.2 and m.covariance_scale == 8.0 and m.config.voxel_size == 0.2
+    assert KissIcpMatcher().voxel_size == MatcherConfig().voxel_size
