@@ -35,27 +35,39 @@ def parse_start(text: str | None) -> Pose | None:
     return np.array(parse_floats(text, 3, "--start"), dtype=np.float64)
 
 
+_KINDS = {"metrics.json": "explore", "run.json": "train", "summary.json": "slam"}
+
+
+def check_out_folder(out: Path, kind: str, force: bool, legacy: tuple[str, ...] = ()) -> bool:
+    """:func:`pulslam.outputs.check_output_folder` with its refusal worded for ``--out`` /
+    ``--force``."""
+    from pulslam.outputs import FORCE_HINT, check_output_folder
+
+    try:
+        return check_output_folder(out, kind, force, legacy)
+    except ResultsError as err:
+        raise ResultsError(f"--out {err}".replace(FORCE_HINT, "or pass --force")) from None
+
+
 def prepare_out_dir(out: Path, marker: str, force: bool) -> Path:
-    """Create ``out``; refuse to overwrite a folder that already holds ``marker`` unless forced."""
-    if out.exists() and not out.is_dir():
-        raise ResultsError(f"--out {out}: exists and is not a folder")
-    if (out / marker).exists() and not force:
-        raise ResultsError(
-            f"--out {out}: already holds results ({marker}); pass --force to overwrite"
-        )
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+    """:func:`pulslam.folders.prepare_out_dir` with errors naming ``--out`` and ``--force``."""
+    from pulslam import folders
+
+    return folders.prepare_out_dir(out, marker, force, what="--out")
 
 
 @contextmanager
-def output_folder(out: Path, marker: str, force: bool) -> Iterator[Path]:
-    """:func:`prepare_out_dir`, and remove the folder again if the command fails before
-    writing anything into it (a refused input leaves no empty folder behind)."""
-    existed = out.exists()
-    folder = prepare_out_dir(out, marker, force)
-    try:
+def output_folder(out: Path, marker: str, force: bool, kind: str | None = None
+                  ) -> Iterator[Path]:
+    """:func:`prepare_out_dir` under the folder's lock; a folder this call created is removed
+    again if the command fails before writing anything into it (a refused input leaves no
+    empty folder behind)."""
+    from pulslam.outputs import results_folder
+
+    kind = kind or _KINDS.get(marker, Path(marker).stem)
+    if check_out_folder(out, kind, force, (marker,)) and not force:
+        raise ResultsError(
+            f"--out {out}: already holds results ({marker}); pass --force to overwrite"
+        )
+    with results_folder(out, kind, force, (marker,)) as folder:
         yield folder
-    except BaseException:
-        if not existed and folder.is_dir() and not any(folder.iterdir()):
-            folder.rmdir()
-        raise
