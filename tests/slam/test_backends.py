@@ -69,7 +69,7 @@ def test_check_backend_reports_violations() -> None:
 def test_registry_refuses_duplicates_and_lists_known_names() -> None:
     with pytest.raises(DuplicateNameError, match="odometry"):
         register_backend("odometry")(OdometryBackend)
-    with pytest.raises(UnknownNameError, match=r"known backends: .*odometry.*oracle"):
+    with pytest.raises(UnknownNameError, match=r"built in: .*odometry.*oracle"):
         make_backend("no-such-backend")
 
 
