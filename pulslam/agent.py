@@ -200,6 +200,18 @@ class Agent:
                                            cfg.lsd.progress_distance)
         self.world = world
         self.lsd = LSD.from_config(cfg.lsd, world, self.dt)
+        self._shield = bool(cfg.env.shield)
+        if self._shield and cfg.env.actions != "extended":
+            raise InvalidArgumentError(
+                "env.shield needs env.actions = 'extended' (it turns in place; the paper's "
+                "three actions cannot)")
+        self._shield_margin = float(cfg.env.shield_margin)
+        self._horizon = float(cfg.env.shield_horizon)
+        self._spin = float(cfg.env.spin_rate)
+        self._points = np.zeros((0, 2))
+        self._clipped = np.zeros(0)
+        self._scan_angles_sin = np.zeros(0)
+        self.shielded = False
 
     # ------------------------------------------------------------------------ episode
     def set_world(self, world: Any) -> None:
@@ -212,6 +224,8 @@ class Agent:
         report = run.last
         self.lsd.reset()
         self._progress.reset()
+        self._remember_scan(report.scan)
+        self.shielded = False
         lidar = self._sampler(report.scan.ranges)
         if self.lsd_enabled and self._lidar_detector:  # the first frame primes it (I = 0)
             self.lsd.lidar.update(self._lsd_vector(report, lidar))
@@ -220,7 +234,8 @@ class Agent:
         return AgentOutcome(self._observation(run, lidar), None, None, self._info(report))
 
     def command(self, action: Any) -> tuple[float, float]:
-        """``(v, ω)`` of a discrete action; refuses anything but a valid action index."""
+        """``(v, ω)`` of a discrete action (after the safety shield, when on); refuses
+        anything but a valid action index."""
         if type(action) is int or isinstance(action, np.integer):  # fast path
             ok = 0 <= action < len(self.commands)
         else:
@@ -231,11 +246,52 @@ class Agent:
         if not ok:
             names = ", ".join(f"{i} ({n})" for i, n in enumerate(self.action_names))
             raise InvalidArgumentError(f"action must be one of {names}, got {action!r}")
-        return self.commands[int(action)]
+        v, w = self.commands[int(action)]
+        self.shielded = False
+        if self._shield and v > 0 and self._unsafe(v, w):
+            self.shielded = True
+            return (0.0, self._spin if self._left_is_open() else -self._spin)
+        return v, w
+
+    def _unsafe(self, v: float, w: float) -> bool:
+        """Whether driving ``(v, ω)`` for the shield's horizon (checked at its half and end)
+        brings the footprint within the margin of a return of the latest scan."""
+        pts = self._points
+        if pts.size == 0:
+            return False
+        limit = (self._footprint + self._shield_margin) ** 2
+        for t in (0.5 * self._horizon, self._horizon):
+            if abs(w) < 1e-9:
+                px, py = v * t, 0.0
+            else:
+                px, py = v / w * math.sin(w * t), v / w * (1.0 - math.cos(w * t))
+            if np.any((pts[:, 0] - px) ** 2 + (pts[:, 1] - py) ** 2 < limit):
+                return True
+        return False
+
+    def _left_is_open(self) -> bool:
+        left = self._scan_angles_sin > 0
+        return float(self._clipped[left].sum()) >= float(self._clipped[~left].sum())
+
+    def _remember_scan(self, scan: Any) -> None:
+        if not self._shield:
+            return
+        ranges = np.asarray(scan.ranges, dtype=np.float64)
+        angles = np.asarray(scan.angles, dtype=np.float64)
+        # NaN = closer than range_min (touching): an obstacle at range_min; inf = nothing
+        r = np.where(np.isnan(ranges), float(scan.range_min), ranges)
+        ok = np.isfinite(r)
+        self._points = np.column_stack((r[ok] * np.cos(angles[ok]), r[ok] * np.sin(angles[ok])))
+        self._clipped = np.minimum(np.where(np.isfinite(r), r, float(scan.range_max)),
+                                   float(scan.range_max))
+        self._scan_angles_sin = np.sin(angles)
 
     def step(self, run: Any, report: Any, action: int) -> AgentOutcome:
-        """Observation, termination and reward after ``run`` executed ``action``."""
-        v, w = self.commands[int(action)]
+        """Observation, termination and reward after ``run`` executed ``action`` (as
+        :meth:`command` turned it into a command)."""
+        v, w = (0.0, self._spin) if self.shielded else self.commands[int(action)]
+        shielded = self.shielded
+        self._remember_scan(report.scan)
         # ‖v‖ > 0 of eq. 12, "velocity commands are active": the commanded twist, so an
         # in-place turn (extended actions) counts as motion; the paper's actions always move
         moving = math.hypot(v, w)
@@ -272,6 +328,7 @@ class Agent:
             efficiency=terms.efficiency,
             reward_branch=terms.branch,
             action_name=self.action_names[int(action)],
+            shielded=shielded,
         )
         return AgentOutcome(self._observation(run, lidar), reason, terms, info)
 

@@ -203,6 +203,21 @@ class EnvConfig(BaseModel):
         0.8, gt=0, description="rad/s of the in-place turns of actions='extended'",
         json_schema_extra={"source": "project choice"},
     )
+    shield: bool = Field(
+        False,
+        description="a safety layer under the policy: an action whose motion over "
+        "shield_horizon would bring the footprint within shield_margin of a lidar return "
+        "becomes an in-place turn towards the more open side (actions='extended' only)",
+        json_schema_extra={"source": "project choice (off = the paper)"},
+    )
+    shield_margin: float = Field(
+        0.05, ge=0, description="m beyond the footprint the shield keeps from lidar returns",
+        json_schema_extra={"source": "project choice"},
+    )
+    shield_horizon: float = Field(
+        0.4, gt=0, description="s of the commanded motion the shield checks ahead",
+        json_schema_extra={"source": "project choice"},
+    )
     guide_lookahead: float = Field(
         0.6, gt=0, description="observation='frontier': m along the path to the bearing point",
         json_schema_extra={"source": "project choice"},

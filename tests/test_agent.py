@@ -192,3 +192,22 @@ def test_a_robot_that_only_turns_in_place_is_stagnant_not_explored() -> None:
     # 4 s window is full of stagnant, commanded steps
     assert reasons[-1] == "map_stagnation"
     assert env.agent.guide.state.has_goal and env.run.completeness() < 0.6
+
+
+def test_the_shield_turns_in_place_instead_of_driving_into_a_wall() -> None:
+    cfg = load_config(overrides=["env.actions=extended", "env.shield=true"])
+    world = _corridor(length=3.0)  # facing north, the north wall 0.75 m - 0.1 m ahead
+    run = ExplorationRun(world, "oracle", cfg, seed=0, start=(0.6, 1.15, math.pi / 2))
+    run.reset(seed=0)
+    agent = Agent(cfg, world, run.dt)
+    agent.reset(run)
+    # the wall is 0.4 m ahead of the centre: 0.2 m/s for 0.4 s leaves 0.32 m > 0.155 m
+    assert agent.command(0) == (0.2, 0.0) and not agent.shielded
+    run2 = ExplorationRun(world, "oracle", cfg, seed=0, start=(0.6, 1.4, math.pi / 2))
+    run2.reset(seed=0)
+    agent.reset(run2)  # 0.15 m ahead of the centre: within the footprint + margin
+    v, w = agent.command(0)
+    assert agent.shielded and v == 0.0 and abs(w) == 0.8
+    assert agent.command(3) == (0.0, 0.8)  # turning in place is never vetoed
+    with pytest.raises(InvalidArgumentError, match="env.shield needs"):
+        Agent(load_config(overrides=["env.shield=true"]), world, 0.2)
