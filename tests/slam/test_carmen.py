@@ -12,6 +12,7 @@ import pytest
 
 from pulslam.config import PulslamConfig
 from pulslam.errors import DataFormatError
+from pulslam.interop.carmen_log import run_carmen_log
 from pulslam.interop.g2o import read_g2o
 from pulslam.interop.tum import read_tum
 from pulslam.slam.carmen import read_carmen
@@ -20,7 +21,6 @@ from pulslam.slam.offline import (
     drift_increments,
     integrate_increments,
     relative_errors,
-    run_carmen_log,
 )
 from pulslam.types import compose
 
@@ -151,6 +151,16 @@ def test_offline_intel_first_150_scans(tmp_path: Path) -> None:
     # Without alignment the heading error of the initial in-place spins dominates.
     assert s["ate_rmse_anchored_m"] <= 0.6
     assert s["run_time_s"] > 0
+    # Every closure tried is recorded; the counts agree with the backend's.
+    closures = s["closures"]
+    assert closures["accepted"] == s["loop_closures"] > 0
+    kinds = closures["by_kind"]
+    assert sum(v for k, v in kinds.items() if k.endswith("_accepted")) == s["loop_closures"]
+    assert sum(v for k, v in kinds.items() if k.endswith("_rejected")) == (
+        s["rejected_loop_closures"])
+    for rec in closures["records"]:
+        assert rec["source"] in ("gate", "window", "reuse")
+        assert 0 <= rec["candidate_row"] < 150 and 0 <= rec["row"] < 150
 
 
 @pytest.mark.slow
