@@ -100,16 +100,36 @@ def plot_training_command(
     runs: Annotated[
         list[Path], typer.Argument(help="run folders (or episodes.csv files)", show_default=False)
     ],
-    out: Annotated[Path, typer.Option("--out", help="PNG to write")],
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="PNG to write [default with --group-by and one sweep "
+                     "folder: DIR/training_by_<key>.png]"),
+    ] = None,
     window: Annotated[int, typer.Option(help="moving-average window, episodes")] = 50,
     force: Annotated[bool, typer.Option("--force", help="overwrite --out")] = False,
+    group_by: Annotated[
+        str | None,
+        typer.Option("--group-by", help="one mean curve ± band per value of this sweep axis, "
+                     "run setting or config key (e.g. variant); runs may be sweep folders"),
+    ] = None,
+    band: Annotated[
+        str, typer.Option(help="with --group-by: bootstrap (95 % interval of the mean) | minmax")
+    ] = "bootstrap",
 ) -> None:
-    """Plot reward, time, coverage and distance against episodes, one curve per run."""
+    """Plot reward, time, coverage and distance against episodes, one curve per run (or,
+    with --group-by, mean ± band over the runs of each group against env steps)."""
     from pulslam.errors import ResultsError
     from pulslam.plots.training import Curve, plot_training
     from pulslam.training.checkpoints import EPISODES_FILE
     from pulslam.training.episodes import read_episodes
 
+    if group_by is not None:
+        from pulslam.commands.sweep import plot_groups
+
+        plot_groups(runs, out, group_by, band, window, force)
+        return
+    if out is None:
+        raise InvalidArgumentError("--out is required (the PNG to write)")
     if out.exists() and not force:
         raise ResultsError(f"--out {out}: exists; pass --force to overwrite")
     curves: list[Curve] = []
