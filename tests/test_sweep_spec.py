@@ -167,3 +167,30 @@ def test_bootstrap_band_by_hand() -> None:
     assert np.all(low >= runs.min(axis=0) - 1e-12) and np.all(high <= runs.max(axis=0) + 1e-12)
     assert np.all(high > low)
     np.testing.assert_array_equal(mean_band(runs)[1], low)
+
+
+# ------------------------------------------------------------------ shipped spec, --fixed
+def test_shipped_ablation_spec_is_three_variants_by_three_seeds() -> None:
+    spec = load_spec("ablation")  # found by name among the shipped specs
+    cells = spec.cells()
+    assert [(c.settings.variant, c.settings.seed) for c in cells] == [
+        (v, s) for v in ("baseline", "lsd", "full") for s in (0, 1, 2)]
+    assert {c.settings.world for c in cells} == {"generated:all"}
+    assert cells[0].name == "variant-baseline__seed-0"
+
+
+def test_fixed_items_set_settings_replace_axes_and_change_the_digest(tmp_path: Path) -> None:
+    path = _spec(tmp_path, GRID)
+    plain = load_spec(path)
+    quick = load_spec(path, ["timesteps=64", "seed=3", "set.train.n_epochs=2",
+                             "set.reward.eta=0.25"])
+    assert quick.digest != plain.digest
+    assert quick.axis_names == ["variant"]  # seed and reward.eta are no longer axes
+    s = quick.cells()[0].settings
+    assert (s.timesteps, s.seed) == (64, 3)
+    assert s.overrides == ("train.n_steps=64", "lsd.alpha=0.999", "train.n_epochs=2",
+                           "reward.eta=0.25")
+    with pytest.raises(ConfigError, match="expected key=value"):
+        load_spec(path, ["timesteps"])
+    with pytest.raises(ConfigError, match="spec file not found .*ablation"):
+        load_spec(tmp_path / "missing.yaml")

@@ -11,8 +11,9 @@ from rich.table import Table
 
 
 def sweep_command(
-    spec: Annotated[Path, typer.Argument(help="sweep spec (YAML: fixed settings and axes)",
-                                         show_default=False)],
+    spec: Annotated[Path, typer.Argument(
+        help="sweep spec (YAML: fixed settings and axes), or a shipped spec's name (ablation)",
+        show_default=False)],
     out: Annotated[Path, typer.Option("--out", help="sweep folder: one run folder per cell")],
     executor: Annotated[str, typer.Option(help="local | ray")] = "local",
     address: Annotated[
@@ -22,6 +23,11 @@ def sweep_command(
         int | None,
         typer.Option("--max-parallel",
                      help="cells at once [default: local: cores // n_envs; ray: all that fit]"),
+    ] = None,
+    fixed: Annotated[
+        list[str] | None,
+        typer.Option("--fixed", help="set a fixed setting KEY=VALUE (timesteps=4096, "
+                     "set.train.eval_every=2048); replaces an axis of that name"),
     ] = None,
     force: Annotated[
         bool, typer.Option("--force", help="adopt a spec other than the one --out was run with")
@@ -45,7 +51,8 @@ def sweep_command(
             console.print(line + (f": {data['error']}" if data["error"] else ""))
 
     result = run_sweep(spec, out, executor=executor, address=address,
-                       max_parallel=max_parallel, force=force, on_event=progress)
+                       max_parallel=max_parallel, force=force, fixed=tuple(fixed or ()),
+                       on_event=progress)
     table = Table(title=f"pulslam sweep → {result.out}")
     for column in ("cell", "status", "timesteps", "best completeness", "wall (s)", "steps/s"):
         table.add_column(column, justify="left" if column in ("cell", "status") else "right")

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pulslam.errors import ConfigError, PulslamError, ResultsError
+from pulslam.errors import ConfigError, InvalidArgumentError, PulslamError, ResultsError
 from pulslam.sweep.cell import CellOutcome, CellTask, cell_mode, check_preset_support
 from pulslam.sweep.executors import EXECUTORS, StopRequest, execute, import_ray
 from pulslam.sweep.record import (
@@ -149,6 +149,7 @@ def run_sweep(
     address: str | None = None,
     max_parallel: int | None = None,
     force: bool = False,
+    fixed: list[str] | tuple[str, ...] = (),
     on_event: Event | None = None,
 ) -> SweepResult:
     """Train every cell of ``spec`` into ``out/<cell>/`` and write ``summary.csv``.
@@ -161,6 +162,8 @@ def run_sweep(
         max_parallel: cells at once (local default: cores // n_envs; Ray default: as many as
             the cluster places).
         force: adopt a spec different from the one ``out`` was run with.
+        fixed: ``key=value`` items set in the spec's ``fixed`` section before it is validated
+            (:func:`pulslam.sweep.spec.apply_fixed`; part of the digest).
         on_event: progress callback (see :data:`Event`).
 
     Raises:
@@ -168,13 +171,16 @@ def run_sweep(
         InvalidArgumentError: unknown executor, bad ``max_parallel``, ray not installed.
         ResultsError: ``out`` holds another spec's sweep (without ``force``) or other files.
     """
-    parsed = spec if isinstance(spec, SweepSpec) else load_spec(spec)
+    if isinstance(spec, SweepSpec):
+        if fixed:
+            raise InvalidArgumentError("fixed applies to a spec file, not a parsed SweepSpec")
+        parsed = spec
+    else:
+        parsed = load_spec(spec, fixed)
     spec_file = parsed.source
     cells = parsed.cells()
     validate_cells(parsed, cells)
     if executor not in EXECUTORS:
-        from pulslam.errors import InvalidArgumentError
-
         raise InvalidArgumentError(f"executor {executor!r}: use one of {', '.join(EXECUTORS)}")
     if executor == "ray":
         import_ray()

@@ -55,7 +55,7 @@ from pathlib import Path
 from typing import Any
 
 from pulslam.errors import ConfigError
-from pulslam.yamlio import load_yaml_file
+from pulslam.yamlio import load_yaml_file, load_yaml_text
 
 TOP_KEYS: tuple[str, ...] = ("name", "description", "fixed", "axes")
 """Keys allowed at the top of a spec."""
@@ -379,8 +379,67 @@ def parse_spec(data: Any, source: str = "<spec>", base: str | os.PathLike[str] =
     return spec
 
 
-def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
-    """Read and validate a spec file (see :func:`parse_spec`); errors name the file."""
+SHIPPED_DIR = Path(__file__).resolve().parent.parent / "configs" / "sweeps"
+"""Specs shipped with the package (``pulslam sweep ablation`` finds ``ablation.yaml`` here)."""
+
+
+def shipped_specs() -> list[str]:
+    """Names of the shipped specs."""
+    return sorted(p.stem for p in SHIPPED_DIR.glob("*.yaml"))
+
+
+def resolve_spec_path(path: str | os.PathLike[str]) -> Path:
+    """``path`` if it is a file, else the shipped spec of that name; :class:`ConfigError`
+    listing the shipped ones if neither exists."""
     p = Path(path)
-    data = load_yaml_file(p)
+    if p.is_file():
+        return p
+    shipped = SHIPPED_DIR / f"{p.name}.yaml"
+    if p.parent == Path(".") and p.suffix == "" and shipped.is_file():
+        return shipped
+    raise ConfigError(f"{p}: spec file not found (shipped specs: {', '.join(shipped_specs())})")
+
+
+def apply_fixed(data: Any, items: list[str] | tuple[str, ...], source: str) -> Any:
+    """Set ``key=value`` items (``value`` read as YAML) in a spec's ``fixed`` section: a
+    setting (``timesteps=4096``) or an override (``set.train.eval_every=2048``). A setting that
+    is an axis replaces the axis (``seed=0`` runs one seed)."""
+    if not items:
+        return data
+    if not isinstance(data, dict):
+        return data  # parse_spec reports it
+    data = json.loads(json.dumps(data))  # a copy (spec data is JSON-like)
+    fixed = data.get("fixed") or {}
+    axes = data.get("axes") or {}
+    if not isinstance(fixed, dict) or not isinstance(axes, dict):
+        return data
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ConfigError(f"fixed {item!r}: expected key=value (e.g. timesteps=4096)")
+        value = load_yaml_text(raw, source=f"fixed {key!r}") if raw.strip() else ""
+        if key.startswith("set."):
+            override = key[len("set."):]
+            overrides = fixed.setdefault("set", {})
+            if not isinstance(overrides, dict):
+                raise ConfigError(f"{source}: fixed.set: expected a mapping")
+            overrides[override] = value
+            if isinstance(axes.get("set"), dict):
+                axes["set"].pop(override, None)
+                if not axes["set"]:
+                    axes.pop("set")
+        else:
+            fixed[key] = value
+            axes.pop(key, None)
+    data["fixed"], data["axes"] = fixed, axes
+    return data
+
+
+def load_spec(path: str | os.PathLike[str], fixed: list[str] | tuple[str, ...] = ()
+              ) -> SweepSpec:
+    """Read and validate a spec file, or a shipped spec by name (see :func:`parse_spec`),
+    with ``fixed`` items applied (:func:`apply_fixed`); errors name the file."""
+    p = resolve_spec_path(path)
+    data = apply_fixed(load_yaml_file(p), tuple(fixed), str(p))
     return parse_spec(data, source=str(p), base=p.resolve().parent)
