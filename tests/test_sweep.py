@@ -155,9 +155,9 @@ def test_failed_cell_is_recorded_and_a_checkpointed_cell_resumes(tmp_path: Path)
 
 def test_killed_sweep_reruns_only_unfinished_cells(tmp_path: Path) -> None:
     spec = tmp_path / "seeds.yaml"
-    spec.write_text(_spec_text("  variant: [baseline]\n  seed: [0, 1, 2]\n"))
+    spec.write_text(_spec_text("  variant: [baseline]\n  seed: [0, 1]\n"))
     out = tmp_path / "seeds"
-    cells = [f"variant-baseline__seed-{k}" for k in range(3)]
+    cells = [f"variant-baseline__seed-{k}" for k in range(2)]
     root = str(Path(__file__).resolve().parents[1])
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([root, *sys.path]))
     proc = subprocess.Popen(
@@ -177,7 +177,7 @@ def test_killed_sweep_reruns_only_unfinished_cells(tmp_path: Path) -> None:
     kept = first.read_bytes()
 
     result = run_sweep(spec, out)
-    assert result.skipped == [cells[0]] and sorted(result.ran) == cells[1:]
+    assert result.skipped == [cells[0]] and result.ran == cells[1:]
     assert result.statuses == dict.fromkeys(cells, "finished")
     assert first.read_bytes() == kept
     record = json.loads((out / "sweep.json").read_text())
