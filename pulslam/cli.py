@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "sweep",
     "demo",
     "record",
+    "config",
 )
 
 app = typer.Typer(
