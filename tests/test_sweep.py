@@ -210,3 +210,33 @@ def test_ray_executor_gives_the_same_run_folders_and_numbers(
         assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     strip = [{k: v for k, v in r.items() if k not in TIMING} for r in _summary(out)]
     assert strip == [{k: v for k, v in r.items() if k not in TIMING} for r in _summary(local)]
+
+
+def test_runs_group_by_axis_setting_or_config_key_and_plot_with_a_band(
+    local_sweep: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from pulslam.cli import main
+    from pulslam.errors import InvalidArgumentError
+    from pulslam.sweep.groups import group_runs
+
+    _, out = local_sweep
+    by_variant = group_runs([out], "variant")
+    assert {k: [p.name for p in v] for k, v in by_variant.items()} == {
+        "baseline": CELLS[:2], "full": CELLS[2:]}
+    assert {k: len(v) for k, v in group_runs([out], "reward.kind").items()} == {
+        "dasl": 2, "pur": 2}
+    # plain run folders group by their run.json
+    assert list(group_runs([out / CELLS[0], out / CELLS[3]], "seed")) == ["0", "1"]
+    with pytest.raises(InvalidArgumentError, match="group key 'nope'"):
+        group_runs([out], "nope")
+
+    main(["plot-training", str(out), "--group-by", "variant", "--window", "1", "--force"])
+    figure = out / "training_by_variant.png"
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    main(["plot-training", str(out), "--group-by", "seed", "--band", "minmax",
+          "--out", str(tmp_path / "seeds.png")])
+    assert (tmp_path / "seeds.png").stat().st_size > 10_000
+    with pytest.raises(SystemExit) as exc:
+        main(["plot-training", str(out), "--group-by", "seed", "--band", "wide",
+              "--out", str(tmp_path / "bad.png")])
+    assert exc.value.code == 2 and "band 'wide'" in capsys.readouterr().err

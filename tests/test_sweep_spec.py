@@ -192,5 +192,5 @@ def test_fixed_items_set_settings_replace_axes_and_change_the_digest(tmp_path: P
                            "reward.eta=0.25")
     with pytest.raises(ConfigError, match="expected key=value"):
         load_spec(path, ["timesteps"])
-    with pytest.raises(ConfigError, match="spec file not found .*ablation"):
+    with pytest.raises(ConfigError, match=r"spec file not found .*ablation"):
         load_spec(tmp_path / "missing.yaml")

@@ -22,7 +22,7 @@ def sweep_command(
     max_parallel: Annotated[
         int | None,
         typer.Option("--max-parallel",
-                     help="cells at once [default: local: cores // n_envs; ray: all that fit]"),
+                     help="cells at once [default: CPUs (here or of the Ray cluster) // n_envs]"),
     ] = None,
     fixed: Annotated[
         list[str] | None,
@@ -55,7 +55,8 @@ def sweep_command(
                        on_event=progress)
     table = Table(title=f"pulslam sweep → {result.out}")
     for column in ("cell", "status", "timesteps", "best completeness", "wall (s)", "steps/s"):
-        table.add_column(column, justify="left" if column in ("cell", "status") else "right")
+        table.add_column(column, justify="left" if column in ("cell", "status") else "right",
+                         overflow="fold")
     for row in result.rows:
         best = row.get("best_mean_completeness")
         table.add_row(row["cell"], row["status"], _text(row.get("timesteps")),

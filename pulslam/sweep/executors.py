@@ -10,7 +10,8 @@ stop launching cells once ``stop.requested`` is set (the sweep's first Ctrl-C or
   running cell: ``train`` then writes a checkpoint and returns. A second Ctrl-C kills them. A
   cell whose sweep dies (SIGKILL) exits within a second; its last checkpoint stays usable.
 * ``ray``: one Ray task per cell asking for ``n_envs`` CPUs (its vector env), at most
-  ``max_parallel`` in flight (default: as many as Ray can place). A local Ray instance with
+  ``max_parallel`` in flight (default: the cluster's CPUs // the largest ``n_envs``, re-read
+  as cells finish, so nodes that join are used). A local Ray instance with
   this machine's cores unless ``address`` names a cluster (or Ray is already initialised). On
   Ctrl-C the tasks are cancelled; a cancelled cell restarts from its newest periodic
   checkpoint next time.
@@ -164,7 +165,10 @@ def run_ray(tasks: Sequence[CellTask], max_parallel: int | None, address: str | 
         running: dict[Any, tuple[CellTask, float]] = {}
         cancelled = False
         while queue or running:
-            limit = max_parallel or len(tasks)
+            # Submit only what the cluster can run now, so a cell is "running" when it is
+            # recorded so; re-read each round, a growing cluster takes more.
+            limit = max_parallel or max(1, int(float(ray.cluster_resources().get("CPU", 0.0))
+                                               // max(_cpus(t) for t in tasks)))
             while queue and len(running) < limit and not stop.requested:
                 task = queue.popleft()
                 on_start(task)

@@ -159,8 +159,8 @@ def run_sweep(
         out: the sweep folder (created).
         executor: ``local`` (processes on this machine) or ``ray`` (optional extra).
         address: Ray cluster address (``ray`` only; default: a local Ray instance).
-        max_parallel: cells at once (local default: cores // n_envs; Ray default: as many as
-            the cluster places).
+        max_parallel: cells at once (default: the CPUs of this machine, or of the Ray cluster,
+            // the largest ``n_envs``).
         force: adopt a spec different from the one ``out`` was run with.
         fixed: ``key=value`` items set in the spec's ``fixed`` section before it is validated
             (:func:`pulslam.sweep.spec.apply_fixed`; part of the digest).
