@@ -241,12 +241,14 @@ def _check_value(source: str, where: str, key: str, value: Any, base: Path) -> A
     if key in ("timesteps", "n_envs"):
         return _check_int(where, value, 1)
     if key == "variant":
-        from pulslam.training.variants import VARIANTS
+        from pulslam.errors import UnknownNameError
+        from pulslam.training.variants import check_variant
 
         name = _check_str(where, value)
-        if name not in VARIANTS:
-            raise ConfigError(f"{where}: unknown variant {name!r}; choose one of "
-                              f"{', '.join(VARIANTS)}")
+        try:
+            check_variant(name)
+        except UnknownNameError as err:
+            raise ConfigError(f"{where}: {err}") from None
         return name
     if key == "config":
         path = Path(_check_str(where, value)).expanduser()
