@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from pulslam.errors import InvalidArgumentError, ResultsError
-from pulslam.sweep.record import SWEEP_FILE, read_sweep
+from pulslam.sweep.record import SWEEP_FILE, cell_order, read_sweep
 from pulslam.sweep.spec import format_value
 
 
@@ -30,7 +30,8 @@ def _run_folders(paths: Sequence[str | os.PathLike[str]]) -> list[tuple[Path, di
         path = Path(raw)
         if (path / SWEEP_FILE).is_file():
             record = read_sweep(path)
-            for name, entry in record["cells"].items():
+            for name in cell_order(record):
+                entry = record["cells"][name]
                 if (path / name / "episodes.csv").is_file():
                     axes = {k[len("set."):] if k.startswith("set.") else k: v
                             for k, v in entry.get("axes", {}).items()}

@@ -8,6 +8,7 @@
     spec            the validated spec (fixed settings, axes, config file digests)
     spec_file       the spec file it was last run with
     axes            axis names in order
+    order           cell names in grid order (``cells`` is stored with sorted keys)
     cells           {name: {axes, settings, status, error, attempts: [...]}}
     created, updated, git_revision
 
@@ -83,6 +84,7 @@ def new_record(spec: SweepSpec, cells: list[Cell], spec_file: str, created: str,
         "spec": spec.canonical(),
         "spec_file": spec_file,
         "axes": spec.axis_names,
+        "order": [cell.name for cell in cells],
         "cells": entries,
         "created": (old or {}).get("created", created),
         "updated": created,
@@ -146,13 +148,20 @@ def _timesteps(run_dir: Path) -> int | None:
     return None
 
 
+def cell_order(record: dict[str, Any]) -> list[str]:
+    """The record's cell names in grid order."""
+    order = [n for n in record.get("order", []) if n in record["cells"]]
+    return order + [n for n in record["cells"] if n not in order]
+
+
 def summary_rows(out: Path, record: dict[str, Any]) -> list[dict[str, Any]]:
-    """One dict per cell in ``record`` order (the columns of ``summary.csv``)."""
+    """One dict per cell in grid order (the columns of ``summary.csv``)."""
     from pulslam.training.episodes import read_episodes
     from pulslam.training.evaluation import EvaluationRow, read_evaluations
 
     rows = []
-    for name, entry in record["cells"].items():
+    for name in cell_order(record):
+        entry = record["cells"][name]
         run_dir = out / name
         row: dict[str, Any] = {"cell": name}
         for axis in record.get("axes", []):
