@@ -240,3 +240,41 @@ def test_runs_group_by_axis_setting_or_config_key_and_plot_with_a_band(
         main(["plot-training", str(out), "--group-by", "seed", "--band", "wide",
               "--out", str(tmp_path / "bad.png")])
     assert exc.value.code == 2 and "band 'wide'" in capsys.readouterr().err
+
+
+def test_ctrl_c_checkpoints_running_cells_and_starts_no_more(tmp_path: Path) -> None:
+    from pulslam.sweep.cell import cell_mode
+
+    spec = tmp_path / "long.yaml"
+    spec.write_text(_spec_text("  variant: [baseline]\n  seed: [0, 1]\n").replace(
+        "timesteps: 128", "timesteps: 100000"))
+    out = tmp_path / "long"
+    cells = ["variant-baseline__seed-0", "variant-baseline__seed-1"]
+    root = str(Path(__file__).resolve().parents[1])
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([root, *sys.path]))
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "from pulslam.cli import main; main()", "sweep", str(spec),
+         "--out", str(out), "--max-parallel", "1"],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    latest = out / cells[0] / "checkpoints" / "latest.json"
+
+    def checkpointed() -> int:  # timestep of the cell's newest checkpoint (0 at the start)
+        try:
+            return int(json.loads(latest.read_text())["timestep"])
+        except (OSError, ValueError, KeyError):
+            return 0
+
+    deadline = time.monotonic() + 180
+    while checkpointed() < 64 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)  # to the sweep only, as `kill -INT` would
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    record = json.loads((out / "sweep.json").read_text())
+    first = record["cells"][cells[0]]
+    assert first["status"] == "interrupted" and first["attempts"][0]["status"] == "interrupted"
+    stopped_at = first["attempts"][0]["timesteps"]
+    assert 64 <= stopped_at < 100000
+    assert json.loads(latest.read_text())["timestep"] == stopped_at  # train's interrupt save
+    assert cell_mode(out / cells[0]) == "resume"
+    assert record["cells"][cells[1]]["status"] == "pending" and not (out / cells[1]).exists()
