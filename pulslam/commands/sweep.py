@@ -22,7 +22,7 @@ def sweep_command(
     max_parallel: Annotated[
         int | None,
         typer.Option("--max-parallel",
-                     help="cells at once [default: CPUs (here or of the Ray cluster) // n_envs]"),
+                     help="cells at once (default: CPUs here or in the Ray cluster ÷ n_envs)"),
     ] = None,
     fixed: Annotated[
         list[str] | None,

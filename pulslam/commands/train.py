@@ -144,8 +144,8 @@ def plot_training_command(
     ],
     out: Annotated[
         Path | None,
-        typer.Option("--out", help="PNG to write [default with --group-by and one sweep "
-                     "folder: DIR/training_by_<key>.png]"),
+        typer.Option("--out", help="PNG to write (default with --group-by and one sweep "
+                     "folder: DIR/training_by_<key>.png)"),
     ] = None,
     window: Annotated[int, typer.Option(help="moving-average window, episodes")] = 50,
     force: Annotated[bool, typer.Option("--force", help="overwrite --out")] = False,
