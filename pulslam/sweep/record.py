@@ -21,8 +21,8 @@ each attempt (one call of :func:`~pulslam.sweep.cell.run_cell`) records its star
 (``final_*``) and the best (``best_*``, as training ranks them: fewer collisions, then higher
 mean completeness) greedy evaluation — ``timestep``, ``mean_completeness``,
 ``min_completeness``, ``collisions``, ``mean_steps`` — then ``wall_seconds`` (all attempts,
-process start to end), ``train_seconds`` (PPO ``learn`` only), ``steps_per_second`` (steps
-trained over ``train_seconds``) and ``error``.
+process start to end), ``train_seconds`` (PPO ``learn``, with the evaluations and checkpoints
+taken during it), ``steps_per_second`` (steps trained over ``train_seconds``) and ``error``.
 """
 
 from __future__ import annotations
