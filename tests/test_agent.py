@@ -209,5 +209,5 @@ def test_the_shield_turns_in_place_instead_of_driving_into_a_wall() -> None:
     v, w = agent.command(0)
     assert agent.shielded and v == 0.0 and abs(w) == 0.8
     assert agent.command(3) == (0.0, 0.8)  # turning in place is never vetoed
-    with pytest.raises(InvalidArgumentError, match="env.shield needs"):
+    with pytest.raises(InvalidArgumentError, match=r"env\.shield needs"):
         Agent(load_config(overrides=["env.shield=true"]), world, 0.2)
