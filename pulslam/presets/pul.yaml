@@ -16,6 +16,8 @@ config:
     start: random               # domain randomisation of the start pose
     world_episodes: 4           # episodes per drawn world (spreads the generation cost)
     collision_clearance: 0.03   # training safety margin, m
+    shield: true                # safety layer under the policy (added after the shipped
+                                # weights were trained: they trained without it)
     guide_lookahead: 0.35       # the frontier explorer's pure-pursuit look-ahead
     guide_range: 5.0
   reward:
