@@ -250,7 +250,7 @@ class Agent:
         self.shielded = False
         if self._shield and v > 0 and self._unsafe(v, w):
             self.shielded = True
-            return (0.0, self._spin if self._left_is_open() else -self._spin)
+            return (0.0, self._spin if self._turn_left() else -self._spin)
         return v, w
 
     def _unsafe(self, v: float, w: float) -> bool:
@@ -268,6 +268,13 @@ class Agent:
             if np.any((pts[:, 0] - px) ** 2 + (pts[:, 1] - py) ** 2 < limit):
                 return True
         return False
+
+    def _turn_left(self) -> bool:
+        """Where the shield turns: towards the guide's path when there is one (it keeps the
+        inflation radius from mapped obstacles), else towards the more open side."""
+        if self.guide is not None and self.guide.state.has_goal:
+            return self.guide.state.bearing >= 0.0
+        return self._left_is_open()
 
     def _left_is_open(self) -> bool:
         left = self._scan_angles_sin > 0

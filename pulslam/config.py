@@ -207,7 +207,8 @@ class EnvConfig(BaseModel):
         False,
         description="a safety layer under the policy: an action whose motion over "
         "shield_horizon would bring the footprint within shield_margin of a lidar return "
-        "becomes an in-place turn towards the more open side (actions='extended' only)",
+        "becomes an in-place turn towards the frontier guide's path (else the more open "
+        "side); actions='extended' only",
         json_schema_extra={"source": "project choice (off = the paper)"},
     )
     shield_margin: float = Field(
