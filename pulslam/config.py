@@ -381,7 +381,7 @@ def load_config(
         if not isinstance(loaded, dict):
             raise ConfigError(f"{path}: top level must be a mapping of sections, "
                               f"got {type(loaded).__name__}")
-        _deep_merge(data, loaded)
+        deep_merge(data, loaded)
     for item in overrides:
         parts, value = _parse_override(item)
         _apply_override(data, parts, value, item)
@@ -395,9 +395,10 @@ def _deep_copy(d: dict[str, Any]) -> dict[str, Any]:
     return {k: _deep_copy(v) if isinstance(v, dict) else v for k, v in d.items()}
 
 
-def _deep_merge(into: dict[str, Any], new: dict[str, Any]) -> None:
+def deep_merge(into: dict[str, Any], new: dict[str, Any]) -> None:
+    """Merge mapping ``new`` into ``into`` in place; nested mappings merge, other values replace."""
     for key, value in new.items():
         if isinstance(value, dict) and isinstance(into.get(key), dict):
-            _deep_merge(into[key], value)
+            deep_merge(into[key], value)
         else:
             into[key] = value

@@ -141,20 +141,12 @@ def preset_config(
         UnknownNameError: unknown preset.
         ConfigError: a bad key or value (in the preset, the file or the overrides).
     """
-    from pulslam.config import load_config
+    from pulslam.config import deep_merge, load_config
     from pulslam.training.variants import variant_preset
     from pulslam.vocabulary import training_variant
 
     preset, _ = load_preset(name)
     variant, _ = training_variant(preset.variant)
     base = variant_preset(variant)
-    _merge(base, preset.config)
+    deep_merge(base, preset.config)
     return load_config(path, tuple(overrides), base=base)
-
-
-def _merge(into: dict[str, Any], new: dict[str, Any]) -> None:
-    for key, value in new.items():
-        if isinstance(value, dict) and isinstance(into.get(key), dict):
-            _merge(into[key], value)
-        else:
-            into[key] = value
