@@ -68,6 +68,13 @@ class RewardConfig(BaseModel):
         "cells to a finished map, docs/paper-choices.md)",
         json_schema_extra={"source": "project choice (0 = eq. 1 literal)"},
     )
+    uncertainty_scale: float = Field(
+        1.0, gt=0,
+        description="f_ref of the uncertainty term tanh(η·f_ref / f(Σ)), in the units of f(Σ) "
+        "(1 = eq. 1 literally; a D-optimality of a few mm² makes the literal term 1.0 on every "
+        "step, docs/paper-choices.md)",
+        json_schema_extra={"source": "project choice (1 = eq. 1 literal)"},
+    )
     penalised_terminations: list[Literal["collision", "lidar_static", "map_stagnation"]] = Field(
         default_factory=lambda: ["collision", "lidar_static"],
         description="termination reasons that take eq. 1's −100 branch; the others end the "
@@ -128,6 +135,28 @@ class LSDConfig(BaseModel):
         "eq. 11 ('step': every single step of the window below ε)",
         json_schema_extra={"source": "project choice (reading of eq. 12, docs/paper-choices.md)"},
     )
+    lidar_detector: bool = Field(
+        True,
+        description="end episodes by the lidar static anomaly (eq. 6-10); with 24 beams a "
+        "4 cm forward step and a standing robot give the same similarity (0.9993-0.9998 in "
+        "env1-env4), so in the simulator, where a stuck robot is a collision, it only fires "
+        "falsely (docs/paper-choices.md)",
+        json_schema_extra={"source": "paper eq. 6-10 (off is a project option)"},
+    )
+    reference: Literal["map", "frontier"] = Field(
+        "map",
+        description="what map stagnation (eq. 11-12) is judged against: the map's growth alone "
+        "('map', literal) or also the progress along the path to the nearest reachable "
+        "frontier ('frontier': no stagnation while that path shrinks or a new frontier is "
+        "chosen, and the episode ends as 'explored' when no reachable frontier is left)",
+        json_schema_extra={"source": "paper eq. 11-12 ('frontier' is a project option)"},
+    )
+    progress_distance: float = Field(
+        0.3, gt=0,
+        description="reference='frontier': metres the path to the frontier must shrink within "
+        "the window T to count as progress",
+        json_schema_extra={"source": "project choice"},
+    )
     scan: Literal["observation", "full"] = Field(
         "observation",
         description="vector compared by eq. 6: the N-beam observation ŝ_t or the full "
@@ -149,6 +178,19 @@ class EnvConfig(BaseModel):
         "uniform",
         json_schema_extra={"source": "paper ('uniformly sample'; min is a project option)"},
     )
+    observation: Literal["paper", "frontier"] = Field(
+        "paper",
+        description="'paper': [ŝ_t, c_t] (eq. 3); 'frontier': also the bearing and path "
+        "distance to the nearest reachable frontier of the SLAM grid (pulslam.guide)",
+        json_schema_extra={"source": "paper eq. 3 ('frontier' is a project option, "
+                           "docs/agent.md)"},
+    )
+    actions: Literal["paper", "extended"] = Field(
+        "paper",
+        description="'paper': forward, left arc, right arc at forward_speed (Table 1); "
+        "'extended': also turning in place left/right at spin_rate",
+        json_schema_extra={"source": "paper (Action Space; 'extended' is a project option)"},
+    )
     forward_speed: float = Field(
         0.2, gt=0, description="m/s of every action",
         json_schema_extra={"source": "paper (Action Space: v = 0.2 m/s)"},
@@ -156,6 +198,19 @@ class EnvConfig(BaseModel):
     turn_rate: float = Field(
         0.4, gt=0, description="rad/s of the turn actions",
         json_schema_extra={"source": "paper (Action Space)"},
+    )
+    spin_rate: float = Field(
+        0.8, gt=0, description="rad/s of the in-place turns of actions='extended'",
+        json_schema_extra={"source": "project choice"},
+    )
+    guide_lookahead: float = Field(
+        0.6, gt=0, description="observation='frontier': m along the path to the bearing point",
+        json_schema_extra={"source": "project choice"},
+    )
+    guide_range: float = Field(
+        5.0, gt=0,
+        description="observation='frontier': path distance (m) that maps to 1 in the observation",
+        json_schema_extra={"source": "project choice"},
     )
     max_episode_steps: int = Field(
         MAX_EPISODE_STEPS, ge=1, description="TimeLimit (Table 1)",
@@ -171,6 +226,12 @@ class EnvConfig(BaseModel):
         "a uniformly random free pose and heading ('random', domain randomisation for "
         "training), seeded by reset(seed=)",
         json_schema_extra={"source": "project choice (the paper does not say)"},
+    )
+    world_episodes: int = Field(
+        1, ge=1,
+        description="with a world distribution: consecutive episodes on each drawn world "
+        "(each with its own start); > 1 spreads the cost of generating a world",
+        json_schema_extra={"source": "project choice"},
     )
     random_start_clearance: float = Field(
         0.4, gt=0, description="'random' starts keep at least this many metres from obstacles",
@@ -289,6 +350,12 @@ class TrainConfig(BaseModel):
         10_000, ge=0,
         description="env steps between greedy evaluations in the training world (taken at "
         "rollout boundaries; best one kept as best_model.zip); 0 = off",
+        json_schema_extra={"source": "project choice"},
+    )
+    eval_world: str | None = Field(
+        None,
+        description="world (or world source, e.g. 'generated:all:validation') of the greedy "
+        "evaluations; None = the training world",
         json_schema_extra={"source": "project choice"},
     )
     eval_episodes: int = Field(
