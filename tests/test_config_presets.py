@@ -20,7 +20,9 @@ from pulslam.yamlio import load_yaml_file
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ROOT / "pulslam" / "policies"
-SHIPPED = [n for n in preset_names() if load_preset(n)[0].policy is not None]
+# Presets of the policies shipped in this tree (a preset may name a policy not shipped yet).
+SHIPPED = [n for n in preset_names()
+           if (POLICIES / str(load_preset(n)[0].policy) / "config.yaml").is_file()]
 
 
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
@@ -32,6 +34,7 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 def test_every_shipped_policy_has_a_preset() -> None:
     folders = {p.name for p in POLICIES.iterdir() if (p / "config.yaml").is_file()}
     assert {load_preset(n)[0].policy for n in SHIPPED} == folders
+    assert len(SHIPPED) == len(folders)  # one preset per policy
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -63,7 +66,7 @@ def test_paper_preset_is_table_1_literally() -> None:
 
 def test_old_names_are_aliases_that_say_what_they_became() -> None:
     preset, note = load_preset("full")
-    assert preset.name == "pul" and note == "preset 'full' is now called 'pul'"
+    assert preset.name == "pul-env1" and note == "preset 'full' is now called 'pul-env1'"
     assert load_preset("baseline")[0].name == "dasl"
     assert agent_name("pur") == ("pul", "'pur' is now called 'pul' (PUL-SLAM: PUR reward "
                                  "(eq. 1-2) + LSD, the paper's method)")
@@ -125,7 +128,7 @@ def test_agent_sections_give_an_explicit_source_for_every_field() -> None:
 
 
 def test_rows_name_the_layer_that_set_each_value() -> None:
-    cfg = preset_config("pul", overrides=("lsd.beta=0.1",))
+    cfg = preset_config("pul-env1", overrides=("lsd.beta=0.1",))
     layers = [("variant", {"lsd.alpha", "reward.kind"}), ("preset", {"lsd.window_unit"}),
               ("--set", {"lsd.beta"})]
     rows = {r.key: r for r in config_rows(cfg, layers)}
@@ -140,13 +143,13 @@ def test_rows_name_the_layer_that_set_each_value() -> None:
 def test_config_show_preset_changed(tmp_path: Path) -> None:
     done = _cli("config", "show", "--preset", "full", "--changed", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    assert done.stderr.strip() == "note: preset 'full' is now called 'pul'"
+    assert done.stderr.strip() == "note: preset 'full' is now called 'pul-env1'"
     lines = [line.split() for line in done.stdout.splitlines()]
     assert [line[0] for line in lines] == ["lsd.alpha", "lsd.window_unit", "lsd.increment_floor",
                                            "train.ent_coef", "train.eval_every",
                                            "train.eval_episodes"]
     assert lines[0][:5] == ["lsd.alpha", "0.9995", "variant", "pul", "paper"]
-    assert lines[1][:4] == ["lsd.window_unit", "steps", "preset", "pul"]
+    assert lines[1][:4] == ["lsd.window_unit", "steps", "preset", "pul-env1"]
 
 
 def test_config_show_yaml_round_trips(tmp_path: Path) -> None:
@@ -180,7 +183,7 @@ def test_train_preset_is_bit_identical_to_the_old_flags(tmp_path: Path) -> None:
     tiny = ["--timesteps", "64", "--n-envs", "1", "--backend", "odometry", "--set",
             "train.n_steps=32", "--set", "train.batch_size=16", "--set", "train.eval_every=0",
             "--no-progress"]
-    a = _cli("train", "--preset", "pul", *tiny, "--out", str(tmp_path / "a"), cwd=tmp_path)
+    a = _cli("train", "--preset", "pul-env1", *tiny, "--out", str(tmp_path / "a"), cwd=tmp_path)
     assert a.returncode == 0, a.stderr
     old = ["--set", "lsd.window_unit=steps", "--set", "lsd.increment_floor=0.05", "--set",
            "train.ent_coef=0.01", "--set", "train.eval_every=8192", "--set",
