@@ -23,6 +23,26 @@ _HINTS = (
 )
 
 
+EXPERIMENT_OPTIONS: dict[str, str] = {
+    "reward.increment_floor": "reward noise floor; it stopped env1 from being learned "
+    "(docs/experiments/2026-12-17-map-creep-shipped-pul.md)",
+    "lsd.rate": "'step': the per-step rule of the first policies "
+    "(docs/experiments/2026-12-14-ablation-literal.md)",
+    "lsd.scan": "'full' scan for eq. 6 (docs/experiments/2026-12-17-map-creep-shipped-pul.md)",
+    "env.coverage_ratio": "'free' coverage (docs/experiments/2026-12-17-entropy-bonus.md)",
+    "env.success_coverage": "success termination, off in the paper",
+    "train.learning_rate_schedule": "'linear' decay froze mediocre policies "
+    "(docs/experiments/2026-12-17-entropy-bonus.md)",
+    "train.ent_coef_schedule": "'linear' entropy decay "
+    "(docs/experiments/2026-12-17-entropy-schedules-random-starts.md)",
+    "train.ent_coef_final": "end value of the 'linear' entropy schedule",
+    "metrics.completeness": "'free': the stricter completeness",
+}
+"""Options kept for experiments that no shipped policy or preset changes from its default:
+dotted key → what it was for. ``pulslam config show`` marks them; old configs that set them
+still load. ``tests/test_config_presets.py`` checks that no shipped policy uses one."""
+
+
 @dataclass(frozen=True)
 class FieldRow:
     """One leaf of a config.
@@ -86,6 +106,9 @@ def config_rows(config: BaseModel, layers: list[tuple[str, set[str]]] = ()) -> l
             if any(key == k or key.startswith(k + ".") for k in keys):
                 set_by = layer
         info = model.model_fields[name]
-        rows.append(FieldRow(key, value, defaults.get(key), field_source(model, name), set_by,
+        source = field_source(model, name)
+        if key in EXPERIMENT_OPTIONS:
+            source = f"{source} [experiment option]"
+        rows.append(FieldRow(key, value, defaults.get(key), source, set_by,
                              info.description or ""))
     return rows

@@ -13,7 +13,7 @@ import pytest
 from pulslam.config import PulslamConfig
 from pulslam.errors import ConfigError, UnknownNameError
 from pulslam.presets import load_preset, preset_config, preset_names, preset_overrides
-from pulslam.provenance import config_rows, field_source
+from pulslam.provenance import EXPERIMENT_OPTIONS, config_rows, field_source
 from pulslam.training.variants import variant_config
 from pulslam.vocabulary import agent_name, training_variant
 from pulslam.yamlio import load_yaml_file
@@ -125,6 +125,18 @@ def test_agent_sections_give_an_explicit_source_for_every_field() -> None:
         for name, info in model.model_fields.items():
             assert isinstance(info.json_schema_extra, dict), f"{model.__name__}.{name}"
             assert field_source(model, name) == info.json_schema_extra["source"]
+
+
+def test_experiment_options_are_used_by_no_shipped_policy_or_preset() -> None:
+    configs = [PulslamConfig.model_validate(load_yaml_file(p))
+               for p in sorted(POLICIES.glob("*/config.yaml"))]
+    configs += [preset_config(name) for name in preset_names()]
+    rows = {r.key: r for r in config_rows(PulslamConfig())}
+    assert set(EXPERIMENT_OPTIONS) <= set(rows)
+    for cfg in configs:
+        changed = {r.key for r in config_rows(cfg) if r.value != r.default}
+        assert not changed & set(EXPERIMENT_OPTIONS)
+    assert rows["lsd.rate"].source.endswith("[experiment option]")
 
 
 def test_rows_name_the_layer_that_set_each_value() -> None:
