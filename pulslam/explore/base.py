@@ -229,13 +229,7 @@ class GoalExplorer:
         self.progress_epsilon = float(progress_epsilon)
         self.blacklist_radius = float(blacklist_radius)
         self.same_goal_radius = float(same_goal_radius)
-        self.follower = PurePursuit(
-            max_linear_speed=planner.max_linear_speed,
-            max_angular_speed=planner.max_angular_speed,
-            lookahead=planner.lookahead,
-            goal_tolerance=planner.goal_tolerance,
-            rotate_threshold=planner.rotate_threshold,
-        )
+        self.follower = PurePursuit.from_config(planner)
         self._clear()
 
     # ------------------------------------------------------------------ episode state

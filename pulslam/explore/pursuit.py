@@ -17,6 +17,7 @@ import numba
 import numpy as np
 
 from pulslam.errors import InvalidArgumentError
+from pulslam.explore.config import PlannerConfig
 from pulslam.explore.costmap import Costmap, IntArray
 from pulslam.types import FloatArray, wrap_angle
 
@@ -109,14 +110,25 @@ class PurePursuit:
         heading_gain: ω = gain·α while turning in place (clipped).
     """
 
-    max_linear_speed: float = 0.2
-    max_angular_speed: float = 1.0
-    lookahead: float = 0.35
-    goal_tolerance: float = 0.1
-    rotate_threshold: float = 0.8
+    max_linear_speed: float
+    max_angular_speed: float
+    lookahead: float
+    goal_tolerance: float
+    rotate_threshold: float
     heading_gain: float = 2.0
     _path: FloatArray = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
     _progress: int = field(default=0, repr=False)
+
+    @classmethod
+    def from_config(cls, planner: PlannerConfig) -> PurePursuit:
+        """The follower of the planner settings (speed limits, look-ahead, tolerances)."""
+        return cls(
+            max_linear_speed=planner.max_linear_speed,
+            max_angular_speed=planner.max_angular_speed,
+            lookahead=planner.lookahead,
+            goal_tolerance=planner.goal_tolerance,
+            rotate_threshold=planner.rotate_threshold,
+        )
 
     def set_path(self, path: FloatArray) -> None:
         """Follow ``path``: ``(M, 2) float64`` world-frame way points, the last one the goal."""

@@ -156,7 +156,8 @@ def _simulate(follower: PurePursuit, pose: np.ndarray, steps: int, dt: float = 0
 
 
 def test_pure_pursuit_reaches_goal_within_tolerance() -> None:
-    follower = PurePursuit(max_linear_speed=0.2, max_angular_speed=1.0, goal_tolerance=0.1)
+    follower = PurePursuit(max_linear_speed=0.2, max_angular_speed=1.0, lookahead=0.35,
+                           goal_tolerance=0.1, rotate_threshold=0.8)
     follower.set_path(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]]))
     pose, trace, done = _simulate(follower, np.array([0.0, 0.0, math.pi]), 400)
     assert done and np.hypot(pose[0] - 2.0, pose[1] - 2.0) <= 0.1
