@@ -144,3 +144,41 @@ def load_plugin_world(text: str, robot_radius: float) -> Any | None:
         raise PluginError(f"world plugin {name!r} returned {type(world).__name__} for "
                           f"{text!r}, not a pulslam.sims.world.World")
     return world
+
+
+def registering(registry: dict[str, Any], name: str, what: str) -> Any:
+    """A decorator that adds its factory to ``registry`` as ``name``; refuses duplicates.
+
+    ``what`` names the kind in the error (``"SLAM backend"``, ``"explorer"``).
+    """
+    from pulslam.errors import DuplicateNameError
+
+    def decorator(factory: Any) -> Any:
+        if name in registry:
+            raise DuplicateNameError(f"{what} {name!r} is already registered "
+                                     f"(by {registry[name]!r})")
+        registry[name] = factory
+        return factory
+
+    return decorator
+
+
+def plugin_factory(registry: dict[str, Any], kind: str, name: str, signature: str) -> Any | None:
+    """The factory the ``kind`` plugin ``name`` provides, kept in ``registry``; ``None`` if no
+    plugin declares it.
+
+    If importing the entry point's target registered ``name`` itself (a decorator), that
+    registration is used. ``signature`` is the call the group requires, for the error.
+
+    Raises:
+        PluginError: the plugin cannot be imported or does not name a callable.
+    """
+    loaded = load_plugin(kind, name)
+    if loaded is None:
+        return None
+    factory = registry.get(name, loaded)
+    if not callable(factory):
+        raise PluginError(f"{_KIND_WORDS[kind]} plugin {name!r} names {loaded!r}, which is not "
+                          f"a callable {signature}")
+    registry.setdefault(name, factory)
+    return factory

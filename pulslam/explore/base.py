@@ -26,9 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pulslam.errors import (
-    DuplicateNameError,
     InvalidArgumentError,
-    PluginError,
     UnknownNameError,
 )
 from pulslam.explore.config import ExploreConfig, PlannerConfig
@@ -79,16 +77,9 @@ def register_explorer(name: str) -> Callable[[ExplorerFactory], ExplorerFactory]
     Raises:
         DuplicateNameError: ``name`` is already registered.
     """
+    from pulslam.plugins import registering
 
-    def decorator(factory: ExplorerFactory) -> ExplorerFactory:
-        if name in _EXPLORERS:
-            raise DuplicateNameError(
-                f"explorer {name!r} is already registered (by {_EXPLORERS[name]!r})"
-            )
-        _EXPLORERS[name] = factory
-        return factory
-
-    return decorator
+    return registering(_EXPLORERS, name, "explorer")  # type: ignore[no-any-return]
 
 
 def _import_builtin(module: str) -> None:
@@ -141,17 +132,10 @@ def make_explorer(
 
 
 def _plugin_explorer(name: str) -> ExplorerFactory | None:
-    from pulslam.plugins import load_plugin
+    from pulslam.plugins import plugin_factory
 
-    loaded = load_plugin("explorers", name)
-    if loaded is None:
-        return None
-    factory = _EXPLORERS.get(name, loaded)  # the import may have registered it itself
-    if not callable(factory):
-        raise PluginError(f"explorer plugin {name!r} names {loaded!r}, which is not a "
-                          "callable factory(config=None, seed=None, **kwargs)")
-    _EXPLORERS.setdefault(name, factory)
-    return factory
+    return plugin_factory(  # type: ignore[no-any-return]
+        _EXPLORERS, "explorers", name, "factory(config=None, seed=None, **kwargs)")
 
 
 def as_explore_config(config: Any) -> ExploreConfig:

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from pulslam.errors import DuplicateNameError, SlamError, UnknownNameError
+from pulslam.errors import SlamError, UnknownNameError
 from pulslam.types import FloatArray, Odometry, Pose, Scan
 
 if TYPE_CHECKING:
@@ -88,16 +88,9 @@ _BACKENDS: dict[str, BackendFactory] = {}
 
 def register_backend(name: str) -> Callable[[BackendFactory], BackendFactory]:
     """Class decorator registering a backend factory under ``name``; refuses duplicates."""
+    from pulslam.plugins import registering
 
-    def decorator(factory: BackendFactory) -> BackendFactory:
-        if name in _BACKENDS:
-            raise DuplicateNameError(
-                f"SLAM backend {name!r} is already registered (by {_BACKENDS[name]!r})"
-            )
-        _BACKENDS[name] = factory
-        return factory
-
-    return decorator
+    return registering(_BACKENDS, name, "SLAM backend")  # type: ignore[no-any-return]
 
 
 def backend_names() -> list[str]:
@@ -136,20 +129,10 @@ def make_backend(name: str, config: Any = None, **kwargs: Any) -> SlamBackend:
 
 
 def _plugin_backend(name: str) -> BackendFactory | None:
-    from pulslam.plugins import load_plugin
+    from pulslam.plugins import plugin_factory
 
-    loaded = load_plugin("backends", name)
-    if loaded is None:
-        return None
-    # Importing the target may have registered the name itself (@register_backend).
-    factory = _BACKENDS.get(name, loaded)
-    if not callable(factory):
-        from pulslam.errors import PluginError
-
-        raise PluginError(f"SLAM backend plugin {name!r} names {loaded!r}, which is not a "
-                          "callable factory(config=None, **kwargs)")
-    _BACKENDS.setdefault(name, factory)
-    return factory
+    return plugin_factory(  # type: ignore[no-any-return]
+        _BACKENDS, "backends", name, "factory(config=None, **kwargs)")
 
 
 _BUILTIN_BACKEND_MODULES = ("pulslam.slam.backends", "pulslam.slam.gtsam_backend")
