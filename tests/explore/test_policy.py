@@ -206,11 +206,20 @@ def test_missing_or_foreign_models_are_clear_errors(tmp_path: Path, run_dir: Pat
         load_policy(tmp_path / "other")
 
 
-def test_the_shipped_full_policy_is_the_default() -> None:
+def test_the_shipped_pul_policy_is_the_default() -> None:
+    from pulslam.explore.policy import POLICIES_DIR
+
+    assert load_policy().source == POLICIES_DIR / "pul" / "model.zip"
+    cfg = load_policy().config
+    assert (cfg.env.observation, cfg.env.actions, cfg.lsd.reference) == (
+        "frontier", "extended", "frontier")
+
+
+def test_the_shipped_env1_policy_keeps_its_training_readings() -> None:
     from pulslam.explore.policy import POLICIES_DIR
 
     folder = POLICIES_DIR / "full"
-    loaded = load_policy()
+    loaded = load_policy("full")
     assert loaded.source == folder / "model.zip"
     assert loaded.config.reward.kind == "pur" and loaded.config.lsd.enabled
     assert loaded.config.env.n_beams == 24 and loaded.config.train.hidden == [64, 64]
@@ -229,7 +238,7 @@ def test_the_shipped_full_policy_is_the_default() -> None:
     assert loaded.act(single) == load_policy("full").act(single)
 
 
-@pytest.mark.parametrize(("seed", "reason", "steps"), [(1, "map_stagnation", 522),
+@pytest.mark.parametrize(("seed", "reason", "steps"), [(1, "map_stagnation", 792),
                                                        (5, "collision", 399)])
 def test_the_shipped_entropy_policy_reproduces_its_documented_env1_episodes(
     seed: int, reason: str, steps: int
@@ -252,7 +261,7 @@ def test_the_shipped_full_policy_reproduces_its_documented_env1_episodes(
     """Two of the ten greedy gtsam episodes in ``policies/full/README.md``, exactly."""
     run = ExplorationRun("env1", "gtsam", load_config(), seed=seed)
     run.reset(seed=seed)
-    result = run_episode(run, PolicyExplorer(load_policy()), max_time=1000.0).to_dict()
+    result = run_episode(run, PolicyExplorer(load_policy("full")), max_time=1000.0).to_dict()
     assert result["termination_reason"] == "map_stagnation"
     assert result["steps"] == steps
     assert result["completeness"] == pytest.approx(completeness, abs=5e-5)
