@@ -89,6 +89,7 @@ slam:
     reuse_distance: 0.15
     reuse_rotation: 0.3
     reuse_max_correction: 0.05
+    reuse_max_rotation: 0.05
     reintegrate_threshold: 0.05
     region_rebuild_fraction: 0.5
   loop_closure:
@@ -105,6 +106,21 @@ slam:
     max_correction: 1.0
     robust_kernel: cauchy
     kernel_width: 3.0
+    covariance_scale: 4.0
+    window_search: true
+    window_min_travel: 10.0
+    window_every: 4
+    window_drift: 0.02
+    window_base: 1.0
+    window_max: 10.0
+    window_theta_base: 0.1
+    window_theta_drift: 0.001
+    window_theta_max: 0.35
+    window_map_keyframes: 3
+    window_min_score: 0.55
+    window_confirm_distance: 0.3
+    window_confirm_rotation: 0.05
+    window_confirm_keyframes: 12
   odometry:
     initial_sigma_xy: 0.001
     initial_sigma_theta: 0.001
@@ -149,7 +165,10 @@ env:
   forward_speed: 0.2
   turn_rate: 0.4
   spin_rate: 0.8
-  guide_lookahead: 0.6
+  shield: true
+  shield_margin: 0.05
+  shield_horizon: 0.4
+  guide_lookahead: 0.35
   guide_range: 5.0
   max_episode_steps: 5000
   success_coverage: null
@@ -205,12 +224,12 @@ train:
   total_timesteps: 3000000
   batch_size: 64
   gamma: 0.99
-  learning_rate: 0.0003
+  learning_rate: 0.0001
   learning_rate_schedule: constant
   n_steps: 2048
   n_epochs: 10
   clip_range: 0.2
-  ent_coef: 0.01
+  ent_coef: 0.001
   ent_coef_schedule: constant
   ent_coef_final: 0.0
   gae_lambda: 0.95
@@ -222,6 +241,8 @@ train:
   checkpoint_every: 50000
   keep_checkpoints: 40
   eval_every: 100000
+  pretrain_steps: 60000
+  pretrain_epochs: 30
   eval_world: generated:all:validation
   eval_episodes: 4
   eval_max_steps: 2500
