@@ -1,4 +1,5 @@
-"""``pulslam worlds`` (list the built-in worlds) and ``pulslam show WORLD --out FILE.png``."""
+"""``pulslam worlds`` (list the built-in worlds), ``pulslam worlds generate`` (write
+procedural worlds as files) and ``pulslam show WORLD --out FILE.png``."""
 
 from __future__ import annotations
 
@@ -10,9 +11,17 @@ import typer
 from pulslam.commands._common import parse_start
 from pulslam.errors import InvalidArgumentError
 
+worlds_app = typer.Typer(
+    help="List the built-in worlds, or write generated ones as files (worlds generate).",
+    invoke_without_command=True, no_args_is_help=False,
+)
 
-def worlds() -> None:
+
+@worlds_app.callback()
+def worlds(ctx: typer.Context) -> None:
     """List the built-in worlds: name, free area, size, T_max and description."""
+    if ctx.invoked_subcommand is not None:
+        return
     from rich.console import Console
     from rich.table import Table
 
@@ -29,10 +38,104 @@ def worlds() -> None:
         table.add_row(name, f"{w.free_area:.1f}", f"{width:.1f} × {height:.1f}",
                       f"{w.resolution:g}", f"{w.t_max:g}", w.description)
     Console(width=140).print(table)
+    from pulslam.sims.procgen import FAMILIES
+
+    typer.echo(f"generated families: {', '.join(FAMILIES)} (e.g. generated:rooms/17; "
+               "pulslam worlds generate --help)")
+
+
+def _param_value(text: str) -> object:
+    values: list[object] = []
+    for token in text.split(","):
+        token = token.strip()
+        try:
+            number = float(token)
+        except ValueError:
+            values.append(token)
+            continue
+        values.append(int(number) if number.is_integer() and "." not in token else number)
+    return values[0] if len(values) == 1 else tuple(values)
+
+
+def parse_params(items: list[str] | None) -> dict[str, object]:
+    """``--param key=value`` options: a number, ``low,high`` or a word (``shape=L,U``)."""
+    params: dict[str, object] = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise InvalidArgumentError(f"--param {item!r}: expected key=value, e.g. "
+                                       "area=40,80 or door_width=0.9")
+        params[key.strip()] = _param_value(value)
+    return params
+
+
+@worlds_app.command("generate")
+def generate_worlds(
+    family: Annotated[str, typer.Option("--family", help="rooms | corridors | clutter | house")],
+    out: Annotated[Path, typer.Option("--out", help="folder to write the worlds into")],
+    n: Annotated[int, typer.Option("--n", help="number of worlds (consecutive seeds)")] = 20,
+    seed: Annotated[int | None, typer.Option(
+        "--seed", help="first seed (default: the first seed of --split)")] = None,
+    split: Annotated[str, typer.Option(
+        "--split", help="train | validation | test: the seeds must lie in it")] = "train",
+    fmt: Annotated[str, typer.Option(
+        "--format", help="yaml (world YAML) | ros (map_server PGM + YAML)")] = "yaml",
+    param: Annotated[list[str] | None, typer.Option(
+        "--param", help="generator parameter key=value (repeatable), e.g. area=40,80")] = None,
+    force: Annotated[bool, typer.Option("--force", help="overwrite existing files")] = False,
+) -> None:
+    """Write N generated worlds of one family as files that load back to the same raster
+    (each is checked by loading it back)."""
+    import numpy as np
+
+    from pulslam.sims import load_world
+    from pulslam.sims.procgen import check_seed, generate
+    from pulslam.sims.procgen.export import FORMATS, save_world
+    from pulslam.sims.procgen.generator import check_family
+    from pulslam.sims.procgen.params import validate
+    from pulslam.sims.procgen.splits import check_split
+
+    check_family(family)
+    if fmt not in FORMATS:
+        raise InvalidArgumentError(f"--format {fmt!r}: expected one of {', '.join(FORMATS)}")
+    seeds_of_split = check_split(split)
+    first = seeds_of_split.start if seed is None else seed
+    if not 1 <= n <= len(seeds_of_split):
+        raise InvalidArgumentError(f"--n {n}: expected 1 … {len(seeds_of_split)} (the size "
+                                   f"of the {split} split)")
+    if first not in seeds_of_split or first + n - 1 not in seeds_of_split:
+        raise InvalidArgumentError(
+            f"--seed {first} --n {n}: seeds {first}–{first + n - 1} leave the {split} split "
+            f"({seeds_of_split.start}–{seeds_of_split.stop - 1}); see --split")
+    params = parse_params(param)
+    validate(family, params)  # a bad parameter fails before anything is written
+    seeds = [check_seed(s, split) for s in range(first, first + n)]
+    if out.exists() and not out.is_dir():
+        raise InvalidArgumentError(f"--out {out}: exists and is not a folder")
+    stems = [out / f"{family}_{s}" for s in seeds]
+    suffixes = (".yaml",) if fmt == "yaml" else (".yaml", ".pgm")
+    taken = [p for st in stems for suf in suffixes if (p := st.with_name(st.name + suf)).exists()]
+    if taken and not force:
+        raise InvalidArgumentError(f"--out {out}: {taken[0].name} (and {len(taken) - 1} more) "
+                                   "already exist; pass --force to overwrite")
+    out.mkdir(parents=True, exist_ok=True)
+    for s, stem in zip(seeds, stems, strict=True):
+        world = generate(family, s, **params)
+        files = save_world(world, stem, fmt)
+        back = load_world(str(files[-1]))
+        same = np.array_equal(back.occupancy, world.occupancy)
+        area_ok = abs(back.free_area - world.free_area) <= 0.01 * world.free_area
+        if not (same and area_ok):
+            raise InvalidArgumentError(f"{files[-1]}: loads back to a different world "
+                                       f"(raster equal: {same}, free area {back.free_area:.2f} "
+                                       f"vs {world.free_area:.2f} m²)")
+        typer.echo(f"{files[-1]}  {world.name}  free area {world.free_area:.1f} m²  "
+                   f"{world.size[0]:.1f} × {world.size[1]:.1f} m  (loads back identical)")
 
 
 def show(
-    world: Annotated[str, typer.Argument(help="built-in world name or a world/map file")],
+    world: Annotated[str, typer.Argument(
+        help="built-in world name, generated:<family>/<seed>, or a world/map file")],
     out: Annotated[Path, typer.Option("--out", help="image to write (.png, .pdf, .svg)")],
     resolution: Annotated[float | None, typer.Option(
         "--resolution", help="m per pixel, for a plain map image")] = None,
@@ -53,6 +156,6 @@ def show(
 
 
 def register(app: typer.Typer) -> None:
-    """Add the ``worlds`` and ``show`` commands to ``app``."""
-    app.command("worlds")(worlds)
+    """Add the ``worlds`` (with ``worlds generate``) and ``show`` commands to ``app``."""
+    app.add_typer(worlds_app, name="worlds")
     app.command("show")(show)

@@ -118,7 +118,8 @@ def finish(plan: Plan, params: Params, name: str, description: str,
            rng: np.random.Generator) -> tuple[World, tuple[DoorInfo, ...], float]:
     """Crop the plan, pick starts, build the world and check it (or raise :class:`Rejected`).
 
-    The raster is cropped to the free cells plus one wall thickness on every side, and
+    The raster is cropped to the free cells plus one wall thickness (at least two cells)
+    on every side, and
     shifted so the lower-left corner of the free space's bounding box is the world origin
     ``(0, 0)`` (the raster's origin is ``(−wall, −wall)`` m, as for the built-in worlds).
     """
@@ -128,7 +129,7 @@ def finish(plan: Plan, params: Params, name: str, description: str,
     cols = np.flatnonzero(free.any(axis=0))
     if rows.size == 0:
         raise Rejected("nothing carved")
-    t = plan.wall
+    t = max(plan.wall, 2)  # outer walls: never thinner than two cells
     r0, r1 = rows[0] - t, rows[-1] + 1 + t
     c0, c1 = cols[0] - t, cols[-1] + 1 + t
     if r0 < 0 or c0 < 0 or r1 > plan.solid.shape[0] or c1 > plan.solid.shape[1]:

@@ -224,7 +224,8 @@ def _check_room_count(values: dict[str, Any]) -> None:
     side = values["room_side"]
     smallest = rooms[0] * side * side
     if smallest > values["area"][1]:
+        shown = f"{rooms[0]:g}" if rooms[0] == rooms[1] else f"({rooms[0]:g}, {rooms[1]:g})"
         raise InvalidArgumentError(
-            f"parameter rooms={rooms[0]:g}…{rooms[1]:g}: {rooms[0]:g} rooms of at least "
+            f"parameter rooms={shown}: {rooms[0]:g} rooms of at least "
             f"{side:g} m × {side:g} m need {smallest:.0f} m², more than the largest area "
             f"{values['area'][1]:g} m²; lower rooms or raise area")

@@ -97,8 +97,9 @@ class WorldSource(Protocol):
 
     Attributes:
         name: the name the source was made from.
-        is_distribution: whether :meth:`sample` draws new worlds (``True``) or picks among
-            the fixed :meth:`worlds` (``False``).
+        is_distribution: whether :meth:`sample` may return different worlds (a train
+            distribution, or a fixed set of several worlds such as a test split); ``False``
+            for a single world.
     """
 
     name: str
@@ -109,7 +110,7 @@ class WorldSource(Protocol):
         ...
 
     def worlds(self) -> list[World]:
-        """The fixed set of worlds (refused for distributions)."""
+        """The fixed set of worlds (refused for train distributions, which have none)."""
         ...
 
 
@@ -123,8 +124,12 @@ class FixedWorlds:
     name: str
     names: tuple[str, ...]
     params: dict[str, Any] = field(default_factory=dict)
-    is_distribution: bool = False
     _loaded: dict[str, World] = field(default_factory=dict, repr=False)
+
+    @property
+    def is_distribution(self) -> bool:
+        """Whether samples may differ (a set of several worlds), as for a distribution."""
+        return len(self.names) > 1
 
     @classmethod
     def of(cls, world: World) -> FixedWorlds:
