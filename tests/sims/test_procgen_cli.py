@@ -128,7 +128,7 @@ def test_distribution_draws_new_train_worlds_reproducibly() -> None:
     assert all(s in SPLITS["train"] for _, s in draws)
     w = source.sample(np.random.default_rng(5))
     assert source.sample(np.random.default_rng(5)) is w  # cached
-    with pytest.raises(InvalidArgumentError, match="no fixed list.*:test"):
+    with pytest.raises(InvalidArgumentError, match=r"no fixed list.*:test"):
         source.worlds()
     assert set(world_source("generated:all").families) == {"rooms", "corridors", "clutter",
                                                           "house"}
