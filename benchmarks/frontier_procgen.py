@@ -9,7 +9,8 @@ Results are appended to ``benchmarks/results/frontier_procgen.json`` world by wo
 interrupted run resumes where it stopped (``--fresh`` starts over).
 
 Usage: ``python benchmarks/frontier_procgen.py [--families rooms,house] [--max-time 2000]
-[--backend gtsam] [--out FILE] [--fresh]``.
+[--backend gtsam] [--out FILE] [--fresh] [--merge OTHER.json …]`` (runs split over
+processes by ``--families`` are joined with ``--merge``).
 """
 
 from __future__ import annotations
@@ -81,12 +82,18 @@ def main() -> None:
     parser.add_argument("--max-time", type=float, default=2000.0)
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--fresh", action="store_true")
+    parser.add_argument("--merge", type=Path, nargs="*", default=[],
+                        help="add the rows of other result files (runs split by family)")
     args = parser.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, cwd=Path(__file__).parent).stdout.strip()
     data: dict[str, Any] = {"rows": []}
     if args.out.is_file() and not args.fresh:
         data = json.loads(args.out.read_text())
+    for other in args.merge:
+        known = {r["world"] for r in data["rows"]}
+        data["rows"] += [r for r in json.loads(other.read_text())["rows"]
+                         if r["world"] not in known]
     done = {r["world"] for r in data["rows"]}
     data.update(backend=args.backend, max_time_s=args.max_time, method="frontier",
                 split="test", commit=commit, date=time.strftime("%Y-%m-%d"),

@@ -133,6 +133,37 @@ def generate_worlds(
                    f"{world.size[0]:.1f} × {world.size[1]:.1f} m  (loads back identical)")
 
 
+@worlds_app.command("sheet")
+def contact_sheet(
+    family: Annotated[str, typer.Option("--family", help="rooms | corridors | clutter | house")],
+    out: Annotated[Path, typer.Option("--out", help="image to write (.png, .pdf, .svg)")],
+    n: Annotated[int, typer.Option("--n", help="number of worlds")] = 16,
+    split: Annotated[str, typer.Option("--split", help="train | validation | test")] = "test",
+    seed: Annotated[int | None, typer.Option(
+        "--seed", help="first seed (default: the first seed of --split)")] = None,
+    columns: Annotated[int, typer.Option("--columns", help="panels per row")] = 4,
+) -> None:
+    """Draw a contact sheet: N generated worlds of one family side by side."""
+    from pulslam.plots.procgen import plot_contact_sheet
+    from pulslam.sims.procgen import check_seed, generate
+    from pulslam.sims.procgen.generator import check_family
+    from pulslam.sims.procgen.splits import check_split
+
+    check_family(family)
+    seeds_of_split = check_split(split)
+    first = seeds_of_split.start if seed is None else seed
+    if not 1 <= n <= 64:
+        raise InvalidArgumentError(f"--n {n}: expected 1 … 64 worlds on one sheet")
+    if not 1 <= columns <= 16:
+        raise InvalidArgumentError(f"--columns {columns}: expected 1 … 16")
+    seeds = [check_seed(s, split) for s in range(first, first + n)]
+    worlds = [generate(family, s) for s in seeds]
+    plot_contact_sheet(worlds, out, columns=columns,
+                       title=f"generated:{family} — {split} seeds {seeds[0]}–{seeds[-1]}")
+    typer.echo(f"wrote {out} ({n} {family} worlds, free area "
+               f"{min(w.free_area for w in worlds):.0f}–{max(w.free_area for w in worlds):.0f} m²)")
+
+
 def show(
     world: Annotated[str, typer.Argument(
         help="built-in world name, generated:<family>/<seed>, or a world/map file")],

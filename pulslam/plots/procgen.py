@@ -41,5 +41,5 @@ def plot_contact_sheet(worlds: Sequence[World], path: str | Path, *, columns: in
         ax.set_axis_off()
     if title:
         fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.975 if title else 1.0))
     write_with(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=_format(path)))

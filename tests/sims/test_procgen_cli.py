@@ -82,6 +82,20 @@ def test_show_draws_a_generated_world(tmp_path: Path, capsys) -> None:
     assert info.value.code == 2 and not (tmp_path / "d.png").exists()
 
 
+def test_contact_sheet(tmp_path: Path, capsys) -> None:
+    from PIL import Image
+
+    main(["worlds", "sheet", "--family", "house", "--n", "4", "--columns", "2", "--out",
+          str(tmp_path / "s.png")])
+    with Image.open(tmp_path / "s.png") as im:
+        assert im.size[0] > 500 and abs(im.size[0] - im.size[1]) < 0.2 * im.size[0]
+    assert "4 house worlds" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["worlds", "sheet", "--family", "house", "--split", "test", "--n", "30",
+              "--out", str(tmp_path / "t.png")])
+    assert "not in the test split" in capsys.readouterr().err
+
+
 def test_blocked_rectangles_cover_exactly_the_blocked_cells() -> None:
     rng = np.random.default_rng(0)
     occ = rng.random((30, 40)) < 0.3
