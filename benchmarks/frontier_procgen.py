@@ -104,6 +104,7 @@ def main() -> None:
             if name in done:
                 continue
             row = episode(family, seed, args.backend, args.max_time)
+            row["commit"] = commit
             data["rows"].append(row)
             data["summary"] = summary(data["rows"])
             write_json(args.out, data)
