@@ -314,6 +314,8 @@ def _episode_file(out: Path, world: str, method: str, trial: int) -> Path:
 
 def _slug(world: str) -> str:
     """A folder name for a world given by name or path."""
+    if world.startswith("generated:"):  # generated:rooms/17 → generated-rooms-17 (unique)
+        return world.replace(":", "-").replace("/", "-")
     return Path(world).stem if ("/" in world or world.endswith((".yaml", ".yml"))) else world
 
 

@@ -169,3 +169,10 @@ def test_source_parameters_are_checked_at_once() -> None:
         world_source("env1", area=(40, 60))
     small = world_source("generated:clutter", area=(40, 60))
     assert 40 <= small.sample(np.random.default_rng(0)).free_area <= 60
+
+
+def test_generated_worlds_get_distinct_result_folders() -> None:
+    from pulslam.evaluate import _slug
+
+    slugs = {_slug(f"generated:{f}/17") for f in ("rooms", "house")} | {_slug("env2")}
+    assert slugs == {"generated-rooms-17", "generated-house-17", "env2"}
