@@ -98,7 +98,7 @@ def main() -> None:
     data.update(backend=args.backend, max_time_s=args.max_time, method="frontier",
                 split="test", commit=commit, date=time.strftime("%Y-%m-%d"),
                 machine=platform.processor() or platform.machine())
-    for family in args.families.split(","):
+    for family in [f for f in args.families.split(",") if f]:
         for seed in SPLITS["test"]:
             name = f"generated:{family}/{seed}"
             if name in done:
@@ -111,6 +111,8 @@ def main() -> None:
             print(f"{name:28s} {row['free_area_m2']:6.1f} m²  {row['time_s']:7.1f} s  "
                   f"{row['path_m']:6.1f} m  {row['completeness'] * 100:5.1f} %  "
                   f"{row['termination_reason']}", flush=True)
+    data["summary"] = summary(data["rows"])
+    write_json(args.out, data)
     for family, s in summary(data["rows"]).items():
         print(f"{family:10s} {s['worlds']:2d} worlds  completeness min "
               f"{s['completeness_min'] * 100:.1f} % mean {s['completeness_mean'] * 100:.1f} %  "
