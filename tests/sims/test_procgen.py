@@ -187,3 +187,20 @@ def test_bad_input_names_the_parameter(call, error, needle) -> None:
     with pytest.raises(error, match=needle) as info:
         call()
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("family", FAMILIES)
+def test_frontier_maps_a_small_generated_world(family: str) -> None:
+    """The worlds are explorable: frontier (oracle poses) maps ≥ 95 % of a small one."""
+    from pulslam.config import load_config
+    from pulslam.evaluate import make_method_explorer
+    from pulslam.explore.runner import run_episode
+    from pulslam.run import ExplorationRun
+
+    world = generate(family, 11, area=(40, 60))
+    config = load_config(None, ())
+    run = ExplorationRun(world, "oracle", config, seed=0)
+    run.reset(seed=0, start=world.start_poses[0].copy())
+    result = run_episode(run, make_method_explorer("frontier", config, seed=0), max_time=800)
+    assert result.metrics.completeness >= 0.95, result.to_dict()
