@@ -19,7 +19,7 @@ from pulslam.explore.config import ExploreConfig
 from pulslam.registration import MAX_EPISODE_STEPS
 from pulslam.sims.config import SimConfig
 from pulslam.slam.config import SlamConfig
-from pulslam.yamlio import load_yaml_file, load_yaml_text
+from pulslam.yamlio import check_value_types, load_yaml_file, load_yaml_text
 
 
 class RewardConfig(BaseModel):
@@ -203,6 +203,21 @@ class EnvConfig(BaseModel):
         0.8, gt=0, description="rad/s of the in-place turns of actions='extended'",
         json_schema_extra={"source": "project choice"},
     )
+    shield: bool = Field(
+        False,
+        description="a safety layer under the policy: an action whose motion over "
+        "shield_horizon would bring the footprint within shield_margin of a lidar return "
+        "becomes an in-place turn towards the more open side (actions='extended' only)",
+        json_schema_extra={"source": "project choice (off = the paper)"},
+    )
+    shield_margin: float = Field(
+        0.05, ge=0, description="m beyond the footprint the shield keeps from lidar returns",
+        json_schema_extra={"source": "project choice"},
+    )
+    shield_horizon: float = Field(
+        0.4, gt=0, description="s of the commanded motion the shield checks ahead",
+        json_schema_extra={"source": "project choice"},
+    )
     guide_lookahead: float = Field(
         0.6, gt=0, description="observation='frontier': m along the path to the bearing point",
         json_schema_extra={"source": "project choice"},
@@ -352,6 +367,16 @@ class TrainConfig(BaseModel):
         "rollout boundaries; best one kept as best_model.zip); 0 = off",
         json_schema_extra={"source": "project choice"},
     )
+    pretrain_steps: int = Field(
+        0, ge=0,
+        description="env steps of frontier-explorer demonstrations cloned into the policy "
+        "before PPO (pulslam.training.pretrain); 0 = off (the paper trains from scratch)",
+        json_schema_extra={"source": "project choice (0 = the paper)"},
+    )
+    pretrain_epochs: int = Field(
+        10, ge=1, description="passes of behaviour cloning over the demonstrations",
+        json_schema_extra={"source": "project choice"},
+    )
     eval_world: str | None = Field(
         None,
         description="world (or world source, e.g. 'generated:all:validation') of the greedy "
@@ -453,9 +478,11 @@ def load_config(
         parts, value = _parse_override(item)
         _apply_override(data, parts, value, item)
     try:
-        return PulslamConfig.model_validate(data)
+        config = PulslamConfig.model_validate(data)
     except ValidationError as err:
         raise ConfigError(_format_validation_error(err, source)) from None
+    check_value_types(data, config.model_dump(), source)  # no true-as-1.0, no inf/NaN
+    return config
 
 
 def _deep_copy(d: dict[str, Any]) -> dict[str, Any]:

@@ -159,3 +159,55 @@ def test_world_sources_from_specs() -> None:
     assert names == {"generated:house", "env1"}
     with pytest.raises(InvalidArgumentError, match="empty entry"):
         resolve_world_source("generated:house,")
+
+
+def test_coarse_state_pools_occupied_over_free_over_unknown() -> None:
+    from pulslam.guide import coarse_state, known_window
+
+    s = np.full((3, 5), -1, dtype=np.int8)
+    s[0, 0] = 0          # block (0,0): free
+    s[0, 2], s[1, 3] = 0, 100  # block (0,1): occupied wins
+    s[2, 4] = 0          # block (1,2): padded with unknown, free
+    out = coarse_state(s, 2)
+    np.testing.assert_array_equal(out, np.array([[0, 100, -1], [-1, -1, 0]], dtype=np.int8))
+    assert known_window(s, 1) == (0, 3, 0, 5)
+    t = np.full((10, 10), -1, dtype=np.int8)
+    t[4:6, 3:5] = 0
+    assert known_window(t, 2) == (2, 8, 1, 7)
+    assert known_window(np.full((4, 4), -1, dtype=np.int8), 2) == (0, 4, 0, 4)
+
+
+def test_a_robot_that_only_turns_in_place_is_stagnant_not_explored() -> None:
+    cfg = load_config(overrides=[*FRONTIER, "lsd.window=4"])
+    env = ExplorationEnv(_corridor(), backend="oracle", config=cfg)
+    env.reset(seed=0)
+    reasons = []
+    for _ in range(60):
+        *_, terminated, _, info = env.step(3)
+        reasons.append(info["termination_reason"])
+        if terminated:
+            break
+    # the corridor's east end stays unexplored: the guide keeps its goal (never "explored"),
+    # the map stops growing and the path does not shrink, so LSD ends the episode once the
+    # 4 s window is full of stagnant, commanded steps
+    assert reasons[-1] == "map_stagnation"
+    assert env.agent.guide.state.has_goal and env.run.completeness() < 0.6
+
+
+def test_the_shield_turns_in_place_instead_of_driving_into_a_wall() -> None:
+    cfg = load_config(overrides=["env.actions=extended", "env.shield=true"])
+    world = _corridor(length=3.0)  # facing north, the north wall 0.75 m - 0.1 m ahead
+    run = ExplorationRun(world, "oracle", cfg, seed=0, start=(0.6, 1.15, math.pi / 2))
+    run.reset(seed=0)
+    agent = Agent(cfg, world, run.dt)
+    agent.reset(run)
+    # the wall is 0.4 m ahead of the centre: 0.2 m/s for 0.4 s leaves 0.32 m > 0.155 m
+    assert agent.command(0) == (0.2, 0.0) and not agent.shielded
+    run2 = ExplorationRun(world, "oracle", cfg, seed=0, start=(0.6, 1.4, math.pi / 2))
+    run2.reset(seed=0)
+    agent.reset(run2)  # 0.15 m ahead of the centre: within the footprint + margin
+    v, w = agent.command(0)
+    assert agent.shielded and v == 0.0 and abs(w) == 0.8
+    assert agent.command(3) == (0.0, 0.8)  # turning in place is never vetoed
+    with pytest.raises(InvalidArgumentError, match="env.shield needs"):
+        Agent(load_config(overrides=["env.shield=true"]), world, 0.2)

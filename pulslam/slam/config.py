@@ -48,6 +48,19 @@ class GridConfig(BaseModel):
             )
         return self
 
+    @model_validator(mode="after")
+    def _first_grid_fits(self) -> GridConfig:
+        # max_cells bounds growth; the grid made at reset must respect it too.
+        side = self.initial_size / self.resolution  # cells per side (inf when it overflows)
+        if side > self.max_cells**0.5:
+            cells = side * side if side < 1e150 else float("inf")
+            raise ValueError(
+                f"initial_size {self.initial_size:g} m at resolution {self.resolution:g} m makes "
+                f"{cells:.3g} cells, over max_cells = {self.max_cells}; use a coarser "
+                "resolution or a smaller initial_size"
+            )
+        return self
+
 
 class OdometryBackendConfig(BaseModel):
     """Dead reckoning (``odometry`` backend); also the initial pose uncertainty at reset."""
@@ -196,6 +209,9 @@ class PoseGraphConfig(BaseModel):
     reuse_max_correction: float = Field(
         0.05, gt=0, description="re-use only when the match corrects the prediction less, m"
     )
+    reuse_max_rotation: float = Field(
+        0.05, gt=0, description="... and a heading correction below this, rad"
+    )
     reintegrate_threshold: float = Field(
         0.05, gt=0, description="re-integrate the grid when a closure moves a keyframe this far, m"
     )
@@ -236,6 +252,49 @@ class LoopClosureConfig(BaseModel):
         "cauchy", description="robust noise model of closure factors"
     )
     kernel_width: float = Field(3.0, gt=0, description="robust kernel width (whitened units)")
+    covariance_scale: float = Field(
+        4.0, gt=0, description="factor on the matcher's covariance for closure and re-use "
+        "matches (other viewpoints, minutes apart: less certain than consecutive scans)",
+    )
+    window_search: bool = Field(
+        True, description="also search a window that grows with the distance travelled since "
+        "the last closure (correlative matching), whatever the covariance says",
+    )
+    window_min_travel: float = Field(
+        10.0, ge=0, description="no window search until this far since the last closure, m",
+    )
+    window_every: int = Field(4, ge=1, description="window search at every n-th keyframe")
+    window_drift: float = Field(
+        0.02, ge=0, description="window half-width grows by this fraction of the travel "
+        "between candidate and keyframe through the graph, m/m",
+    )
+    window_base: float = Field(1.0, ge=0, description="window half-width at zero travel, m")
+    window_max: float = Field(
+        10.0, gt=0, description="keyframes whose window would be wider are not searched, m"
+    )
+    window_theta_base: float = Field(
+        0.1, ge=0, description="heading half-width of the window at zero travel, rad"
+    )
+    window_theta_drift: float = Field(
+        0.001, ge=0, description="heading half-width growth per metre travelled, rad/m"
+    )
+    window_theta_max: float = Field(0.35, gt=0, description="largest heading half-width, rad")
+    window_map_keyframes: int = Field(
+        3, ge=0, description="a window candidate's map: its scan and this many on each side"
+    )
+    window_min_score: float = Field(
+        0.55, ge=0, le=1, description="correlative score (mean likelihood) a match needs"
+    )
+    window_confirm_distance: float = Field(
+        0.3, gt=0, description="two window matches confirm each other when the corrections "
+        "they imply agree this well, m (a single one is never trusted)",
+    )
+    window_confirm_rotation: float = Field(
+        0.05, gt=0, description="... and in heading, rad"
+    )
+    window_confirm_keyframes: int = Field(
+        12, ge=1, description="a window match waits this many keyframes for its confirmation"
+    )
 
 
 class SlamConfig(BaseModel):
