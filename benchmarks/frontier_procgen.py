@@ -9,7 +9,8 @@ Results are appended to ``benchmarks/results/frontier_procgen.json`` world by wo
 interrupted run resumes where it stopped (``--fresh`` starts over).
 
 Usage: ``python benchmarks/frontier_procgen.py [--families rooms,house] [--max-time 2000]
-[--backend gtsam] [--out FILE] [--fresh]``.
+[--backend gtsam] [--out FILE] [--fresh] [--merge OTHER.json …]`` (runs split over
+processes by ``--families`` are joined with ``--merge``).
 """
 
 from __future__ import annotations
@@ -81,28 +82,37 @@ def main() -> None:
     parser.add_argument("--max-time", type=float, default=2000.0)
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--fresh", action="store_true")
+    parser.add_argument("--merge", type=Path, nargs="*", default=[],
+                        help="add the rows of other result files (runs split by family)")
     args = parser.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, cwd=Path(__file__).parent).stdout.strip()
     data: dict[str, Any] = {"rows": []}
     if args.out.is_file() and not args.fresh:
         data = json.loads(args.out.read_text())
+    for other in args.merge:
+        known = {r["world"] for r in data["rows"]}
+        data["rows"] += [r for r in json.loads(other.read_text())["rows"]
+                         if r["world"] not in known]
     done = {r["world"] for r in data["rows"]}
     data.update(backend=args.backend, max_time_s=args.max_time, method="frontier",
                 split="test", commit=commit, date=time.strftime("%Y-%m-%d"),
                 machine=platform.processor() or platform.machine())
-    for family in args.families.split(","):
+    for family in [f for f in args.families.split(",") if f]:
         for seed in SPLITS["test"]:
             name = f"generated:{family}/{seed}"
             if name in done:
                 continue
             row = episode(family, seed, args.backend, args.max_time)
+            row["commit"] = commit
             data["rows"].append(row)
             data["summary"] = summary(data["rows"])
             write_json(args.out, data)
             print(f"{name:28s} {row['free_area_m2']:6.1f} m²  {row['time_s']:7.1f} s  "
                   f"{row['path_m']:6.1f} m  {row['completeness'] * 100:5.1f} %  "
                   f"{row['termination_reason']}", flush=True)
+    data["summary"] = summary(data["rows"])
+    write_json(args.out, data)
     for family, s in summary(data["rows"]).items():
         print(f"{family:10s} {s['worlds']:2d} worlds  completeness min "
               f"{s['completeness_min'] * 100:.1f} % mean {s['completeness_mean'] * 100:.1f} %  "

@@ -165,6 +165,8 @@ def make_tasks(spec: EvalSpec) -> list[TrialTask]:
 
 def world_slug(world: str) -> str:
     """A short label for a world given by name or path (its file stem)."""
+    if world.startswith("generated:"):  # generated:rooms/17 → generated-rooms-17 (unique)
+        return world.replace(":", "-").replace("/", "-")
     return Path(world).stem if ("/" in world or world.endswith((".yaml", ".yml"))) else world
 
 

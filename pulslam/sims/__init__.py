@@ -4,6 +4,7 @@
 >>> sim = Simulator(load_world("env1"), seed=0)
 >>> first = sim.reset()
 >>> step = sim.step(0.2, 0.0)   # v m/s, omega rad/s, dt = 0.2 s
+>>> office = load_world("generated:rooms/17")      # a procedural world (sims.procgen)
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from pulslam.sims.config import LidarConfig, RobotConfig, SimConfig
     from pulslam.sims.formats import list_worlds, load_world
+    from pulslam.sims.procgen import FAMILIES, WorldSource, generate, world_source
     from pulslam.sims.simulator import SimStep, Simulator
     from pulslam.sims.world import World, make_world
 
@@ -29,6 +31,10 @@ _LAZY = {
     "Simulator": "pulslam.sims.simulator",
     "World": "pulslam.sims.world",
     "make_world": "pulslam.sims.world",
+    "FAMILIES": "pulslam.sims.procgen",
+    "WorldSource": "pulslam.sims.procgen",
+    "generate": "pulslam.sims.procgen",
+    "world_source": "pulslam.sims.procgen",
 }
 
 
@@ -46,13 +52,17 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "FAMILIES",
     "LidarConfig",
     "RobotConfig",
     "SimConfig",
     "SimStep",
     "Simulator",
     "World",
+    "WorldSource",
+    "generate",
     "list_worlds",
     "load_world",
     "make_world",
+    "world_source",
 ]
