@@ -93,9 +93,14 @@ def test_pul_in_lockstep_explores_like_the_in_process_harness(context, tmp_path)
     assert status.termination_reason == result.termination_reason == "map_stagnation"
     assert status.completeness == pytest.approx(result.metrics.completeness, abs=0.02)
     assert status.time_s == pytest.approx(result.metrics.time_s, abs=5 * run.dt)
-    # the commands were the policy's actions, and the last one stopped the robot
+    # the commands were the policy's actions (or its safety shield's turns in place), and the
+    # last one stopped the robot
+    explorer = explore.explorer
+    spin = explorer.policy.config.env.spin_rate
+    allowed = {(round(v, 6), round(w, 6)) for v, w in explorer.commands}
+    allowed |= {(0.0, round(spin, 6)), (0.0, round(-spin, 6))}
     speeds = {(round(m.linear.x, 6), round(m.angular.z, 6)) for m in cmds.sent[:-1]}
-    assert speeds <= {(0.2, 0.0), (0.2, 0.4), (0.2, -0.4)}
+    assert speeds <= allowed and len(speeds) >= 2
     assert (cmds.sent[-1].linear.x, cmds.sent[-1].angular.z) == (0.0, 0.0)
     # the pose published last is the SLAM estimate, with its covariance in the map's axes
     est = explore.run.estimate
