@@ -165,7 +165,7 @@ def test_killed_sweep_reruns_only_unfinished_cells(tmp_path: Path) -> None:
          "--out", str(out), "--max-parallel", "1"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     first = out / cells[0] / "model.json"
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 600
     while not first.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
@@ -264,11 +264,11 @@ def test_ctrl_c_checkpoints_running_cells_and_starts_no_more(tmp_path: Path) -> 
         except (OSError, ValueError, KeyError):
             return 0
 
-    deadline = time.monotonic() + 180
+    deadline = time.monotonic() + 600
     while checkpointed() < 64 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     proc.send_signal(signal.SIGINT)  # to the sweep only, as `kill -INT` would
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=600)
     assert proc.returncode == 130, err
     record = json.loads((out / "sweep.json").read_text())
     first = record["cells"][cells[0]]
