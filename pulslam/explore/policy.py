@@ -13,13 +13,11 @@ are the episode loop's business.
 Models are read **weights only**: the network is rebuilt from the policy's ``config.yaml`` (the
 paper's architecture, :mod:`pulslam.policy_net`) and the tensors of ``policy.pth`` inside the
 SB3 zip are loaded with ``torch.load(weights_only=True)``; SB3's pickled ``data`` entry is never
-unpickled. The default model is the shipped ``full`` policy (``pulslam/policies/full``).
+unpickled. The default model is the shipped ``pul`` policy (``pulslam/policies/pul``).
 """
 
 from __future__ import annotations
 
-import io
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,9 +31,9 @@ from pulslam.explore.base import register_explorer
 from pulslam.stagnation import LIDAR_STATIC, MAP_STAGNATION
 
 POLICIES_DIR = Path(__file__).resolve().parent.parent / "policies"
-"""Shipped trained policies, one folder per variant (``full/``, ``baseline/``, …)."""
+"""Shipped trained policies, one folder each (``pul/``, ``full/``, ``baseline/``, …)."""
 
-DEFAULT_POLICY = "full"
+DEFAULT_POLICY = "pul"
 """The policy ``--method policy`` loads when no model is given."""
 
 MODEL_FILE = "model.zip"
@@ -120,23 +118,16 @@ def load_policy(model: str | Path | None = None) -> LoadedPolicy:
         CheckpointError: the file is missing, not an SB3 zip, or its weights do not fit the
             network described by the config.
     """
-    import torch
     from gymnasium import spaces
     from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 
     from pulslam.policy_net import paper_policy_kwargs
+    from pulslam.safezip import load_torch_member
 
     path = resolve_model(model)
     cfg = _config_for(path)
-    try:
-        with zipfile.ZipFile(path) as archive:
-            raw = archive.read("policy.pth")
-    except (zipfile.BadZipFile, KeyError, OSError) as err:
-        raise CheckpointError(f"{path}: not a stable-baselines3 model zip ({err})") from None
-    try:
-        state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises several types for a corrupt / unsafe pickle
-        raise CheckpointError(f"{path}: policy.pth cannot be read as weights ({err})") from None
+    # Sizes and ratio checked from the zip directory before inflating (pulslam.safezip).
+    state = load_torch_member(path, "policy.pth")
     n = cfg.env.n_beams
     policy = MultiInputActorCriticPolicy(
         observation_space(cfg), spaces.Discrete(len(action_commands(cfg))), lambda _: 0.0,
@@ -248,7 +239,7 @@ def make_policy_explorer(
     sample: bool = False,
 ) -> PolicyExplorer:
     """Factory of ``--method policy``: ``model`` = shipped name, run folder or zip (default
-    the shipped ``full`` policy); greedy actions unless ``sample`` (then seeded by ``seed``).
+    the shipped ``pul`` policy); greedy actions unless ``sample`` (then seeded by ``seed``).
     ``config`` is unused: the policy acts with its own training config."""
     del config
     return PolicyExplorer(load_policy(model), stop_on=None if stop_on is None else tuple(stop_on),
