@@ -23,9 +23,11 @@ COMMAND_MODULES = (
     "slam",
     "train",
     "evaluate",
+    "sweep",
     "demo",
     "record",
     "config",
+    "ros2",
 )
 
 app = typer.Typer(

@@ -275,6 +275,10 @@ def learning_rate(value: float, schedule: str) -> Any:
         f"train.learning_rate_schedule must be 'constant' or 'linear', got {schedule!r}")
 
 
+PRETRAINED_MODEL = "pretrained_model.zip"
+"""The behaviour-cloned policy before PPO (``train.pretrain_steps > 0``)."""
+
+
 def build_model(settings: TrainSettings, venv: Any, run_dir: Path) -> Any:
     """A fresh SB3 PPO with the paper's network and the config's hyperparameters."""
     from stable_baselines3 import PPO
@@ -433,6 +437,17 @@ def train(
             write_json(run_dir / RUN_FILE, resumed_run)
         else:
             model = build_model(settings, venv, run_dir)
+            if settings.config.train.pretrain_steps > 0:
+                from pulslam.training.pretrain import pretrain_policy
+
+                teacher_env = build_env(spec)
+                summary = pretrain_policy(model, teacher_env.unwrapped, settings.config,
+                                          settings.seed)
+                teacher_env.close()
+                model.save(run_dir / PRETRAINED_MODEL)  # the warm start alone, for comparison
+                run_info["pretrain"] = summary
+                saved = read_json(run_dir / RUN_FILE)
+                write_json(run_dir / RUN_FILE, dict(saved, pretrain=summary))
 
         def checkpoint_info() -> dict[str, Any]:
             return dict(run_info, episodes=writer.episodes)

@@ -140,10 +140,10 @@ def evaluate_cmd(
     jobs: Annotated[int | None, typer.Option(help="parallel processes (default: cores)")] = None,
     max_time: Annotated[float, typer.Option("--max-time", help="time cap, simulated s")] = 1000.0,
     policy: Annotated[
-        str | None, typer.Option(help="model for 'pul' (default: shipped full policy)")
+        str | None, typer.Option(help="model for 'pul' (default: shipped pul policy)")
     ] = None,
     dasl_policy: Annotated[
-        str | None, typer.Option(help="model for 'dasl' (default: shipped baseline policy)")
+        str | None, typer.Option(help="model for 'dasl' (default: shipped dasl policy)")
     ] = None,
     executor: Annotated[str, typer.Option(help="process | ray")] = "process",
     ray_address: Annotated[
