@@ -88,7 +88,7 @@ def resolve_model(model: str | Path | None) -> Path:
     if path.is_dir():
         if (path / MODEL_FILE).is_file():
             return path / MODEL_FILE
-        from pulslam.training.checkpoints import latest_checkpoint
+        from pulslam.runfolder import latest_checkpoint
 
         return latest_checkpoint(path)[0]
     if path.is_file():

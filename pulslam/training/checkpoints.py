@@ -27,7 +27,6 @@ config, ``policy.pth`` and ``policy.optimizer.pth`` are read with
 
 from __future__ import annotations
 
-import json
 import logging
 import platform
 import subprocess
@@ -39,11 +38,18 @@ from typing import Any
 from pulslam.atomic import write_json, write_with
 from pulslam.errors import CheckpointError
 
+# Re-exported: the run-folder layout lives in pulslam.runfolder (readable by the explorers).
+from pulslam.runfolder import (  # noqa: F401
+    CHECKPOINT_DIR,
+    LATEST_FILE,
+    latest_checkpoint,
+    read_json,
+)
+
 RUN_FILE = "run.json"
 CONFIG_FILE = "config.yaml"
 EPISODES_FILE = "episodes.csv"
-CHECKPOINT_DIR = "checkpoints"
-LATEST_FILE = "latest.json"
+
 FINAL_MODEL = "model.zip"
 FINAL_META = "model.json"
 TB_DIR = "tb"
@@ -102,19 +108,6 @@ def now_utc() -> str:
     return datetime.now(timezone.utc).replace(microsecond=0).isoformat()
 
 
-def read_json(path: Path) -> dict[str, Any]:
-    """Read a JSON object; :class:`CheckpointError` naming the file if it is missing/broken."""
-    if not path.is_file():
-        raise CheckpointError(f"{path}: not found")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as err:
-        raise CheckpointError(f"{path}: not valid JSON ({err or 'nested too deeply'})") from None
-    if not isinstance(data, dict):
-        raise CheckpointError(f"{path}: expected a JSON object")
-    return data
-
-
 def checkpoint_name(timestep: int) -> str:
     """File stem of the checkpoint at ``timestep``: ``step_000012288``."""
     return f"step_{int(timestep):09d}"
@@ -153,27 +146,6 @@ def _prune(ckpt_dir: Path, keep: int, protect: str) -> None:
             continue
         for suffix in (".zip", ".json"):
             (ckpt_dir / f"{stem}{suffix}").unlink(missing_ok=True)
-
-
-def latest_checkpoint(run_dir: Path) -> tuple[Path, dict[str, Any]]:
-    """``(model file, metadata)`` of the newest complete checkpoint in ``run_dir``.
-
-    Raises:
-        CheckpointError: the folder holds no checkpoint, or its files are missing/broken.
-    """
-    latest = run_dir / CHECKPOINT_DIR / LATEST_FILE
-    if not latest.is_file():
-        raise CheckpointError(
-            f"{run_dir} holds no checkpoint ({CHECKPOINT_DIR}/{LATEST_FILE} missing)"
-        )
-    meta = read_json(latest)
-    name = meta.get("model")
-    if not isinstance(name, str) or not isinstance(meta.get("timestep"), int):
-        raise CheckpointError(f"{latest}: lacks 'model' or 'timestep'")
-    model_path = run_dir / CHECKPOINT_DIR / Path(name).name
-    if not model_path.is_file():
-        raise CheckpointError(f"{latest}: points at {model_path.name}, which is missing")
-    return model_path, meta
 
 
 def trainer_state(model: Any) -> dict[str, int]:
