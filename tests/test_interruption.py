@@ -103,6 +103,8 @@ def test_train_sigkill_loses_at_most_one_interval_and_resumes(tmp_path: Path) ->
 # kill points instead of racing a timer.
 KILLER = textwrap.dedent("""
     import multiprocessing, os, signal, sys
+    # a parent that ignores SIGINT (the disposition is inherited) must not hide Ctrl-C here
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     import pulslam.evaluation.run as ev
     name, after, sig = sys.argv[1], int(sys.argv[2]), getattr(signal, sys.argv[3])
     original = getattr(ev, name)

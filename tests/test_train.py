@@ -228,9 +228,9 @@ def test_cli_errors_are_one_line_with_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     cases = [
-        (["--variant", "fast"], "unknown variant 'fast'"),
-        (["--variant", "full", "--set", "train.nope=1"], "unknown config key 'train.nope'"),
-        (["--variant", "full", "--timesteps", "0"], "--timesteps must be a positive integer"),
+        (["--variant", "fast"], "unknown agent 'fast'"),
+        (["--variant", "pul", "--set", "train.nope=1"], "unknown config key 'train.nope'"),
+        (["--variant", "pul", "--timesteps", "0"], "--timesteps must be a positive integer"),
         (["--resume"], "not a training run folder"),
     ]
     (tmp_path / "out").mkdir()

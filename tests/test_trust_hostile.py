@@ -271,12 +271,15 @@ def test_policy_zip_bomb_is_refused_before_inflating(bomb: Path) -> None:
 def test_policy_zip_bomb_costs_no_memory_and_prints_one_line(bomb: Path, tmp_path: Path) -> None:
     """In a fresh process: one error line, no torch warning, and the peak memory stays far
     below the 1 GiB the member would inflate to."""
-    code = ("import resource, sys\n"
+    # VmHWM (peak RSS of this process's own memory map): getrusage's ru_maxrss survives exec on
+    # Linux, so it would report the (large) pytest parent that forked the child
+    code = ("import sys\n"
             "from pulslam.cli import main\n"
             "try:\n"
             "    main(sys.argv[1:])\n"
             "finally:\n"
-            "    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stdout)\n")
+            "    hwm = [ln for ln in open('/proc/self/status') if ln.startswith('VmHWM')]\n"
+            "    print(hwm[0].split()[1], file=sys.stdout)\n")
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
     proc = subprocess.run([sys.executable, "-c", code, "explore", "--world", "env1",
                            "--method", "policy", "--policy", str(bomb), "--backend", "oracle",

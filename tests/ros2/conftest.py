@@ -34,6 +34,12 @@ def ros_available() -> str | None:
     return None
 
 
+
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT back to its default. A disposition of "ignore" left
+    in the test process by another library is inherited and would hide Ctrl-C from the node."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
 class Processes:
     """``pulslam`` subprocesses of one test, in one ROS domain."""
 
@@ -53,7 +59,8 @@ class Processes:
         with open(log, "wb") as fh:
             proc = subprocess.Popen(
                 [sys.executable, "-c", "from pulslam.cli import main; main()", *args],
-                stdout=fh, stderr=subprocess.STDOUT, env=self.env, cwd=self.tmp_path)
+                stdout=fh, stderr=subprocess.STDOUT, env=self.env, cwd=self.tmp_path,
+                preexec_fn=_default_sigint)
         self.started.append((proc, log))
         return proc
 
