@@ -26,7 +26,7 @@ import numpy as np
 from pulslam.config import PulslamConfig
 from pulslam.errors import DataFormatError, InvalidArgumentError
 from pulslam.interop.rosbag import interpolate_poses, motion_model_covariance
-from pulslam.slam.base import Estimate, SlamBackend
+from pulslam.slam.base import Estimate, SlamBackend, covariance_is_valid
 from pulslam.types import FloatArray, Odometry, Pose, Scan, between, compose
 
 
@@ -267,7 +267,7 @@ class RobotRun:
         last = self.last
         delta = between(last.odom_pose, np.asarray(odom_pose, dtype=np.float64))
         cov = None if odom_covariance is None else np.asarray(odom_covariance, np.float64)
-        if cov is None or not _is_spd(cov):
+        if cov is None or not covariance_is_valid(cov):
             cov = motion_model_covariance(delta, self.config.sim.robot.odometry)
         est = self.backend.update(sensor_scan, Odometry(delta, cov, float(sensor_scan.time)))
         p0, p1 = last.estimate.pose, est.pose
@@ -281,12 +281,3 @@ class RobotRun:
         last = self.last
         return compose(last.estimate.pose, between(last.odom_pose, np.zeros(3)))
 
-
-def _is_spd(cov: FloatArray) -> bool:
-    if cov.shape != (3, 3) or not np.all(np.isfinite(cov)):
-        return False
-    try:
-        np.linalg.cholesky(0.5 * (cov + cov.T))
-    except np.linalg.LinAlgError:
-        return False
-    return True
