@@ -208,9 +208,7 @@ class Agent:
         self._shield_margin = float(cfg.env.shield_margin)
         self._horizon = float(cfg.env.shield_horizon)
         self._spin = float(cfg.env.spin_rate)
-        self._points = np.zeros((0, 2))
-        self._clipped = np.zeros(0)
-        self._scan_angles_sin = np.zeros(0)
+        self._scan: Any = None
         self.shielded = False
 
     # ------------------------------------------------------------------------ episode
@@ -256,7 +254,7 @@ class Agent:
     def _unsafe(self, v: float, w: float) -> bool:
         """Whether driving ``(v, ω)`` for the shield's horizon (checked at its half and end)
         brings the footprint within the margin of a return of the latest scan."""
-        pts = self._points
+        pts = self._scan_points()
         if pts.size == 0:
             return False
         limit = (self._footprint + self._shield_margin) ** 2
@@ -277,21 +275,29 @@ class Agent:
         return self._left_is_open()
 
     def _left_is_open(self) -> bool:
-        left = self._scan_angles_sin > 0
-        return float(self._clipped[left].sum()) >= float(self._clipped[~left].sum())
+        scan = self._scan
+        r = np.minimum(np.nan_to_num(np.asarray(scan.ranges, dtype=np.float64),
+                                     nan=float(scan.range_min), posinf=float(scan.range_max),
+                                     neginf=float(scan.range_max)),
+                       float(scan.range_max))
+        left = np.sin(np.asarray(scan.angles, dtype=np.float64)) > 0
+        return float(r[left].sum()) >= float(r[~left].sum())
 
-    def _remember_scan(self, scan: Any) -> None:
-        if not self._shield:
-            return
+    def _scan_points(self) -> np.ndarray:
+        """``(M, 2)`` robot-frame returns of the latest scan; NaN (closer than range_min,
+        touching) counts as an obstacle at range_min, inf (nothing in range) is dropped."""
+        scan = self._scan
+        if scan is None:
+            return np.zeros((0, 2))
         ranges = np.asarray(scan.ranges, dtype=np.float64)
         angles = np.asarray(scan.angles, dtype=np.float64)
-        # NaN = closer than range_min (touching): an obstacle at range_min; inf = nothing
         r = np.where(np.isnan(ranges), float(scan.range_min), ranges)
         ok = np.isfinite(r)
-        self._points = np.column_stack((r[ok] * np.cos(angles[ok]), r[ok] * np.sin(angles[ok])))
-        self._clipped = np.minimum(np.where(np.isfinite(r), r, float(scan.range_max)),
-                                   float(scan.range_max))
-        self._scan_angles_sin = np.sin(angles)
+        return np.column_stack((r[ok] * np.cos(angles[ok]), r[ok] * np.sin(angles[ok])))
+
+    def _remember_scan(self, scan: Any) -> None:
+        if self._shield:
+            self._scan = scan
 
     def step(self, run: Any, report: Any, action: int) -> AgentOutcome:
         """Observation, termination and reward after ``run`` executed ``action`` (as
