@@ -190,8 +190,9 @@ class GoalExplorer:
     from the SLAM grid, runs Dijkstra from the robot, asks :meth:`choose_goals` for goal
     cells (best first), and follows the smoothed path to the first goal that is not
     blacklisted. Goals are blacklisted (within ``blacklist_radius``) when the path distance
-    to them has not shrunk by ``progress_epsilon`` for ``progress_timeout`` seconds
-    (explore_lite's rule), when they are reached and proposed again, or when the robot has
+    to them, or to where they were at the last progress (a goal within ``same_goal_radius``
+    of the previous one is the same goal, e.g. a frontier receding down a corridor), has
+    not shrunk by ``progress_epsilon`` for ``progress_timeout`` seconds (explore_lite's rule), when they are reached and proposed again, or when the robot has
     not moved ``stall_distance`` for ``stall_timeout`` s while following them (a guard against
     goals that alternate, or a lidar veto on a path the map allows). No goal left →
     ``command`` returns ``None`` with ``termination_reason = "finished"``.
@@ -226,6 +227,7 @@ class GoalExplorer:
         self.planning_seconds: list[float] = []
         self._reached: list[FloatArray] = []
         self._best_distance = np.inf
+        self._progress_goal: FloatArray | None = None
         self._last_progress = 0.0
         self._next_plan = -np.inf
         self._stuck_since: float | None = None
@@ -367,6 +369,23 @@ class GoalExplorer:
             self.inflation_radius - 0.5 * grid.resolution,
         )
 
+    def _mark_progress(self, xy: FloatArray, dist: float, t: float) -> None:
+        self._best_distance = dist
+        self._progress_goal = xy.copy()
+        self._last_progress = t
+
+    def _progressed(self, costmap: Costmap, field: DistanceField, dist: float) -> bool:
+        """Whether the path distance to the goal, or to where the goal was at the last
+        progress, shrank by ``progress_epsilon``. A frontier recedes as the robot chases it
+        down a corridor: its goal creeps ahead (staying "the same goal") at the robot's
+        speed, so the distance to it never shrinks although the robot keeps mapping."""
+        ref = dist
+        if self._progress_goal is not None:
+            cell = costmap.world_to_cell(self._progress_goal)
+            if costmap.in_bounds(cell):
+                ref = min(ref, float(field.distance[int(cell[0]), int(cell[1])]))
+        return ref < self._best_distance - self.progress_epsilon
+
     def _decide(self, run: Any, pose: FloatArray, t: float) -> str:
         import time as _time
 
@@ -417,17 +436,15 @@ class GoalExplorer:
                 self.blacklist.append(xy)
                 continue
             if self.goal is not None and np.hypot(*(xy - self.goal)) <= self.same_goal_radius:
-                if dist < self._best_distance - self.progress_epsilon:
-                    self._best_distance = dist
-                    self._last_progress = t
+                if self._progressed(costmap, field, dist):
+                    self._mark_progress(xy, dist, t)
                 elif t - self._last_progress > self.progress_timeout:
                     self.blacklist.append(xy)
                     self.blacklist.append(self.goal.copy())
                     self._drop_goal()
                     continue
             else:
-                self._best_distance = dist
-                self._last_progress = t
+                self._mark_progress(xy, dist, t)
             cells = field.path_to(cell)
             if cells is None:
                 continue
