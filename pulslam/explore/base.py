@@ -192,9 +192,10 @@ class GoalExplorer:
     blacklisted. Goals are blacklisted (within ``blacklist_radius``) when the path distance
     to them, or to where they were at the last progress (a goal within ``same_goal_radius``
     of the previous one is the same goal, e.g. a frontier receding down a corridor), has
-    not shrunk by ``progress_epsilon`` for ``progress_timeout`` seconds (explore_lite's rule), when they are reached and proposed again, or when the robot has
-    not moved ``stall_distance`` for ``stall_timeout`` s while following them (a guard against
-    goals that alternate, or a lidar veto on a path the map allows). No goal left →
+    not shrunk by ``progress_epsilon`` for ``progress_timeout`` seconds (explore_lite's
+    rule), when they are reached and proposed again, or when the robot has not moved
+    ``stall_distance`` for ``stall_timeout`` s while following them (a guard against goals
+    that alternate, or a lidar veto on a path the map allows). No goal left →
     ``command`` returns ``None`` with ``termination_reason = "finished"``.
 
     Subclasses implement :meth:`choose_goals` and may override :meth:`on_reset` and

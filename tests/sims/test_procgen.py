@@ -108,6 +108,44 @@ def test_area_and_room_parameters_are_respected() -> None:
         assert "parameters" in g.world.description
 
 
+def _pockets(w) -> list[float]:  # type: ignore[no-untyped-def]
+    """Areas (m²) of the free pockets of more than 2 m² outside the world's free space."""
+    lab, _ = ndimage.label(~w.occupancy & ~w.free_mask)
+    sizes = np.bincount(lab.ravel())[1:] * w.resolution ** 2
+    return [float(a) for a in sizes if a > 2.0]
+
+
+@pytest.mark.parametrize("family", ["rooms", "house"])
+@pytest.mark.parametrize("count", [0, 1, 2])
+def test_sealed_rooms_are_left_out_of_reach_and_of_the_free_space(family: str,
+                                                                  count: int) -> None:
+    side = 2.4 if family == "rooms" else 2.8
+    for seed in range(3):
+        g = build(family, seed, sealed_rooms=count)
+        w = g.world
+        assert g.sealed_rooms == count and g.rooms > count
+        # each sealed room is a pocket of free floor (at least a room's) the start cannot
+        # reach, walled off from the rest; by default there is none
+        pockets = _pockets(w)
+        assert len(pockets) == count and all(a > 0.6 * side * side for a in pockets)
+        # reachability is measured on the rest: ≥ 95 % of what lies outside the pockets
+        lab, _ = ndimage.label(~w.occupancy & ~w.free_mask)
+        big = np.isin(lab, [i + 1 for i, a in enumerate(np.bincount(lab.ravel())[1:])
+                            if a * w.resolution ** 2 > 2.0])
+        cspace = configuration_space(w.occupancy, w.resolution, w.robot_radius) & ~big
+        sweepable = (ndimage.distance_transform_edt(~cspace) * w.resolution
+                     <= w.robot_radius) & ~w.occupancy
+        assert w.free_mask.sum() >= 0.95 * sweepable.sum() and g.reachable >= 0.95
+        # the free area (what completeness is measured on) is the reachable part, in range
+        assert 40.0 <= w.free_area <= 200.0
+        assert w.free_area == pytest.approx(w.free_mask.sum() * w.resolution ** 2)
+        for x, y, _ in w.start_poses:
+            assert w.free_mask[tuple(w.world_to_cell(np.array([x, y])))]
+    if count == 0:  # the default: the same worlds as without the parameter
+        assert digest(build(family, 1, sealed_rooms=0).world.occupancy) == digest(
+            made(family, 1).world.occupancy)
+
+
 def test_clutter_density_grows_the_obstacle_count() -> None:
     sparse = build("clutter", 3, density=0.05, area=(100, 100.0 + 60))
     dense = build("clutter", 3, density=0.6, area=(100, 100.0 + 60))
@@ -182,6 +220,14 @@ def test_load_world_of_a_generated_name() -> None:
      "unknown parameter 'colour'.*valid: area"),
     (lambda: generate("rooms", 1, join=1.5), InvalidArgumentError, r"join=1.5.*\[0, 1\]"),
     (lambda: generate("rooms", 1, resolution=0.5), InvalidArgumentError, "resolution"),
+    (lambda: generate("rooms", 1, sealed_rooms=-1), InvalidArgumentError,
+     r"sealed_rooms=-1.*\[0, 10000\]"),
+    (lambda: generate("house", 1, sealed_rooms=(1, 2)), InvalidArgumentError,
+     "sealed_rooms=.*one whole number"),
+    (lambda: generate("house", 1, rooms=(3, 5), sealed_rooms=3), InvalidArgumentError,
+     "sealed_rooms=3: must be fewer than the smallest room count 3"),
+    (lambda: generate("clutter", 1, sealed_rooms=1), InvalidArgumentError,
+     "unknown parameter 'sealed_rooms' for family 'clutter'"),
 ])
 def test_bad_input_names_the_parameter(call, error, needle) -> None:
     with pytest.raises(error, match=needle) as info:

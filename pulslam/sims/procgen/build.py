@@ -4,7 +4,8 @@ Guarantees checked for every generated world (a plan that misses one is discarde
 generator draws the next attempt from the same seed):
 
 * at least :data:`MIN_REACHABLE` of the footprint-sweepable free space is reachable from
-  the starts (in practice all of it: nothing is sealed);
+  the starts (in practice all of it: nothing is sealed unless ``sealed_rooms`` asks; the
+  sealed rooms are then left out of the share and of the world's free space);
 * the free area lies in the requested range;
 * every start pose keeps ``start_clearance`` from every obstacle.
 """
@@ -54,8 +55,10 @@ class Generated:
         family, seed: what made it.
         doors: its doors (world frame).
         rooms: number of rooms (0 for families without rooms; corridors' end rooms count).
-        reachable: share of the sweepable free space reachable from the starts.
+        reachable: share of the sweepable free space reachable from the starts, sealed rooms
+            left out.
         attempts: plans drawn until one kept every guarantee (1 = the first).
+        sealed_rooms: rooms left without a door (``sealed_rooms``; counted in ``rooms``).
     """
 
     world: World
@@ -65,6 +68,7 @@ class Generated:
     rooms: int
     reachable: float
     attempts: int
+    sealed_rooms: int = 0
 
 
 class Rejected(Exception):
@@ -132,12 +136,15 @@ def finish(plan: Plan, params: Params, name: str, description: str,
     t = max(plan.wall, 2)  # outer walls: never thinner than two cells
     r0, r1 = rows[0] - t, rows[-1] + 1 + t
     c0, c1 = cols[0] - t, cols[-1] + 1 + t
+    sealed_plan = plan.sealed_mask()
     if r0 < 0 or c0 < 0 or r1 > plan.solid.shape[0] or c1 > plan.solid.shape[1]:
         padded = np.pad(plan.solid, t, constant_values=True)
+        sealed_plan = np.pad(sealed_plan, t, constant_values=False)
         r0, r1, c0, c1 = r0 + t, r1 + t, c0 + t, c1 + t
     else:
         padded = plan.solid
     occ = np.ascontiguousarray(padded[r0:r1, c0:c1])
+    sealed = sealed_plan[r0:r1, c0:c1]
     shift_r, shift_c = rows[0], cols[0]  # plan cell of the world's (0, 0)
     origin = np.array([-t * res, -t * res])
 
@@ -152,7 +159,8 @@ def finish(plan: Plan, params: Params, name: str, description: str,
     labels, n = ndimage.label(cspace)
     if n == 0:
         raise Rejected("no room for the footprint")
-    sizes = np.bincount(labels.ravel())
+    # the starts' component: the largest outside the sealed rooms
+    sizes = np.bincount(labels[~sealed], minlength=n + 1)
     sizes[0] = 0
     main = labels == int(np.argmax(sizes))
     # cheap bounds before the rest: free cells ≥ free area ≥ main c-space cells
@@ -172,7 +180,8 @@ def finish(plan: Plan, params: Params, name: str, description: str,
         raise Rejected(f"free area {world.free_area:.1f} m² outside [{lo}, {hi}]")
     reach = 1.0
     if n > 1:  # other pockets of configuration space: how much could the footprint sweep?
-        sweepable = float(_sweep(cspace, occ, radius / res).sum())
+        # (sealed rooms are meant to be out of reach: measured on the rest)
+        sweepable = float(_sweep(cspace & ~sealed, occ, radius / res).sum())
         reach = float(world.free_mask.sum()) / max(sweepable, 1.0)
     if reach < MIN_REACHABLE:
         raise Rejected(f"only {reach:.1%} reachable")

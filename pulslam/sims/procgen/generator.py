@@ -82,7 +82,7 @@ def build(family: str, seed: int, **params: Any) -> Generated:
             reasons.append(str(why))
             continue
         return Generated(world, family, seed, doors, plan.kinds.count("room"), reach,
-                         attempt + 1)
+                         attempt + 1, len(plan.sealed))
     common = Counter(reasons).most_common(1)[0][0] if reasons else "?"
     raise WorldError(f"{name}: no plan met the guarantees in {MAX_ATTEMPTS} attempts (most "
                      f"often: {common}); widen area or relax the other parameters "

@@ -97,6 +97,7 @@ class Plan:
         spaces: carved rooms and corridors, in the order they were added.
         kinds: ``"room"``/``"corridor"``/``"hall"`` per space.
         doors: every door carved so far.
+        sealed: indices of the spaces left without a door (``sealed_rooms``).
     """
 
     solid: NDArray[np.bool_]
@@ -105,6 +106,15 @@ class Plan:
     spaces: list[Rect] = field(default_factory=list)
     kinds: list[str] = field(default_factory=list)
     doors: list[Door] = field(default_factory=list)
+    sealed: list[int] = field(default_factory=list)
+
+    def sealed_mask(self) -> NDArray[np.bool_]:
+        """``(H, W) bool``: the cells of the sealed spaces."""
+        mask = np.zeros_like(self.solid)
+        for i in self.sealed:
+            r = self.spaces[i]
+            mask[max(r.r0, 0):max(r.r1, 0), max(r.c0, 0):max(r.c1, 0)] = True
+        return mask
 
     @classmethod
     def empty(cls, height_cells: int, width_cells: int, res: float, wall: int) -> Plan:

@@ -47,6 +47,7 @@ FAMILY_DEFAULTS: dict[str, dict[str, Any]] = {
         "join": 0.3,                      # P(two neighbouring rooms get a direct door)
         "furniture": 0.5,                 # P(a room gets a few pieces along its walls)
         "min_gap": 0.45,
+        "sealed_rooms": 0,                # rooms left without a door (none unless asked)
     },
     "corridors": {
         "corridor_width": (1.0, 1.8),
@@ -73,6 +74,7 @@ FAMILY_DEFAULTS: dict[str, dict[str, Any]] = {
         "open_plan": 0.25,                # P(a wall between two rooms is a wide opening)
         "furniture": (0.8, 1.6),          # pieces per 10 m² of room
         "min_gap": 0.45,
+        "sealed_rooms": 0,
     },
 }
 """Family parameters and their defaults (see each family module)."""
@@ -196,6 +198,7 @@ def validate(family: str, given: Mapping[str, Any]) -> Params:
                 f"parameter room_side={values['room_side']:g}: must leave room for the widest "
                 f"door ({values['door_width'][1]:g} m) plus 0.15 m and a wall each side")
         _check_room_count(values)
+        values["sealed_rooms"] = _sealed_count(values["sealed_rooms"], values["rooms"])
     if "min_gap" in values:
         values["min_gap"] = _range("min_gap", values["min_gap"], passage, 5.0)
     if family == "corridors":
@@ -229,3 +232,16 @@ def _check_room_count(values: dict[str, Any]) -> None:
             f"parameter rooms={shown}: {rooms[0]:g} rooms of at least "
             f"{side:g} m × {side:g} m need {smallest:.0f} m², more than the largest area "
             f"{values['area'][1]:g} m²; lower rooms or raise area")
+
+
+def _sealed_count(value: Any, rooms: Range | None) -> int:
+    """``sealed_rooms`` as a whole number, fewer than the smallest room count asked for."""
+    lo, hi = _range("sealed_rooms", value, 0, 10_000, integer=True)
+    if lo != hi:
+        raise InvalidArgumentError(f"parameter sealed_rooms={value!r}: expected one whole "
+                                   "number of rooms")
+    if rooms is not None and lo >= rooms[0]:
+        raise InvalidArgumentError(
+            f"parameter sealed_rooms={lo:g}: must be fewer than the smallest room count "
+            f"{rooms[0]:g} (at least one room keeps a door)")
+    return int(lo)

@@ -56,20 +56,51 @@ def corridor_strips(plan_len: int, n: int, width: int, min_band: int, wall: int,
     return corridors, bands
 
 
+def _joined(n: int, walls: list[SharedWall], pairs: list[tuple[int, int]]) -> UnionFind:
+    sets = UnionFind(n)
+    for w in walls:
+        sets.union(w.a, w.b)
+    for i, j in pairs:
+        sets.union(i, j)
+    return sets
+
+
+def seal_rooms(plan: Plan, walls: list[SharedWall], count: int,
+               rng: np.random.Generator) -> None:
+    """Choose ``count`` rooms to leave without a door (``plan.sealed``), in a random order,
+    each only if the other unsealed spaces stay joinable (or :class:`Rejected`)."""
+    n = len(plan.spaces)
+    pairs = overlapping(plan.spaces)
+    for i in rng.permutation(n).tolist():
+        if len(plan.sealed) == count:
+            break
+        if plan.kinds[i] != "room":
+            continue
+        shut = set(plan.sealed) | {i}
+        sets = _joined(n, [w for w in walls if w.a not in shut and w.b not in shut],
+                       [(a, b) for a, b in pairs if a not in shut and b not in shut])
+        if len({sets.find(k) for k in range(n) if k not in shut}) == 1:
+            plan.sealed.append(i)
+    if len(plan.sealed) < count:
+        raise Rejected(f"cannot seal {count} rooms and keep the rest joined")
+
+
 def connect(plan: Plan, params: Params, rng: np.random.Generator, *, prefer_corridors: bool,
             join: float, wide: float = 0.0) -> int:
     """Carve doors so every space is reachable: a random spanning tree over the shared
     walls (doors to corridors first when ``prefer_corridors``), then extra doors between
     neighbours with probability ``join``; with probability ``wide`` a door between two
-    rooms is a wide opening (open plan). Returns the number of doors."""
+    rooms is a wide opening (open plan). The ``sealed_rooms`` rooms chosen by
+    :func:`seal_rooms` get no door. Returns the number of doors."""
     res = params.res
     lo_w, hi_w = params["door_width"]
     margin = cells(0.1, res)
     widest = cells(hi_w, res)
     walls = shared_walls(plan.spaces, plan.wall, widest + 2 * margin)
-    sets = UnionFind(len(plan.spaces))
-    for i, j in overlapping(plan.spaces):
-        sets.union(i, j)
+    if params["sealed_rooms"]:
+        seal_rooms(plan, walls, int(params["sealed_rooms"]), rng)
+        walls = [w for w in walls if w.a not in plan.sealed and w.b not in plan.sealed]
+    sets = _joined(len(plan.spaces), [], overlapping(plan.spaces))
 
     def is_corridor(w: SharedWall) -> bool:
         return plan.kinds[w.a] == "corridor" or plan.kinds[w.b] == "corridor"
@@ -82,7 +113,7 @@ def connect(plan: Plan, params: Params, rng: np.random.Generator, *, prefer_corr
     for k in order:
         if sets.union(walls[k].a, walls[k].b):
             chosen.append(walls[k])
-    if sets.groups() > 1:
+    if sets.groups() > 1 + len(plan.sealed):
         raise Rejected("spaces cannot all be joined")
     tree = {id(w) for w in chosen}
     for w in walls:
@@ -107,11 +138,7 @@ def drop_corner_room(plan: Plan, interior: Rect, rng: np.random.Generator) -> No
         return
     drop = corners[int(rng.integers(len(corners)))]
     rest = [r for i, r in enumerate(plan.spaces) if i != drop]
-    sets = UnionFind(len(rest))
-    for w in shared_walls(rest, plan.wall, 1):
-        sets.union(w.a, w.b)
-    for i, j in overlapping(rest):
-        sets.union(i, j)
+    sets = _joined(len(rest), shared_walls(rest, plan.wall, 1), overlapping(rest))
     if sets.groups() == 1 and len(rest) > 1:
         del plan.spaces[drop]
         del plan.kinds[drop]
