@@ -67,7 +67,7 @@ _KIND_P = np.array([0.45, 0.3, 0.1, 0.1, 0.05])
 def generate_plan(params: Params, rng: np.random.Generator) -> tuple[Plan, str]:
     """A ``clutter`` plan and a one-line description."""
     res = params.res
-    t = max(1, round(params["wall_thickness"] / res))
+    t = params.wall_cells
     shape = str(params["shape"][int(rng.integers(len(params["shape"])))])
     target = float(rng.uniform(*params["area"]))
     density = float(rng.uniform(*params["density"]))

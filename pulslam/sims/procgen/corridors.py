@@ -72,7 +72,7 @@ def _key(a: Node, b: Node) -> Edge:
 def generate_plan(params: Params, rng: np.random.Generator) -> tuple[Plan, str]:
     """A ``corridors`` plan and a one-line description."""
     res = params.res
-    t = max(1, round(params["wall_thickness"] / res))
+    t = params.wall_cells
     lo_a, hi_a = params["area"]
     target = float(rng.uniform(lo_a, hi_a))
     s_lo, s_hi = params["spacing"]

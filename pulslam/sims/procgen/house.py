@@ -24,7 +24,7 @@ from pulslam.sims.procgen.rooms import (
     corridor_strips,
     doors_of,
     drop_corner_room,
-    floor_size,
+    empty_floor,
 )
 
 FURNITURE_SHARE = 0.1
@@ -93,13 +93,9 @@ def furnish(plan: Plan, params: Params, rng: np.random.Generator) -> int:
 def generate_plan(params: Params, rng: np.random.Generator) -> tuple[Plan, str]:
     """A ``house`` plan and a one-line description."""
     res = params.res
-    t = max(1, round(params["wall_thickness"] / res))
-    target = float(rng.uniform(*params["area"]))
     share = 1 + WALL_SHARE + FURNITURE_SHARE * float(np.mean(params["furniture"])) / 1.2
-    width_m, height_m = floor_size(target * share, (1.0, 1.8), rng)
-    wc, hc = cells(width_m, res), cells(height_m, res)
-    interior = Rect(t + 1, t + 1, t + 1 + hc, t + 1 + wc)
-    plan = Plan.empty(hc + 2 * t + 2, wc + 2 * t + 2, res, t)
+    plan, interior = empty_floor(params, share, (1.0, 1.8), rng)
+    t, hc, wc = plan.wall, interior.h, interior.w
     side = cells(params["room_side"], res)
     blocks = [interior]
     if rng.random() < params["hallway"]:

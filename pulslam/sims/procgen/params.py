@@ -99,6 +99,11 @@ class Params:
     def res(self) -> float:
         return float(self.values["resolution"])
 
+    @property
+    def wall_cells(self) -> int:
+        """Wall thickness in whole cells (at least one)."""
+        return max(1, round(self.values["wall_thickness"] / self.res))
+
     def overrides(self) -> dict[str, Any]:
         """The parameters that differ from the family's defaults."""
         base = validate(self.family, {}).values

@@ -174,15 +174,24 @@ def furnish_office(plan: Plan, params: Params, rng: np.random.Generator) -> int:
     return count
 
 
+def empty_floor(params: Params, share: float, aspect_range: tuple[float, float],
+                rng: np.random.Generator) -> tuple[Plan, Rect]:
+    """A solid plan around a rectangular interior of the drawn free area times ``share``
+    (walls, furniture) with an aspect ratio in ``aspect_range``; ``(plan, interior)``."""
+    res = params.res
+    t = params.wall_cells
+    target = float(rng.uniform(*params["area"]))
+    width_m, height_m = floor_size(target * share, aspect_range, rng)
+    wc, hc = cells(width_m, res), cells(height_m, res)
+    interior = Rect(t + 1, t + 1, t + 1 + hc, t + 1 + wc)
+    return Plan.empty(hc + 2 * t + 2, wc + 2 * t + 2, res, t), interior
+
+
 def generate_plan(params: Params, rng: np.random.Generator) -> tuple[Plan, str]:
     """A ``rooms`` floor plan and a one-line description."""
     res = params.res
-    t = max(1, round(params["wall_thickness"] / res))
-    target = float(rng.uniform(*params["area"]))
-    width_m, height_m = floor_size(target * (1 + WALL_SHARE), (1.0, 2.2), rng)
-    wc, hc = cells(width_m, res), cells(height_m, res)
-    interior = Rect(t + 1, t + 1, t + 1 + hc, t + 1 + wc)
-    plan = Plan.empty(hc + 2 * t + 2, wc + 2 * t + 2, res, t)
+    plan, interior = empty_floor(params, 1 + WALL_SHARE, (1.0, 2.2), rng)
+    t, hc, wc = plan.wall, interior.h, interior.w
     side = cells(params["room_side"], res)
     cw = cells(float(rng.uniform(*params["corridor_width"])), res)
     long_rows = hc >= wc  # corridors run along the longer side
