@@ -41,21 +41,36 @@ from pulslam.types import FloatArray
 
 IntArray = NDArray[np.int64]
 
+# Neighbour offsets (row, col) of the 8- and the 4-neighbourhood; the kernels read them as
+# compile-time constants.
 _DR8 = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
 _DC8 = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
 _DR4 = np.array([-1, 1, 0, 0], dtype=np.int64)
 _DC4 = np.array([0, 0, -1, 1], dtype=np.int64)
 
 
+@numba.njit(cache=True, inline="always")
+def _neighbour(u: int, dr: int, dc: int, h: int, w: int) -> int:
+    """Flat index of the cell ``(dr, dc)`` away from flat cell ``u``, or −1 off the grid."""
+    r = u // w + dr
+    c = u % w + dc
+    if r < 0 or r >= h or c < 0 or c >= w:
+        return -1
+    return r * w + c
+
+
 @numba.njit(cache=True)
-def _wfd_kernel(
-    state: NDArray[np.int8],
-    start: int,
-    dr8: IntArray,
-    dc8: IntArray,
-    dr4: IntArray,
-    dc4: IntArray,
-) -> IntArray:
+def _touches(reached: NDArray[np.bool_], g: int, h: int, w: int) -> bool:
+    """Whether flat cell ``g`` has a 4-neighbour in ``reached``."""
+    for m in range(4):
+        v = _neighbour(g, _DR4[m], _DC4[m], h, w)
+        if v >= 0 and reached[v]:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _wfd_kernel(state: NDArray[np.int8], start: int) -> IntArray:
     """Wavefront frontier detection; returns ``(H*W,) int64`` cluster labels (0 = none).
 
     1. Map wavefront: BFS over free cells (state 0), 8-connected, from ``start``.
@@ -78,15 +93,9 @@ def _wfd_kernel(
     while head < tail:
         u = queue[head]
         head += 1
-        ur = u // w
-        uc = u % w
         for k in range(8):
-            r = ur + dr8[k]
-            c = uc + dc8[k]
-            if r < 0 or r >= h or c < 0 or c >= w:
-                continue
-            v = r * w + c
-            if flat[v] == 0 and not reached[v]:
+            v = _neighbour(u, _DR8[k], _DC8[k], h, w)
+            if v >= 0 and flat[v] == 0 and not reached[v]:
                 reached[v] = True
                 queue[tail] = v
                 tail += 1
@@ -94,15 +103,9 @@ def _wfd_kernel(
     next_label = 1
     for qi in range(tail):
         u = queue[qi]
-        ur = u // w
-        uc = u % w
         for k in range(4):
-            r = ur + dr4[k]
-            c = uc + dc4[k]
-            if r < 0 or r >= h or c < 0 or c >= w:
-                continue
-            v = r * w + c
-            if flat[v] != -1 or labels[v] != 0:
+            v = _neighbour(u, _DR4[k], _DC4[k], h, w)
+            if v < 0 or flat[v] != -1 or labels[v] != 0:
                 continue
             lab = next_label
             next_label += 1
@@ -113,24 +116,11 @@ def _wfd_kernel(
             while fh < ft:
                 f = fqueue[fh]
                 fh += 1
-                fr = f // w
-                fc = f % w
                 for j in range(8):
-                    r2 = fr + dr8[j]
-                    c2 = fc + dc8[j]
-                    if r2 < 0 or r2 >= h or c2 < 0 or c2 >= w:
+                    g = _neighbour(f, _DR8[j], _DC8[j], h, w)
+                    if g < 0 or flat[g] != -1 or labels[g] != 0:
                         continue
-                    g = r2 * w + c2
-                    if flat[g] != -1 or labels[g] != 0:
-                        continue
-                    is_frontier = False
-                    for m in range(4):
-                        r3 = r2 + dr4[m]
-                        c3 = c2 + dc4[m]
-                        if 0 <= r3 < h and 0 <= c3 < w and reached[r3 * w + c3]:
-                            is_frontier = True
-                            break
-                    if is_frontier:
+                    if _touches(reached, g, h, w):
                         labels[g] = lab
                         fqueue[ft] = g
                         ft += 1
@@ -181,7 +171,7 @@ def detect_frontiers(
     seed = _nearest_free(padded, r, c, 10)
     if seed is None:
         return []
-    labels = _wfd_kernel(padded, seed[0] * w + seed[1], _DR8, _DC8, _DR4, _DC4).reshape(h, w)
+    labels = _wfd_kernel(padded, seed[0] * w + seed[1]).reshape(h, w)
     return _clusters(labels, resolution, np.asarray(origin, dtype=np.float64), min_size_cells)
 
 
