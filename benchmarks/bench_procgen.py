@@ -12,7 +12,9 @@ Times are the process's CPU time (``time.process_time``), so other jobs on a sha
 inflate them little; wall-clock medians are reported beside them. Prints a table and writes
 ``benchmarks/results/bench_procgen.json``. Goal: ≤ 50 ms per 150 m² world.
 
-Usage: ``python benchmarks/bench_procgen.py [--n 60] [--out FILE]``.
+Usage: ``python benchmarks/bench_procgen.py [--n 60] [--resolution M] [--out FILE]``
+(``--resolution 0.02``, the hand-made worlds' cell size, gives
+``benchmarks/results/bench_procgen_res0.02.json``).
 """
 
 from __future__ import annotations
@@ -54,14 +56,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=60, help="worlds per family and measure")
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--resolution", type=float, default=None,
+                        help="cell size, m (default: the generator's)")
     args = parser.parse_args()
+    extra = {} if args.resolution is None else {"resolution": args.resolution}
     for family in FAMILIES:  # warm imports and caches outside the timing
-        build(family, 0)
+        build(family, 0, **extra)
     results: dict[str, Any] = {}
     for family in FAMILIES:
-        rows = [timed(family, s) for s in range(args.n)]
+        rows = [timed(family, s, **extra) for s in range(args.n)]
         near = [r for r in rows if 135.0 <= r[2] <= 165.0]
-        asked = [timed(family, s, area=(140.0, 160.0)) for s in range(args.n)]
+        asked = [timed(family, s, area=(140.0, 160.0), **extra) for s in range(args.n)]
         results[family] = {
             "default": stats([r[0] for r in rows], [r[1] for r in rows]),
             "default_150": stats([r[0] for r in near], [r[1] for r in near]),
@@ -73,6 +78,7 @@ def main() -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, cwd=Path(__file__).parent).stdout.strip()
     data = {"date": time.strftime("%Y-%m-%d"), "commit": commit, "n": args.n,
+            "resolution": args.resolution or build(FAMILIES[0], 0).world.resolution,
             "machine": platform.processor() or platform.machine(),
             "load_average": list(os.getloadavg()), "goal_ms": GOAL_MS, "families": results}
     write_json(args.out, data)

@@ -60,13 +60,38 @@ def _neighbour(u: int, dr: int, dc: int, h: int, w: int) -> int:
 
 
 @numba.njit(cache=True)
-def _touches(reached: NDArray[np.bool_], g: int, h: int, w: int) -> bool:
-    """Whether flat cell ``g`` has a 4-neighbour in ``reached``."""
+def _touches(mark: IntArray, g: int, h: int, w: int) -> bool:
+    """Whether flat cell ``g`` has a 4-neighbour marked in ``mark``."""
     for m in range(4):
         v = _neighbour(g, _DR4[m], _DC4[m], h, w)
-        if v >= 0 and reached[v]:
+        if v >= 0 and mark[v] != 0:
             return True
     return False
+
+
+@numba.njit(cache=True)
+def _flood(flat: NDArray[np.int8], seed: int, kind: int, mark: IntArray, value: int,
+           touch: IntArray, need_touch: bool, queue: IntArray, h: int, w: int) -> int:
+    """8-connected BFS from ``seed`` over unmarked cells of state ``kind`` (and, with
+    ``need_touch``, 4-adjacent to a cell marked in ``touch``), marking them ``value``;
+    returns how many were reached (``queue[:n]`` in BFS order)."""
+    mark[seed] = value
+    queue[0] = seed
+    head = 0
+    tail = 1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        for k in range(8):
+            v = _neighbour(u, _DR8[k], _DC8[k], h, w)
+            if v < 0 or flat[v] != kind or mark[v] != 0:
+                continue
+            if need_touch and not _touches(touch, v, h, w):
+                continue
+            mark[v] = value
+            queue[tail] = v
+            tail += 1
+    return tail
 
 
 @numba.njit(cache=True)
@@ -81,49 +106,21 @@ def _wfd_kernel(state: NDArray[np.int8], start: int) -> IntArray:
     h, w = state.shape
     n = h * w
     flat = state.ravel()
-    reached = np.zeros(n, dtype=np.bool_)
+    reached = np.zeros(n, dtype=np.int64)
     labels = np.zeros(n, dtype=np.int64)
     if flat[start] != 0:
         return labels
     queue = np.empty(n, dtype=np.int64)
-    queue[0] = start
-    reached[start] = True
-    head = 0
-    tail = 1
-    while head < tail:
-        u = queue[head]
-        head += 1
-        for k in range(8):
-            v = _neighbour(u, _DR8[k], _DC8[k], h, w)
-            if v >= 0 and flat[v] == 0 and not reached[v]:
-                reached[v] = True
-                queue[tail] = v
-                tail += 1
+    tail = _flood(flat, start, 0, reached, 1, reached, False, queue, h, w)
     fqueue = np.empty(n, dtype=np.int64)
     next_label = 1
     for qi in range(tail):
         u = queue[qi]
         for k in range(4):
             v = _neighbour(u, _DR4[k], _DC4[k], h, w)
-            if v < 0 or flat[v] != -1 or labels[v] != 0:
-                continue
-            lab = next_label
-            next_label += 1
-            labels[v] = lab
-            fqueue[0] = v
-            fh = 0
-            ft = 1
-            while fh < ft:
-                f = fqueue[fh]
-                fh += 1
-                for j in range(8):
-                    g = _neighbour(f, _DR8[j], _DC8[j], h, w)
-                    if g < 0 or flat[g] != -1 or labels[g] != 0:
-                        continue
-                    if _touches(reached, g, h, w):
-                        labels[g] = lab
-                        fqueue[ft] = g
-                        ft += 1
+            if v >= 0 and flat[v] == -1 and labels[v] == 0:
+                _flood(flat, v, -1, labels, next_label, reached, True, fqueue, h, w)
+                next_label += 1
     return labels
 
 
