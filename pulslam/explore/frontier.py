@@ -17,11 +17,12 @@ explore_lite's straight-line ``min_distance``, ``distance`` here is the path dis
 Dijkstra over the inflated costmap) from the robot to the frontier's goal cell: the reachable
 costmap cell closest to the cluster (within ``goal_search_radius``; among near-ties, the one
 nearest along paths). The cheapest cluster is the goal. A goal the robot does not get
-closer to (path distance) for ``progress_timeout`` = 30 s is blacklisted, as is a goal
-reached while its frontier remains; frontiers with no reachable goal cell are skipped
-(listed in ``unreachable``). Exploration is finished when no reachable, non-blacklisted
-frontier is left. Plans are refreshed at 1 Hz of simulated time and when
-the path becomes blocked (see :class:`pulslam.explore.base.GoalExplorer`).
+closer to (path distance to it, or to where it was at the last progress: a frontier
+receding down a corridor moves its goal ahead of the robot) for ``progress_timeout`` = 30 s
+is blacklisted, as is a goal reached while its frontier remains; frontiers with no
+reachable goal cell are skipped (listed in ``unreachable``). Exploration is finished when no
+reachable, non-blacklisted frontier is left. Plans are refreshed at 1 Hz of simulated time
+and when the path becomes blocked (see :class:`pulslam.explore.base.GoalExplorer`).
 """
 
 from __future__ import annotations
