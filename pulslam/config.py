@@ -378,6 +378,23 @@ class TrainConfig(BaseModel):
         10, ge=1, description="passes of behaviour cloning over the demonstrations",
         json_schema_extra={"source": "project choice"},
     )
+    pretrain_teacher: Literal["frontier", "guide"] = Field(
+        "frontier",
+        description="who is imitated: 'frontier' = the frontier explorer's commands, 'guide' "
+        "= a fixed rule on the agent's own frontier-guide observation "
+        "(pulslam.training.teachers)",
+        json_schema_extra={"source": "project choice"},
+    )
+    dagger_rounds: int = Field(
+        0, ge=0,
+        description="DAgger rounds after the cloning: the policy drives, the teacher labels "
+        "the states it visits, the policy is fitted again on all data; 0 = off",
+        json_schema_extra={"source": "project choice"},
+    )
+    dagger_steps: int = Field(
+        20_000, ge=1, description="env steps driven by the policy in each DAgger round",
+        json_schema_extra={"source": "project choice"},
+    )
     eval_world: str | None = Field(
         None,
         description="world (or world source, e.g. 'generated:all:validation') of the greedy "

@@ -22,13 +22,16 @@ ground truth.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from pulslam.config import PulslamConfig
+from pulslam.training.teachers import make_teacher, nearest_action
+
+__all__ = ["Demonstrations", "behaviour_clone", "collect_demonstrations", "discounted_returns",
+           "nearest_action", "pretrain_policy"]
 
 DROP_BEFORE_COLLISION = 15
 """Steps before a collision that are not imitated."""
@@ -36,31 +39,6 @@ VALUE_SCALE = 100.0
 """Returns are divided by this in the value loss (PUR returns reach a few hundred)."""
 EPISODE_STEPS = 1500
 """Teacher episodes are cut after this many steps, so the demonstrations span more worlds."""
-
-
-def nearest_action(command: tuple[float, float] | None,
-                   actions: tuple[tuple[float, float], ...]) -> int:
-    """The discrete action closest to a continuous ``(v, ω)`` command.
-
-    Distance in time-normalised units: ``v`` over the fastest action's speed and ``ω`` over
-    the fastest turn. ``None`` (the teacher has finished) maps to the first in-place turn if
-    there is one, else to the first turning action.
-    """
-    v_scale = max(abs(a[0]) for a in actions) or 1.0
-    w_scale = max(abs(a[1]) for a in actions) or 1.0
-    if command is None:
-        spins = [i for i, a in enumerate(actions) if a[0] == 0.0 and a[1] > 0]
-        return spins[0] if spins else 1
-    v, w = command
-    spins = [i for i, a in enumerate(actions) if a[0] == 0.0]
-    if abs(v) < 0.25 * v_scale and spins:  # a stop or an in-place turn: turn in place
-        return max(spins, key=lambda i: actions[i][1] * (1.0 if w >= 0 else -1.0))
-    best, best_d = 0, math.inf
-    for i, (av, aw) in enumerate(actions):
-        d = ((v - av) / v_scale) ** 2 + ((w - aw) / w_scale) ** 2
-        if d < best_d - 1e-12:
-            best, best_d = i, d
-    return best
 
 
 @dataclass
@@ -73,6 +51,8 @@ class Demonstrations:
     episodes: int
     collisions: int
     returns: np.ndarray | None = None
+    agreement: float | None = None
+    """DAgger rounds: the fraction of steps on which the driver chose the teacher's action."""
 
 
 def discounted_returns(rewards: list[float], gamma: float) -> np.ndarray:
@@ -85,27 +65,36 @@ def discounted_returns(rewards: list[float], gamma: float) -> np.ndarray:
     return out
 
 
-def collect_demonstrations(env: Any, steps: int, seed: int, config: PulslamConfig
-                           ) -> Demonstrations:
-    """Drive ``env`` (an unwrapped :class:`pulslam.env.ExplorationEnv`) with the teacher."""
-    from pulslam.explore.frontier import FrontierExplorer
+def collect_demonstrations(env: Any, steps: int, seed: int, config: PulslamConfig,
+                           teacher: Any = None, driver: Any = None) -> Demonstrations:
+    """Record ``steps`` env steps of the teacher's actions on ``env`` (an unwrapped
+    :class:`pulslam.env.ExplorationEnv`).
 
-    teacher = FrontierExplorer.from_config(config.explore)
-    commands = env.agent.commands
+    ``driver`` (an SB3 policy) drives instead of the teacher when given (a DAgger round):
+    the recorded label is still the teacher's action in each state the driver visits, and
+    every step is kept (the teacher's labels before a collision are the corrections).
+    ``teacher`` defaults to ``train.pretrain_teacher``.
+    """
+    if teacher is None:
+        teacher = make_teacher(config.train.pretrain_teacher, config, env.agent.commands)
     keys = list(env.observation_space.spaces)
     store: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     actions: list[int] = []
     returns: list[np.ndarray] = []
-    episodes = collisions = 0
+    episodes = collisions = agree = 0
     obs, _ = env.reset(seed=seed)
-    teacher.reset(env.run)
+    teacher.reset(env)
     episode_obs: list[dict[str, np.ndarray]] = []
     episode_act: list[int] = []
     episode_rew: list[float] = []
     while len(actions) < steps:
-        action = nearest_action(teacher.command(env.run), commands)
+        label = teacher.act(env, obs)
+        action = label
+        if driver is not None:
+            action = int(driver.predict(obs, deterministic=True)[0])
+            agree += action == label
         episode_obs.append(obs)
-        episode_act.append(action)
+        episode_act.append(label)
         obs, reward, terminated, truncated, info = env.step(action)
         episode_rew.append(float(reward))
         if terminated or truncated or env.run.steps >= min(EPISODE_STEPS,
@@ -113,7 +102,8 @@ def collect_demonstrations(env: Any, steps: int, seed: int, config: PulslamConfi
             keep = len(episode_act)
             if info.get("termination_reason") == "collision":
                 collisions += 1
-                keep = max(0, keep - DROP_BEFORE_COLLISION)
+                if driver is None:
+                    keep = max(0, keep - DROP_BEFORE_COLLISION)
             for o in episode_obs[:keep]:
                 for k in keys:
                     store[k].append(o[k])
@@ -122,10 +112,23 @@ def collect_demonstrations(env: Any, steps: int, seed: int, config: PulslamConfi
             episodes += 1
             episode_obs, episode_act, episode_rew = [], [], []
             obs, _ = env.reset()
-            teacher.reset(env.run)
+            teacher.reset(env)
+    driven = len(actions)
     return Demonstrations({k: np.asarray(v[:steps], dtype=np.float32) for k, v in store.items()},
                           np.asarray(actions[:steps], dtype=np.int64), episodes, collisions,
-                          np.concatenate(returns)[:steps].astype(np.float32))
+                          np.concatenate(returns)[:steps].astype(np.float32),
+                          agreement=None if driver is None else agree / max(driven, 1))
+
+
+def merge_demonstrations(a: Demonstrations, b: Demonstrations) -> Demonstrations:
+    """``a`` and ``b`` as one data set (DAgger's aggregation)."""
+    returns = None
+    if a.returns is not None and b.returns is not None:
+        returns = np.concatenate((a.returns, b.returns))
+    return Demonstrations(
+        {k: np.concatenate((v, b.observations[k])) for k, v in a.observations.items()},
+        np.concatenate((a.actions, b.actions)), a.episodes + b.episodes,
+        a.collisions + b.collisions, returns)
 
 
 def behaviour_clone(policy: Any, demos: Demonstrations, epochs: int, batch_size: int,
@@ -157,20 +160,36 @@ def behaviour_clone(policy: Any, demos: Demonstrations, epochs: int, batch_size:
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
-            total += float(loss) * len(idx)
+            total += loss.item() * len(idx)
         losses.append(total / n)
     policy.set_training_mode(False)
     return losses
 
 
 def pretrain_policy(model: Any, env: Any, config: PulslamConfig, seed: int) -> dict[str, Any]:
-    """Collect demonstrations with ``env`` and clone them into ``model.policy``; a summary."""
+    """Collect demonstrations with ``env``, clone them into ``model.policy``, then run
+    ``train.dagger_rounds`` DAgger rounds; a summary of each stage."""
     t = config.train
-    demos = collect_demonstrations(env, t.pretrain_steps, seed, config)
+    teacher = make_teacher(t.pretrain_teacher, config, env.agent.commands)
+    demos = collect_demonstrations(env, t.pretrain_steps, seed, config, teacher)
     losses = behaviour_clone(model.policy, demos, t.pretrain_epochs, t.batch_size,
                              t.learning_rate, seed)
     counts = np.bincount(demos.actions, minlength=len(env.agent.commands))
-    return {"steps": int(demos.actions.size), "episodes": demos.episodes,
-            "collisions": demos.collisions, "action_counts": counts.tolist(),
-            "loss_first": losses[0] if losses else None,
-            "loss_last": losses[-1] if losses else None}
+    summary: dict[str, Any] = {
+        "teacher": t.pretrain_teacher, "steps": int(demos.actions.size),
+        "episodes": demos.episodes, "collisions": demos.collisions,
+        "action_counts": counts.tolist(),
+        "loss_first": losses[0] if losses else None,
+        "loss_last": losses[-1] if losses else None, "dagger": []}
+    for round_ in range(t.dagger_rounds):
+        fresh = collect_demonstrations(env, t.dagger_steps, seed + 1 + round_, config,
+                                       teacher, driver=model.policy)
+        demos = merge_demonstrations(demos, fresh)
+        losses = behaviour_clone(model.policy, demos, t.pretrain_epochs, t.batch_size,
+                                 t.learning_rate, seed + 1 + round_)
+        summary["dagger"].append({
+            "round": round_ + 1, "steps": int(fresh.actions.size),
+            "episodes": fresh.episodes, "collisions": fresh.collisions,
+            "agreement": fresh.agreement, "data": int(demos.actions.size),
+            "loss_last": losses[-1] if losses else None})
+    return summary
