@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import shutil
 import signal
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -442,7 +443,9 @@ def train(
 
                 teacher_env = build_env(spec)
                 summary = pretrain_policy(model, teacher_env.unwrapped, settings.config,
-                                          settings.seed)
+                                          settings.seed,
+                                          log=lambda line: print(line, file=sys.stderr,
+                                                                 flush=True))
                 teacher_env.close()
                 model.save(run_dir / PRETRAINED_MODEL)  # the warm start alone, for comparison
                 run_info["pretrain"] = summary

@@ -13,8 +13,8 @@ config:
     start: random               # domain randomisation of the start pose
     world_episodes: 4           # episodes per drawn world (spreads the generation cost)
     collision_clearance: 0.03   # training safety margin, m
-    shield: true                # safety layer under the policy (added after the shipped
-                                # weights were trained: they trained without it)
+    shield: true                # safety layer under the policy: turns in place instead of
+                                # driving into a return of the latest scan
     guide_lookahead: 0.35       # the frontier explorer's pure-pursuit look-ahead
     guide_range: 5.0
   reward:
@@ -24,9 +24,12 @@ config:
     planner:
       replan_period: 2.0        # the guide's replanning period (s)
   train:
-    total_timesteps: 3000000
-    pretrain_steps: 60000       # behaviour-cloning warm start from the frontier explorer
-    pretrain_epochs: 30
+    total_timesteps: 600000
+    pretrain_teacher: guide     # imitate a rule on the agent's own observation (imitable)
+    pretrain_steps: 60000       # behaviour-cloning warm start
+    pretrain_epochs: 20
+    dagger_rounds: 4            # then the policy drives and the teacher labels its states
+    dagger_steps: 20000
     learning_rate: 0.0001       # fine-tuning the warm start
     ent_coef: 0.001
     eval_every: 100000

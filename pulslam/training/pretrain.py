@@ -1,19 +1,22 @@
-"""Behaviour-cloning warm start: the policy first imitates the frontier explorer, then PPO.
+"""Behaviour-cloning warm start: the policy first imitates a teacher, then PPO.
 
 PPO from a random policy spends most of a small budget learning not to drive into walls;
 on a distribution of unseen worlds that is hundreds of thousands of steps before any
 exploring behaviour appears. With ``train.pretrain_steps > 0`` (off by default: the paper
 trains from scratch) :func:`pretrain_policy` first
 
-1. drives the training env with a **teacher** — the frontier explorer, whose ``(v, ω)``
-   commands are mapped to the nearest discrete action (:func:`nearest_action`) — for
-   ``pretrain_steps`` env steps, recording the agent's observation and the teacher's action
-   (the last ``DROP_BEFORE_COLLISION`` steps before a collision are dropped: they show what
-   not to do);
+1. drives the training env with the teacher of ``train.pretrain_teacher``
+   (:mod:`pulslam.training.teachers`) for ``pretrain_steps`` env steps, recording the agent's
+   observation and the teacher's action (the last ``DROP_BEFORE_COLLISION`` steps before a
+   collision are dropped: they show what not to do);
 2. fits the policy head to those actions by cross-entropy and the value head to the
-   discounted return-to-go of the teacher's episodes under the configured reward (so PPO's
-   first advantages are not measured against an untrained critic), ``train.pretrain_epochs``
-   passes, minibatches of ``train.batch_size``, Adam at ``train.learning_rate``.
+   discounted return-to-go of the episodes under the configured reward (so PPO's first
+   advantages are not measured against an untrained critic), ``train.pretrain_epochs``
+   passes, minibatches of ``train.batch_size``, Adam at ``train.learning_rate``;
+3. runs ``train.dagger_rounds`` rounds of DAgger (Ross, Gordon & Bagnell 2011): the policy
+   drives greedily for ``train.dagger_steps`` env steps, the teacher labels every state it
+   visits, and the policy is fitted again on all data so far — the states a cloned policy
+   reaches by its own mistakes are then in its training data.
 
 PPO then trains that policy with the configured reward (PUR) as usual; the warm start only
 sets the initial weights. The teacher sees the same SLAM estimate as the agent, never the
@@ -22,6 +25,7 @@ ground truth.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -166,10 +170,13 @@ def behaviour_clone(policy: Any, demos: Demonstrations, epochs: int, batch_size:
     return losses
 
 
-def pretrain_policy(model: Any, env: Any, config: PulslamConfig, seed: int) -> dict[str, Any]:
+def pretrain_policy(model: Any, env: Any, config: PulslamConfig, seed: int,
+                    log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Collect demonstrations with ``env``, clone them into ``model.policy``, then run
-    ``train.dagger_rounds`` DAgger rounds; a summary of each stage."""
+    ``train.dagger_rounds`` DAgger rounds; a summary of each stage (``log`` gets one line
+    per stage)."""
     t = config.train
+    say = log or (lambda _: None)
     teacher = make_teacher(t.pretrain_teacher, config, env.agent.commands)
     demos = collect_demonstrations(env, t.pretrain_steps, seed, config, teacher)
     losses = behaviour_clone(model.policy, demos, t.pretrain_epochs, t.batch_size,
@@ -181,6 +188,9 @@ def pretrain_policy(model: Any, env: Any, config: PulslamConfig, seed: int) -> d
         "action_counts": counts.tolist(),
         "loss_first": losses[0] if losses else None,
         "loss_last": losses[-1] if losses else None, "dagger": []}
+    say(f"warm start: {demos.actions.size:,} steps of the {t.pretrain_teacher} teacher "
+        f"({demos.episodes} episodes, {demos.collisions} collisions) cloned, loss "
+        f"{summary['loss_first']:.3f} → {summary['loss_last']:.3f}")
     for round_ in range(t.dagger_rounds):
         fresh = collect_demonstrations(env, t.dagger_steps, seed + 1 + round_, config,
                                        teacher, driver=model.policy)
@@ -192,4 +202,7 @@ def pretrain_policy(model: Any, env: Any, config: PulslamConfig, seed: int) -> d
             "episodes": fresh.episodes, "collisions": fresh.collisions,
             "agreement": fresh.agreement, "data": int(demos.actions.size),
             "loss_last": losses[-1] if losses else None})
+        say(f"DAgger round {round_ + 1}/{t.dagger_rounds}: the policy chose the teacher's "
+            f"action on {100 * (fresh.agreement or 0.0):.1f} % of {fresh.actions.size:,} "
+            f"steps ({fresh.collisions} collisions); refitted on {demos.actions.size:,}")
     return summary
