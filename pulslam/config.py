@@ -395,6 +395,12 @@ class TrainConfig(BaseModel):
         20_000, ge=1, description="env steps driven by the policy in each DAgger round",
         json_schema_extra={"source": "project choice"},
     )
+    init_policy: str | None = Field(
+        None,
+        description="an SB3 policy zip (e.g. another run's pretrained_model.zip) whose "
+        "weights PPO starts from instead of a warm start of its own; None = off",
+        json_schema_extra={"source": "project choice"},
+    )
     eval_world: str | None = Field(
         None,
         description="world (or world source, e.g. 'generated:all:validation') of the greedy "

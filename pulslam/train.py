@@ -280,6 +280,34 @@ PRETRAINED_MODEL = "pretrained_model.zip"
 """The behaviour-cloned policy before PPO (``train.pretrain_steps > 0``)."""
 
 
+def file_sha256(path: Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def load_initial_weights(model: Any, path: str) -> None:
+    """Load the policy (and value) weights of the SB3 zip ``path`` into ``model.policy``.
+
+    Raises:
+        CheckpointError: the file is missing, not an SB3 zip, or its network differs.
+    """
+    from pulslam.safezip import load_torch_member
+
+    state = load_torch_member(Path(path), "policy.pth")
+    try:
+        model.policy.load_state_dict(state, strict=True)
+    except (RuntimeError, TypeError) as err:
+        raise CheckpointError(
+            f"train.init_policy {path}: weights do not fit this run's network: "
+            f"{str(err).splitlines()[0]}") from None
+
+
 def build_model(settings: TrainSettings, venv: Any, run_dir: Path) -> Any:
     """A fresh SB3 PPO with the paper's network and the config's hyperparameters."""
     from stable_baselines3 import PPO
@@ -438,7 +466,14 @@ def train(
             write_json(run_dir / RUN_FILE, resumed_run)
         else:
             model = build_model(settings, venv, run_dir)
-            if settings.config.train.pretrain_steps > 0:
+            if settings.config.train.init_policy is not None:
+                load_initial_weights(model, settings.config.train.init_policy)
+                run_info["init_policy"] = {
+                    "path": settings.config.train.init_policy,
+                    "sha256": file_sha256(Path(settings.config.train.init_policy))}
+                saved = read_json(run_dir / RUN_FILE)
+                write_json(run_dir / RUN_FILE, dict(saved, init_policy=run_info["init_policy"]))
+            elif settings.config.train.pretrain_steps > 0:
                 from pulslam.training.pretrain import pretrain_policy
 
                 teacher_env = build_env(spec)
