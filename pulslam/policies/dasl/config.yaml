@@ -221,7 +221,7 @@ explore:
 metrics:
   completeness: observed
 train:
-  total_timesteps: 3000000
+  total_timesteps: 600000
   batch_size: 64
   gamma: 0.99
   learning_rate: 0.0001
@@ -242,7 +242,10 @@ train:
   keep_checkpoints: 40
   eval_every: 100000
   pretrain_steps: 60000
-  pretrain_epochs: 30
+  pretrain_epochs: 20
+  pretrain_teacher: guide
+  dagger_rounds: 4
+  dagger_steps: 20000
   eval_world: generated:all:validation
   eval_episodes: 4
   eval_max_steps: 2500
