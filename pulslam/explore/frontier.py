@@ -190,12 +190,19 @@ def _nearest_free(state: NDArray[np.int8], r: int, c: int, k: int) -> tuple[int,
 def _clusters(
     labels_padded: IntArray, resolution: float, origin: FloatArray, min_size: int
 ) -> list[Frontier]:
-    labels = labels_padded[1:-1, 1:-1]
-    flat = labels.ravel()
+    labels = labels_padded[1:-1, 1:-1].copy()
     n = int(labels_padded.max())
     if n == 0:
         return []
-    # Cells of the padding ring are frontier cells outside the grid: dropped.
+    # Frontier cells of the padding ring lie just outside the grid (free space reaching the
+    # grid's edge, e.g. rays ending at their maximum range on the last cell): each is moved
+    # onto the edge cell next to it, so that frontier is kept rather than dropped.
+    for edge, ring in ((labels[0, :], labels_padded[0, 1:-1]),
+                       (labels[-1, :], labels_padded[-1, 1:-1]),
+                       (labels[:, 0], labels_padded[1:-1, 0]),
+                       (labels[:, -1], labels_padded[1:-1, -1])):
+        np.copyto(edge, ring, where=(ring > 0) & (edge == 0))
+    flat = labels.ravel()
     nz = np.flatnonzero(flat)
     order = nz[np.argsort(flat[nz], kind="stable")]
     sorted_labels = flat[order]
@@ -216,17 +223,24 @@ def frontier_mask_reference(state: NDArray[np.int8], start: IntArray) -> NDArray
     """Frontier cells by whole-image operations (for checking the WFD kernel).
 
     Free cells 8-connected to ``start`` (``scipy.ndimage.label``), then unknown cells with a
-    4-neighbour among them.
+    4-neighbour among them, on the grid padded by one unknown cell; frontier cells of the
+    padding are moved onto the edge cells next to them (as :func:`detect_frontiers` does).
     """
-    free = state == 0
+    padded = np.pad(np.asarray(state), 1, constant_values=-1)
+    free = padded == 0
     lab, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=int))
-    r, c = int(start[0]), int(start[1])
+    r, c = int(start[0]) + 1, int(start[1]) + 1
     if not free[r, c]:
         return np.zeros(state.shape, dtype=bool)
     reached = lab == lab[r, c]
     cross = ndimage.generate_binary_structure(2, 1)
-    near = ndimage.binary_dilation(reached, structure=cross)
-    return near & (state == -1)
+    near = ndimage.binary_dilation(reached, structure=cross) & (padded == -1)
+    mask = near[1:-1, 1:-1].copy()
+    mask[0, :] |= near[0, 1:-1]
+    mask[-1, :] |= near[-1, 1:-1]
+    mask[:, 0] |= near[1:-1, 0]
+    mask[:, -1] |= near[1:-1, -1]
+    return mask
 
 
 def frontier_goals(

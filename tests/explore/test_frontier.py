@@ -39,6 +39,24 @@ def test_one_room_with_an_unknown_half() -> None:
     assert fr[0].centroid == pytest.approx([(20 + 0.5) * RES, (1 + 28) / 2 * RES + 0.5 * RES])
 
 
+def test_free_space_reaching_the_grid_edge_keeps_its_frontier() -> None:
+    # a corridor mapped up to the grid's last column (rays ending at their maximum range
+    # on the edge cell): beyond it is unknown, so a frontier lies along that edge
+    s = np.full((12, 40), -1, dtype=np.int8)
+    s[2:10, :] = 0
+    s[2, :] = s[9, :] = 100
+    s[:, 0] = 100
+    fr = detect_frontiers(s, np.array([5, 5]), RES, np.zeros(2))
+    assert len(fr) == 1
+    assert {tuple(c) for c in fr[0].cells} == {(r, 39) for r in range(3, 9)}
+    assert fr[0].centroid == pytest.approx([39.5 * RES, 6.0 * RES])
+    # and it is the goal: a reachable cell next to the edge
+    costmap = build_costmap(s, RES, np.zeros(2), 0.05)
+    field = dijkstra_field(costmap, np.array([5, 5]))
+    goals = frontier_goals(fr, field.distance, costmap.traversable, RES, 0.6)
+    assert len(goals) == 1 and goals[0][1][1] >= 39 - 0.6 / RES
+
+
 def test_two_rooms_with_a_door() -> None:
     # Left room known, right room unknown behind a wall with a 6-cell door in rows 12..17.
     s = np.zeros((30, 50), dtype=np.int8)
