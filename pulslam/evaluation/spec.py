@@ -23,11 +23,13 @@ METHODS: dict[str, tuple[str, str | None]] = {
     "dasl-env1": ("policy", "baseline"),
     "pul": ("policy", "pul"),
     "pul-env1": ("policy", "full"),
+    "oracle": ("oracle", None),
 }
 """Evaluation method → (registered explorer, shipped policy name or ``None``)."""
 
 METHOD_LABELS = {"frontier": "Frontier", "rrt": "RRT", "dasl": "DA-SLAM", "pul": "Ours (PUL)",
-                 "pul-env1": "PUL, env1 (paper obs.)", "dasl-env1": "DA-SLAM, env1 (paper obs.)"}
+                 "pul-env1": "PUL, env1 (paper obs.)", "dasl-env1": "DA-SLAM, env1 (paper obs.)",
+                 "oracle": "Oracle (lower bound)"}
 
 
 @dataclass(frozen=True)

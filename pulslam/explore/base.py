@@ -68,6 +68,7 @@ _BUILTIN_MODULES = {
     "frontier": "pulslam.explore.frontier",
     "rrt": "pulslam.explore.rrt",
     "policy": "pulslam.explore.policy",
+    "oracle": "pulslam.explore.oracle",
 }
 
 
