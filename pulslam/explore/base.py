@@ -249,6 +249,10 @@ class GoalExplorer:
         """Candidate goal cells ``(cell, path_distance_m)``, best first (to override)."""
         raise NotImplementedError
 
+    def control_pose(self, run: Any) -> FloatArray:
+        """``(3,)`` pose the explorer plans and steers from: the SLAM estimate."""
+        return np.asarray(run.estimate.pose, dtype=np.float64)
+
     def finished_when_empty(self, ctx: PlanContext) -> bool:
         """Whether no usable goal means the end (``True``) or waiting for more (``False``)."""
         return True
@@ -273,7 +277,7 @@ class GoalExplorer:
     def command(self, run: Any) -> tuple[float, float] | None:
         """Next ``(v, ω)`` towards the current goal, or ``None`` when exploration is over."""
         self.on_step(run)
-        pose = np.asarray(run.estimate.pose, dtype=np.float64)
+        pose = self.control_pose(run)
         t = float(run.time)
         replan = t >= self._next_plan
         if self._stalled(pose, t):

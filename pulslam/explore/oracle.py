@@ -117,14 +117,14 @@ class OracleExplorer(GoalExplorer):
         m = true_map(world, float(run.grid.resolution))
         self.map = m
         costmap = self._costmap(m)
-        pose = np.asarray(run.estimate.pose, dtype=np.float64)
+        pose = self.control_pose(run)
         start = nearest_traversable(costmap, pose[:2], self.planner.start_escape_radius)
         if start is None:
             raise InvalidArgumentError(
                 f"no traversable cell within {self.planner.start_escape_radius} m of the "
                 f"start pose ({pose[0]:.3f}, {pose[1]:.3f}) in world {world.name!r}")
         field = dijkstra_field(costmap, start)
-        spacing = max(int(round(self.lattice_spacing / m.resolution)), 1)
+        spacing = max(round(self.lattice_spacing / m.resolution), 1)
         self.candidates = lattice_candidates(np.isfinite(field.distance), spacing)
         self._costmap_cache = costmap
         self._visibility = visibility_matrix(world, m, self.candidates, self.view_range,
@@ -171,6 +171,12 @@ class OracleExplorer(GoalExplorer):
         """Keep the run for the completeness and observed-cell checks of the decisions."""
         self._run = run
 
+    def control_pose(self, run: Any) -> FloatArray:
+        """The true pose: plans are made on the true map, so they are followed in its frame
+        (steering the SLAM estimate through a true-map plan would add its drift to every
+        door passage)."""
+        return np.asarray(run.true_pose, dtype=np.float64)
+
     def _decide_inner(self, run: Any, pose: FloatArray, t: float) -> str:
         m = self.map
         if m is None:
@@ -203,26 +209,19 @@ class OracleExplorer(GoalExplorer):
         return goals
 
     def _worth_visiting(self, tour: list[int], unseen: FloatArray) -> list[int]:
-        if not tour:
+        """The viewpoints of ``tour`` that still see more than ``min_gain_area`` of unseen
+        free area and were not reached or blacklisted already."""
+        if not tour or self.map is None:
             return []
         gains = self._visibility[tour] @ unseen
-        reached = self.costmap_points(self._reached + self.blacklist)
+        done = self._reached + self.blacklist
+        radius = self.same_goal_radius * 0.5
         keep = []
         for i, gain in zip(tour, gains, strict=True):
-            if gain <= self._min_gain:
-                continue
-            xy = self.map.cell_to_world(self.candidates[i]) if self.map else None
-            if xy is not None and any(
-                np.hypot(*(xy - p)) <= self.same_goal_radius * 0.5 for p in reached
-            ):
-                continue
-            keep.append(i)
+            xy = self.map.cell_to_world(self.candidates[i])
+            if gain > self._min_gain and not self._near(xy, done, radius):
+                keep.append(i)
         return keep
-
-    @staticmethod
-    def costmap_points(points: list[FloatArray]) -> list[FloatArray]:
-        """``points`` as ``(2,)`` arrays (goals reached or blacklisted so far)."""
-        return [np.asarray(p, dtype=np.float64)[:2] for p in points]
 
 
 @register_explorer("oracle")

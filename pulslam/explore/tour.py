@@ -7,6 +7,8 @@ while that shortens it (Croes 1958), never making it longer.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from pulslam.errors import InvalidArgumentError
@@ -25,7 +27,7 @@ def _check(dist: FloatArray, start: int) -> FloatArray:
 def tour_length(tour: list[int], dist: FloatArray) -> float:
     """Sum of ``dist[a, b]`` over consecutive nodes of the open ``tour``."""
     d = np.asarray(dist, dtype=np.float64)
-    return float(sum(d[a, b] for a, b in zip(tour[:-1], tour[1:], strict=True)))
+    return float(sum(d[a, b] for a, b in itertools.pairwise(tour)))
 
 
 def nearest_neighbour_tour(dist: FloatArray, start: int = 0) -> list[int]:

@@ -73,8 +73,8 @@ def true_map(world: Any, resolution: float) -> TrueMap:
         raise InvalidArgumentError(f"resolution must be a positive number of metres, "
                                    f"got {resolution!r}")
     width_m, height_m = world.size
-    h = max(int(math.ceil(height_m / resolution - 1e-9)), 1)
-    w = max(int(math.ceil(width_m / resolution - 1e-9)), 1)
+    h = max(math.ceil(height_m / resolution - 1e-9), 1)
+    w = max(math.ceil(width_m / resolution - 1e-9), 1)
     origin = np.asarray(world.origin, dtype=np.float64)
 
     def coarse_cells(mask: NDArray[np.bool_]) -> tuple[IntArray, IntArray]:
@@ -129,7 +129,7 @@ def visibility_matrix(
                                    f"got {view_range!r}")
     res = targets.resolution
     h, w = targets.weight.shape
-    k = int(math.ceil(view_range / res)) + 1
+    k = math.ceil(view_range / res) + 1
     dr, dc = np.mgrid[-k : k + 1, -k : k + 1]
     dist = np.hypot(dr, dc).ravel() * res
     near = dist <= view_range + res
