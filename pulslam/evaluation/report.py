@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -99,6 +100,36 @@ def summarise(rows: Sequence[dict[str, Any]], spec: EvalSpec) -> list[Summary]:
     return out
 
 
+REFERENCE_METHOD = "oracle"
+"""The method the efficiency columns divide by: the true-map lower bound
+(:mod:`pulslam.explore.oracle`)."""
+
+
+def efficiency(
+    summaries: Sequence[Summary], reference: str = REFERENCE_METHOD
+) -> dict[tuple[str, str], tuple[float, float]]:
+    """Each method's mean time and path as multiples of ``reference``'s in the same world.
+
+    Returns ``(world, method) → (time_mean / ref time_mean, path_mean / ref path_mean)`` for
+    the worlds where ``reference`` ran (its own row is ``(1, 1)``; ``nan`` where the reference
+    mean is 0); empty when it ran nowhere. A ratio below 1 means the method stopped sooner or
+    drove less than the lower bound, which it can only do by mapping less (see completeness).
+    """
+    refs = {s.world: s for s in summaries if s.method == reference}
+    out: dict[tuple[str, str], tuple[float, float]] = {}
+    for s in summaries:
+        ref = refs.get(s.world)
+        if ref is None:
+            continue
+        out[(s.world, s.method)] = (_ratio(s.time_mean, ref.time_mean),
+                                    _ratio(s.path_mean, ref.path_mean))
+    return out
+
+
+def _ratio(value: float, reference: float) -> float:
+    return value / reference if reference > 0 else float("nan")
+
+
 def representative_trial(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """The trial closest to the mean performance.
 
@@ -156,8 +187,9 @@ def _best(summaries: Sequence[Summary], world: str) -> dict[str, str]:
 
     Time and path length are only compared among methods that never collided in that world:
     an episode cut short by a crash is fast and short, not good. Completeness compares all.
+    The reference (:data:`REFERENCE_METHOD`) is a bound, not a contender: never bold.
     """
-    sel = [s for s in summaries if s.world == world]
+    sel = [s for s in summaries if s.world == world and s.method != REFERENCE_METHOD]
     best: dict[str, str] = {}
     safe = [s for s in sel if s.collisions == 0]
     if safe:
@@ -173,6 +205,8 @@ def format_table_md(summaries: Sequence[Summary], spec: EvalSpec) -> str:
 
     The paper's own numbers (its Gazebo worlds) are alongside, labelled as such.
     """
+    ratios = efficiency(summaries)
+    ref_label = METHOD_LABELS.get(REFERENCE_METHOD, REFERENCE_METHOD)
     lines = [
         f"Evaluation: {spec.trials} trial(s) per world × method, backend `{spec.backend}`, "
         f"time cap {spec.max_time:g} s, seed {spec.seed}. Mean ± std over trials; best in bold "
@@ -184,6 +218,11 @@ def format_table_md(summaries: Sequence[Summary], spec: EvalSpec) -> str:
         "| collisions | paper time (s) | paper path (m) | paper completeness (%) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
+    if ratios:
+        lines[1:1] = [f"Time and path ÷ {ref_label}: the mean as a multiple of the true-map "
+                      "lower bound's in that world."]
+        lines[-2] = lines[-2][:-1] + " time ÷ oracle | path ÷ oracle |"
+        lines[-1] += "---|---|"
     labels = world_labels(spec.worlds)
     for world in spec.worlds:
         best = _best(summaries, world)
@@ -201,8 +240,14 @@ def format_table_md(summaries: Sequence[Summary], spec: EvalSpec) -> str:
                 f"{s.collisions}/{s.n}",
                 *pcols,
             ]
+            if ratios:
+                cells += [_times(r) for r in ratios.get((world, s.method), (None, None))]
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _times(ratio: float | None) -> str:
+    return "–" if ratio is None or math.isnan(ratio) else f"{ratio:.2f}×"
 
 
 def _cell(mean: float, std: float, bold: bool) -> str:
@@ -214,20 +259,23 @@ def format_table_csv(summaries: Sequence[Summary]) -> str:
     """The summaries as CSV (one row per world × method), with the paper's values."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
+    ratios = efficiency(summaries)
     writer.writerow(
         [
             "world", "method", "n", "time_mean", "time_std", "path_mean", "path_std",
             "completeness_mean", "completeness_std", "finished", "collisions",
             "paper_time", "paper_path", "paper_completeness",
-        ]
+        ] + (["time_vs_oracle", "path_vs_oracle"] if ratios else [])
     )
     for s in summaries:
         paper = PAPER_TABLE2.get(world_slug(s.world), {}).get(s.method, ("", "", ""))
+        extra = ([f"{r:.6g}" for r in ratios[(s.world, s.method)]]
+                 if (s.world, s.method) in ratios else ["", ""]) if ratios else []
         writer.writerow(
             [
                 s.world, s.method, s.n, f"{s.time_mean:.6g}", f"{s.time_std:.6g}",
                 f"{s.path_mean:.6g}", f"{s.path_std:.6g}", f"{s.completeness_mean:.6g}",
-                f"{s.completeness_std:.6g}", s.finished, s.collisions, *paper,
+                f"{s.completeness_std:.6g}", s.finished, s.collisions, *paper, *extra,
             ]
         )
     return buffer.getvalue()
