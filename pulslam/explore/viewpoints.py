@@ -13,7 +13,7 @@ holds its map-side pieces, each usable alone with plain typed arguments:
   observed too).
 * :func:`greedy_set_cover` picks viewpoints by largest uncovered weight first (Chvátal's
   greedy rule, within ``1 + ln n`` of the smallest cover) until a share of the coverable
-  weight is seen.
+  weight is seen, then drops picks the others made redundant.
 * :func:`lattice_candidates` thins the reachable, traversable cells to a coarse lattice.
 """
 
@@ -187,6 +187,9 @@ def greedy_set_cover(
     """Greedy weighted set cover: rows until ``fraction`` of the coverable weight is seen.
 
     Each round takes the row seeing the most still-uncovered weight (lowest index on ties).
+    Then redundant picks are dropped: while some chosen row can go with the cover still
+    reaching the goal, the one seeing the least weight no other chosen row sees goes (an
+    early broad pick, say in a door, often becomes redundant once each room has its own).
 
     Args:
         visibility: ``(K, N)`` boolean (0/1) CSR matrix, row = what one viewpoint sees.
@@ -216,5 +219,28 @@ def greedy_set_cover(
         cols = visibility.indices[visibility.indptr[best] : visibility.indptr[best + 1]]
         done[cols] = True
         have = float(weight[done].sum())
+    base = np.zeros(weight.shape, dtype=bool) if covered is None else np.asarray(covered)
+    chosen = _prune(visibility, weight, chosen, base, min(goal, have))
+    seen = base.copy()
+    for i in chosen:
+        seen[visibility.indices[visibility.indptr[i] : visibility.indptr[i + 1]]] = True
+    have = float(weight[seen].sum())
     return Cover(chosen=chosen, covered_fraction=have / coverable if coverable > 0 else 1.0,
                  coverable_weight=coverable)
+
+
+def _prune(visibility: sparse.csr_matrix, weight: FloatArray, chosen: list[int],
+           base: NDArray[np.bool_], goal: float) -> list[int]:
+    """``chosen`` without the rows the others make redundant (see :func:`greedy_set_cover`)."""
+    kept = list(chosen)
+    while len(kept) > 1:
+        sub = visibility[kept]
+        counts = np.asarray(sub.sum(axis=0)).ravel()
+        total = float(weight[base | (counts > 0)].sum())
+        only = np.where((counts == 1) & ~base, weight, 0.0)
+        unique = sub @ only
+        j = int(np.argmin(unique))
+        if total - unique[j] < goal - 1e-9:
+            break
+        del kept[j]
+    return kept
