@@ -7,11 +7,13 @@ when the method declares exploration finished. An explorer may set the attribute
 (:func:`pulslam.explore.runner.run_episode`) reports it, ``"finished"`` when absent.
 
 Explorers act only on what the robot knows: ``run.grid`` (the SLAM map), ``run.estimate``
-(the SLAM pose) and the latest lidar scan; never the true pose or the world raster.
+(the SLAM pose) and the latest lidar scan; never the true pose or the world raster. The one
+exception is ``oracle`` (:mod:`pulslam.explore.oracle`), a true-map reference that bounds
+the others, not a method.
 
 Names are registered with :func:`register_explorer` (duplicates refused) and built with
-:func:`make_explorer`; ``frontier`` and ``rrt`` live in this package, ``policy`` (the RL
-agent) in :mod:`pulslam.explore.policy`.
+:func:`make_explorer`; ``frontier``, ``rrt`` and ``oracle`` live in this package, ``policy`` (the
+RL agent) in :mod:`pulslam.explore.policy`.
 """
 
 from __future__ import annotations

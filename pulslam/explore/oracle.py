@@ -19,7 +19,8 @@ At reset (:func:`pulslam.explore.viewpoints` for the pieces):
 
 While driving, it follows the tour with the frontier explorer's machinery
 (:class:`~pulslam.explore.base.GoalExplorer`: the same costmap, Dijkstra paths, smoothing,
-pure pursuit, speed limits and lidar stop) on the true map, from the SLAM pose estimate.
+pure pursuit, speed limits and lidar stop) on the true map, steering from the true pose
+(a plan in the true map's frame followed from a drifting estimate would graze door frames).
 SLAM runs as for every method, and completeness is measured on the SLAM map. A viewpoint
 whose visible cells the SLAM map has already observed (all but ``min_gain_area`` m²) is
 skipped. The episode ends (``"finished"``) when the SLAM map's completeness reaches
