@@ -221,7 +221,7 @@ def format_table_md(summaries: Sequence[Summary], spec: EvalSpec) -> str:
     if ratios:
         lines[1:1] = [f"Time and path ÷ {ref_label}: the mean as a multiple of the true-map "
                       "lower bound's in that world."]
-        lines[-2] = lines[-2][:-1] + " time ÷ oracle | path ÷ oracle |"
+        lines[-2] += " time ÷ oracle | path ÷ oracle |"
         lines[-1] += "---|---|"
     labels = world_labels(spec.worlds)
     for world in spec.worlds:

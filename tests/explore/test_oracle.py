@@ -184,7 +184,10 @@ def test_efficiency_columns_divide_by_the_oracle() -> None:
     lines = {ln.split(" | ")[1]: ln for ln in md.splitlines() if ln.startswith("| env2")}
     assert lines["Frontier"].endswith("| 2.00× | 1.50× |")
     assert lines["Oracle (lower bound)"].endswith("| 1.00× | 1.00× |")
-    assert "time ÷ oracle | path ÷ oracle |" in md
+    header = next(ln for ln in md.splitlines() if ln.startswith("| Env"))
+    assert header.endswith("| paper completeness (%) | time ÷ oracle | path ÷ oracle |")
+    rule = next(ln for ln in md.splitlines() if ln.startswith("|---"))
+    assert header.count(" | ") + 1 == rule.count("---") == lines["Frontier"].count(" | ") + 1
     # The bound is not a contender: the best time is the fastest real method's.
     assert "**150.00 ± 1.00**" in lines["Ours (PUL)"] and "**" not in lines["Oracle (lower bound)"]
     csv_lines = format_table_csv(rows).splitlines()
