@@ -17,6 +17,6 @@ fixed:
   n_envs: 2
   timesteps: 60000
   config: ablation-warm.overrides.yaml
-axes:
-  variant: [baseline, lsd, full]
+axes:                            # seeds outermost: every variant gets seed 0, then seed 1, …
   seed: [0, 1, 2]
+  variant: [baseline, lsd, full]
