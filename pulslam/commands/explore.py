@@ -1,8 +1,9 @@
 """``pulslam explore``: run one exploration episode with a classical method.
 
 Writes ``metrics.json`` (time, path length, completeness, coverage, collisions, steps,
-ATE, termination reason, planning cost, the settings used) and ``map.png`` (the final SLAM
-map with the true and estimated trajectories) into ``--out``.
+ATE, termination reason, planning cost, the settings used), ``trace.npz`` + ``trace.csv``
+(every step: :mod:`pulslam.trace`) and ``map.<fmt>`` (the final SLAM map with the true and
+estimated trajectories, drawn from the trace) into ``--out``.
 """
 
 from __future__ import annotations
@@ -44,9 +45,17 @@ def explore(
         list[str] | None, typer.Option("--set", help="config override key=value")
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="overwrite earlier results")] = False,
+    figure_format: Annotated[
+        str, typer.Option("--figure-format", help="format of map.<fmt>: png | pdf | svg")
+    ] = "png",
+    dpi: Annotated[int, typer.Option(help="resolution of raster figures")] = 150,
 ) -> None:
-    """Explore WORLD with one method (frontier, RRT or a trained policy); write metrics.json
-    and map.png."""
+    """Explore WORLD with one method (frontier, RRT or a trained policy); write metrics.json,
+    trace.npz/.csv and map.png."""
+    from pulslam.plots.style import check_dpi, check_format
+
+    figure_format = check_format(figure_format, "--figure-format")
+    dpi = check_dpi(dpi, "--dpi")
     from pulslam.config import load_config
     from pulslam.evaluate import make_method_explorer
 
@@ -68,7 +77,8 @@ def explore(
                                    f"off the map of world {loaded.name!r}")
     with output_folder(out, "metrics.json", force, kind="explore") as out_dir:
         summary = explore_episode(
-            loaded, method, backend, seed, max_time, start_pose, cfg, out_dir, model=policy
+            loaded, method, backend, seed, max_time, start_pose, cfg, out_dir, model=policy,
+            figure_format=figure_format, dpi=dpi,
         )
     _print_summary(summary, out_dir)
 
@@ -83,8 +93,11 @@ def explore_episode(
     config: Any,
     out_dir: Path,
     model: str | None = None,
+    figure_format: str = "png",
+    dpi: int = 150,
 ) -> dict[str, Any]:
-    """Run one episode and write ``metrics.json`` + ``map.png``; return the summary dict.
+    """Run one episode and write ``metrics.json``, ``trace.npz``/``.csv`` and
+    ``map.<figure_format>``; return the summary dict.
 
     ``method`` is ``frontier``, ``rrt``, ``pul``, ``dasl`` or ``policy``; ``model`` selects the
     policy of the RL methods (default: their shipped policy).
@@ -94,13 +107,15 @@ def explore_episode(
     from pulslam.atomic import write_json
     from pulslam.evaluate import make_method_explorer
     from pulslam.explore.runner import run_episode
-    from pulslam.plots.maps import plot_exploration_map
+    from pulslam.plots.maps import plot_trace_map
     from pulslam.run import ExplorationRun
 
     explorer = make_method_explorer(method, config, seed=seed, model=model)
     run = ExplorationRun(world, backend=backend, config=config, seed=seed, start=start)
     run.reset(seed=seed)
-    result = run_episode(run, explorer, max_time=max_time)
+    meta = {"world": run.world.name, "method": method, "backend": backend, "seed": seed,
+            "max_time": max_time, "policy": model}
+    result = run_episode(run, explorer, max_time=max_time, trace=True, trace_meta=meta)
     summary = result.to_dict()
     plan = np.asarray(getattr(explorer, "planning_seconds", []), dtype=np.float64) * 1e3
     blacklist = getattr(explorer, "blacklist", [])
@@ -119,14 +134,20 @@ def explore_episode(
         config=config.explore.model_dump(),
     )
     write_json(out_dir / "metrics.json", summary)
-    plot_exploration_map(
-        run,
-        out_dir / "map.png",
-        title=f"{run.world.name} · {method} · {backend} · seed {seed} · "
-        f"{result.termination_reason} · {summary['completeness'] * 100:.1f} %",
-        goals=np.asarray(blacklist) if len(blacklist) else None,
-    )
+    result.trace.save(out_dir / "trace")
+    plot_trace_map(result.trace, out_dir / f"map.{figure_format}",
+                   title=map_title(summary), dpi=dpi,
+                   goals=np.asarray(blacklist) if len(blacklist) else None)
     return summary
+
+
+def map_title(summary: dict[str, Any]) -> str:
+    """A readable title of an episode's map: method, world, seed and how it went."""
+    how = "ended by itself" if summary.get("finished_by_itself") else str(
+        summary.get("termination_reason", ""))
+    return (f"{summary.get('method')} on {summary.get('world')} (seed {summary.get('seed')}): "
+            f"{100 * float(summary.get('completeness', 0.0)):.1f} % complete after "
+            f"{float(summary.get('time_s', 0.0)):.0f} s, {how}")
 
 
 def _print_summary(summary: dict[str, Any], out_dir: Path) -> None:

@@ -18,7 +18,6 @@ import numpy as np
 
 from pulslam.atomic import write_text
 from pulslam.errors import InvalidArgumentError
-from pulslam.evaluation.results import episode_file, load_arrays
 from pulslam.evaluation.spec import METHOD_LABELS, EvalSpec, world_labels, world_slug
 
 PAPER_TABLE2: dict[str, dict[str, tuple[float, float, float]]] = {
@@ -123,32 +122,12 @@ def representative_trial(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 def write_report(out: Path, spec: EvalSpec, rows: Sequence[dict[str, Any]]) -> None:
     """Write ``table.md``, ``table.csv`` and the figures for ``rows``."""
     summaries = summarise(rows, spec)
-    labels = world_labels(spec.worlds)
     write_text(out / "table.md", format_table_md(summaries, spec))
     write_text(out / "table.csv", format_table_csv(summaries))
-    from pulslam.plots.evaluation import plot_coverage_curves, plot_trajectories
+    from pulslam.evaluation.figures import draw_evaluation_figures, write_trace_csvs
 
-    for world in spec.worlds:
-        world_rows = [r for r in rows if r["world"] == world]
-        if not world_rows:
-            continue
-        curves: dict[str, list[np.ndarray]] = {}
-        panels = []
-        for method in spec.methods:
-            sel = [r for r in world_rows if r["method"] == method]
-            if not sel:
-                continue
-            curves[METHOD_LABELS.get(method, method)] = [
-                load_arrays(episode_file(out, labels[world], method, r["trial"]))["curve"]
-                for r in sel
-            ]
-            rep = representative_trial(sel)
-            arrays = load_arrays(episode_file(out, labels[world], method, rep["trial"]))
-            panels.append((f"{METHOD_LABELS.get(method, method)} (trial {rep['trial']})", arrays))
-        slug = labels[world]
-        plot_coverage_curves(out / f"coverage_vs_time_{slug}.png", curves, x="time", title=slug)
-        plot_coverage_curves(out / f"coverage_vs_path_{slug}.png", curves, x="path", title=slug)
-        plot_trajectories(out / f"trajectories_{slug}.png", panels, title=slug)
+    write_trace_csvs(out, spec.worlds, rows)
+    draw_evaluation_figures(out, spec.worlds, spec.methods, rows)
 
 
 def _best(summaries: Sequence[Summary], world: str) -> dict[str, str]:

@@ -33,11 +33,14 @@ EPISODE_COLUMNS = (
 )
 
 ARRAY_KEYS = ("curve", "true_path", "estimated_path", "grid_state", "grid_origin",
-              "grid_resolution")
-"""The arrays stored per episode (``episodes/<world>/<method>/trial_<k>.npz``)."""
+              "grid_resolution", "time", "completeness", "d_opt")
+"""Arrays every stored episode has (``episodes/<world>/<method>/trial_<k>.npz``); the file
+is also the episode's trace (:func:`pulslam.trace.read_trace`), whose columns these last
+names check for."""
 
 CURVE_STRIDE = 5
-"""Steps between stored samples of the coverage curves (1 s of simulated time at 5 Hz)."""
+"""Steps between samples of ``curve`` = (time s, path m, c_t) (1 s of simulated time at
+5 Hz); the trace holds every step."""
 
 
 def make_method_explorer(
@@ -86,16 +89,11 @@ def run_trial(task: TrialTask) -> TrialOutcome:
     world = load_world(task.world)
     explorer = make_method_explorer(task.method, config, seed=task.seed, model=task.model)
     run = ExplorationRun(world, task.backend, config, seed=task.seed)
-    first = run.reset(seed=task.seed, start=trial_start(world, task.trial))
-    curve: list[tuple[float, float, float]] = [(first.time, 0.0, first.coverage)]
-
-    def record(r: Any, report: Any) -> None:
-        if report.step % CURVE_STRIDE == 0:
-            curve.append((report.time, r.path_length, report.coverage))
-
-    result = run_episode(run, explorer, max_time=task.max_time, on_step=record)
-    last = run.last
-    curve.append((last.time, run.path_length, last.coverage))
+    run.reset(seed=task.seed, start=trial_start(world, task.trial))
+    meta = {"world": task.world, "method": task.method, "trial": task.trial,
+            "seed": task.seed, "backend": task.backend, "max_time": task.max_time, "policy": task.model}
+    result = run_episode(run, explorer, max_time=task.max_time, trace=True, trace_meta=meta)
+    trace = result.trace
     m = result.metrics
     row = {
         "world": task.world,
@@ -113,13 +111,7 @@ def run_trial(task: TrialTask) -> TrialOutcome:
         "wall_seconds": round(float(result.wall_seconds), 3),
         "ate_m": float(m.ate_rmse),
     }
-    grid = run.grid
-    arrays = {
-        "curve": np.asarray(curve, dtype=np.float64),
-        "true_path": run.true_path,
-        "estimated_path": np.asarray(run.backend.trajectory(), dtype=np.float64),
-        "grid_state": grid.state(),
-        "grid_origin": np.asarray(grid.origin, dtype=np.float64),
-        "grid_resolution": np.array([grid.resolution], dtype=np.float64),
-    }
+    keep = (trace["step"] % CURVE_STRIDE == 0) | (trace["step"] == trace["step"][-1])
+    curve = np.column_stack((trace["time"], trace["path_length"], trace["coverage"]))[keep]
+    arrays = {"curve": curve, **trace.arrays()}
     return TrialOutcome(row=row, arrays=arrays)

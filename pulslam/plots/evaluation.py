@@ -1,28 +1,42 @@
-"""Figures of an evaluation: coverage curves with bands, trajectory panels per method."""
+"""Figures of an evaluation, drawn from saved episode traces (:mod:`pulslam.trace`).
+
+* completeness against time or path length: mean per method with a ±1 std band; the
+  measure is the table's map completeness, so the curve ends at the table's value;
+* D-optimality of the pose covariance against time: median per method and the interquartile
+  band, log scale;
+* trajectory panels: one per method on a shared scale, with the map key below.
+
+Every function returns the matplotlib figure it wrote (tests read the plotted arrays back).
+"""
 
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from pulslam.atomic import write_with
-from pulslam.plots.maps import map_image
+from pulslam.plots import style
+from pulslam.plots.maps import draw_map, known_extent
+from pulslam.plots.style import legend_below, method_colours, method_label, new_figure
+
+X_AXES = {"time": ("time", "time [s]"), "path": ("path_length", "path length [m]")}
+"""``x`` choice → (trace column, axis label)."""
 
 
 def mean_band(
     curves: Sequence[np.ndarray], x_column: int, n_points: int = 200
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean and standard deviation of coverage curves resampled on a common x axis.
+    """Mean and standard deviation of curves resampled on a common x axis.
 
     Args:
-        curves: per trial ``(K, 3)`` arrays of (time s, path m, coverage).
+        curves: per trial ``(K, 3)`` arrays of (time s, path m, value).
         x_column: 0 for time, 1 for path length.
         n_points: samples of the common axis from 0 to the longest trial.
 
-    Each trial's coverage is linearly interpolated and held at its final value after the
-    trial ended (an ended exploration keeps the map it made).
+    Each trial is linearly interpolated and held at its final value after the trial ended
+    (an ended exploration keeps the map it made).
 
     Returns:
         ``(x, mean, std)``, each ``(n_points,)``.
@@ -37,91 +51,131 @@ def mean_band(
     return x, stack.mean(axis=0), stack.std(axis=0)
 
 
-def plot_coverage_curves(
+def completeness_curve(trace: Any) -> np.ndarray:
+    """``(K, 3)`` (time s, path m, completeness) of a :class:`~pulslam.trace.Trace`."""
+    return np.column_stack((trace["time"], trace["path_length"], trace["completeness"]))
+
+
+def plot_completeness(
     path: str | os.PathLike[str],
-    curves: dict[str, list[np.ndarray]],
+    traces: Mapping[str, Sequence[Any]],
     x: str = "time",
     title: str | None = None,
-) -> None:
-    """Coverage c_t against time or path length: mean per method with a ±1 std band.
+    labels: Mapping[str, str] | None = None,
+    dpi: int = 150,
+) -> Any:
+    """Map completeness against time or path length, mean ± 1 std over trials per method.
 
     Args:
-        path: output PNG.
-        curves: method label → per-trial ``(K, 3)`` (time, path, coverage) arrays.
+        path: output file (png, pdf or svg by suffix).
+        traces: method → its trials' traces, in legend order.
         x: ``"time"`` or ``"path"``.
         title: figure title.
+        labels: method → legend label (default: the method's display name).
+        dpi: resolution of raster outputs.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    column = {"time": 0, "path": 1}[x]
-    fig = Figure(figsize=(6.4, 4.2))
+    column = 0 if x == "time" else 1
+    fig = new_figure(6.4, 4.6, layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
-    for label, trials in curves.items():
+    colours = method_colours(traces)
+    for method, trials in traces.items():
         if not trials:
             continue
-        xs, mean, std = mean_band(trials, column)
-        ax.plot(xs, 100 * mean, label=f"{label} (n={len(trials)})")
-        ax.fill_between(xs, 100 * (mean - std), 100 * (mean + std), alpha=0.2)
-    ax.set_xlabel("time [s]" if x == "time" else "path length [m]")
-    ax.set_ylabel("coverage c_t [%]")
-    ax.set_ylim(0, 105)
+        xs, mean, std = mean_band([completeness_curve(t) for t in trials], column)
+        c = colours[method]
+        ax.plot(xs, 100 * mean, color=c, lw=1.6,
+                label=f"{method_label(method, labels)} (n={len(trials)})")
+        ax.fill_between(xs, 100 * (mean - std), 100 * np.minimum(mean + std, 1.0), color=c,
+                        alpha=0.18, linewidth=0)
+    ax.set_xlabel(X_AXES[x][1])
+    ax.set_ylabel("map completeness [%]")
+    ax.set_ylim(0, 101)
+    ax.set_xlim(left=0)
     ax.grid(alpha=0.3)
     if title:
         ax.set_title(title)
-    ax.legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
-    write_with(path, lambda p: fig.savefig(p, dpi=120, format="png"))
+    legend_below(fig, ax.get_legend_handles_labels()[0], ncol=3)
+    style.save_figure(fig, path, dpi)
+    return fig
+
+
+def plot_dopt(
+    path: str | os.PathLike[str],
+    traces: Mapping[str, Sequence[Any]],
+    title: str | None = None,
+    labels: Mapping[str, str] | None = None,
+    dpi: int = 150,
+    n_points: int = 200,
+) -> Any:
+    """D-optimality ``f(Σ)`` of the pose covariance against time: median over trials and the
+    25–75 % band per method, on a log axis (each trial held at its last value after it ended).
+    """
+    fig = new_figure(6.4, 4.6, layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
+    colours = method_colours(traces)
+    for method, trials in traces.items():
+        if not trials:
+            continue
+        t_max = max(float(np.max(t["time"])) for t in trials)
+        grid = np.linspace(0.0, max(t_max, 1e-9), n_points)
+        ys = np.vstack([np.interp(grid, np.maximum.accumulate(t["time"]), t["d_opt"],
+                                  right=float(t["d_opt"][-1])) for t in trials])
+        low, mid, high = np.percentile(ys, [25.0, 50.0, 75.0], axis=0)
+        c = colours[method]
+        ax.plot(grid, mid, color=c, lw=1.6,
+                label=f"{method_label(method, labels)} (n={len(trials)})")
+        ax.fill_between(grid, low, high, color=c, alpha=0.18, linewidth=0)
+    if any(np.any(np.asarray(t["d_opt"]) > 0) for ts in traces.values() for t in ts):
+        ax.set_yscale("log")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("D-optimality f(Σ) of the pose covariance")
+    ax.set_xlim(left=0)
+    ax.grid(alpha=0.3, which="both")
+    if title:
+        ax.set_title(title)
+    legend_below(fig, ax.get_legend_handles_labels()[0], ncol=3)
+    style.save_figure(fig, path, dpi)
+    return fig
 
 
 def plot_trajectories(
     path: str | os.PathLike[str],
-    panels: Sequence[tuple[str, dict[str, np.ndarray]]],
+    panels: Sequence[tuple[str, Any]],
     title: str | None = None,
-) -> None:
-    """One panel per method: final SLAM map with true (green) and estimated (red) paths.
+    dpi: int = 150,
+) -> Any:
+    """One panel per method, all on the same scale: the final SLAM map with the true path
+    (solid blue) and the SLAM estimate (dashed orange); the map key sits below.
 
     Args:
-        path: output PNG.
-        panels: ``(label, arrays)`` with the arrays stored per episode by the evaluation
-            (``grid_state``, ``grid_origin``, ``grid_resolution``, ``true_path``,
-            ``estimated_path``).
+        path: output file (png, pdf or svg by suffix).
+        panels: ``(panel title, trace)``; each trace must carry its final map.
         title: figure title.
+        dpi: resolution of raster outputs.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
     n = max(len(panels), 1)
-    fig = Figure(figsize=(4.2 * n, 4.4))
-    for i, (label, arrays) in enumerate(panels):
-        ax = fig.add_subplot(1, n, i + 1)
-        state = arrays["grid_state"]
-        res = float(arrays["grid_resolution"][0])
-        ox, oy = (float(v) for v in arrays["grid_origin"])
-        h, w = state.shape
-        ax.imshow(map_image(state), cmap="gray", vmin=0, vmax=1, origin="lower",
-                  extent=(ox, ox + w * res, oy, oy + h * res), interpolation="nearest")
-        tp, ep = arrays["true_path"], arrays["estimated_path"]
-        if len(tp):
-            ax.plot(tp[:, 0], tp[:, 1], "-", color="tab:green", lw=1.0, label="true")
-            ax.plot(tp[0, 0], tp[0, 1], "o", color="tab:green", ms=4)
-        if len(ep):
-            ax.plot(ep[:, 0], ep[:, 1], "--", color="tab:red", lw=0.8, label="estimated")
-        known = np.argwhere(state >= 0)
-        if len(known):
-            (r0, c0), (r1, c1) = known.min(axis=0), known.max(axis=0)
-            ax.set_xlim(ox + (c0 - 5) * res, ox + (c1 + 5) * res)
-            ax.set_ylim(oy + (r0 - 5) * res, oy + (r1 + 5) * res)
-        ax.set_aspect("equal")
+    fig = new_figure(3.6 * n + 0.6, 4.6, layout="constrained")
+    axes = fig.subplots(1, n, sharex=True, sharey=True, squeeze=False)[0]
+    handles: list[Any] = []
+    boxes = []
+    for ax, (label, trace) in zip(axes, panels, strict=False):
+        m = trace.final_map
+        res, origin = float(m["grid_resolution"][0]), m["grid_origin"]
+        handles = draw_map(ax, m["grid_state"], res, origin, m["true_path"],
+                           m["estimated_path"]) or handles
+        box = known_extent(m["grid_state"], res, origin)
+        if box is not None:
+            boxes.append(box)
         ax.set_title(label, fontsize=9)
+        ax.set_xlabel("x [m]")
         ax.tick_params(labelsize=7)
-        if i == 0:
-            ax.legend(loc="upper right", fontsize=7)
+    axes[0].set_ylabel("y [m]")
+    if boxes:
+        b = np.array(boxes)
+        axes[0].set_xlim(float(b[:, 0].min()), float(b[:, 1].max()))
+        axes[0].set_ylim(float(b[:, 2].min()), float(b[:, 3].max()))
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    write_with(path, lambda p: fig.savefig(p, dpi=120, format="png"))
+    legend_below(fig, handles)
+    style.save_figure(fig, path, dpi)
+    return fig
