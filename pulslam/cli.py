@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "slam",
     "train",
     "evaluate",
+    "plot",
     "sweep",
     "demo",
     "record",

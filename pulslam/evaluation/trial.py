@@ -91,7 +91,8 @@ def run_trial(task: TrialTask) -> TrialOutcome:
     run = ExplorationRun(world, task.backend, config, seed=task.seed)
     run.reset(seed=task.seed, start=trial_start(world, task.trial))
     meta = {"world": task.world, "method": task.method, "trial": task.trial,
-            "seed": task.seed, "backend": task.backend, "max_time": task.max_time, "policy": task.model}
+            "seed": task.seed, "backend": task.backend, "max_time": task.max_time,
+            "policy": task.model}
     result = run_episode(run, explorer, max_time=task.max_time, trace=True, trace_meta=meta)
     trace = result.trace
     m = result.metrics

@@ -102,10 +102,11 @@ def plot_slam_map(
         dpi: resolution of raster outputs.
     """
     h, w = state.shape
-    fig = new_figure(7.0, 7.0 * max(h, 1) / max(w, 1) + 1.2, layout="constrained")
+    box = known_extent(state, resolution, origin)
+    aspect = (box[3] - box[2]) / (box[1] - box[0]) if box is not None else h / max(w, 1)
+    fig = new_figure(7.0, min(max(6.0 * aspect, 2.0), 9.0) + 1.5, layout="constrained")
     ax = fig.add_subplot(1, 1, 1)
     handles = draw_map(ax, state, resolution, origin, true_path, estimated_path, goals)
-    box = known_extent(state, resolution, origin)
     if box is not None:
         ax.set_xlim(box[0], box[1])
         ax.set_ylim(box[2], box[3])

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pulslam.atomic import write_with
+from pulslam.plots import style
 from pulslam.types import FloatArray
 
 
@@ -20,14 +20,14 @@ def plot_pose_graph_before_after(
     title: str = "",
     truth: FloatArray | None = None,
 ) -> Path:
-    """Write a two-panel PNG: the graph at its initial guess (left) and optimised (right).
+    """Write a two-panel figure (png, pdf or svg by ``path``'s suffix): the graph at its initial guess (left) and optimised (right).
 
     Args:
         before: ``(N, 3)`` initial poses (world frame, metres / radians).
         after: ``(N, 3)`` optimised poses.
         edge_rows: ``(M, 2)`` row indices into the pose arrays of each edge; edges between
             non-consecutive rows (loop closures) are drawn in red.
-        path: the PNG to write (atomically).
+        path: the file to write (atomically).
         title: figure title.
         truth: optional ``(N, 3)`` ground truth drawn in grey in both panels.
     """
@@ -58,5 +58,5 @@ def plot_pose_graph_before_after(
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    write_with(path, lambda tmp: fig.savefig(tmp, format="png"))
+    style.save_figure(fig, path, dpi=110)
     return Path(path)

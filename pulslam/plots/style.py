@@ -55,7 +55,7 @@ def method_colours(methods: Iterable[str]) -> dict[str, str]:
     names = list(methods)
     fixed = {METHOD_COLOURS[n] for n in names if n in METHOD_COLOURS}
     spare = [c for c in OKABE_ITO.values() if c not in fixed and c != OKABE_ITO["yellow"]]
-    spare = (spare + [OKABE_ITO["yellow"]]) or list(OKABE_ITO.values())
+    spare = [*spare, OKABE_ITO["yellow"]]
     out: dict[str, str] = {}
     k = 0
     for name in names:

@@ -1,8 +1,8 @@
 """Training curves of the ablation (paper: "Ablation Experiment" figures).
 
 Four panels against training episodes: mean episode reward, episode time (simulated s),
-coverage at episode end and path length (m). One colour per curve (the paper's: baseline blue,
-LSD green, full red); the raw per-episode values are drawn faint and a trailing moving average
+coverage at episode end and path length (m). One colour per curve (baseline blue,
+LSD green, full vermillion; Okabe–Ito); the raw per-episode values are drawn faint and a trailing moving average
 on top.
 """
 
@@ -14,12 +14,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pulslam.atomic import write_with
 from pulslam.errors import InvalidArgumentError
+from pulslam.plots import style
+from pulslam.plots.style import OKABE_ITO
 from pulslam.training.episodes import EpisodeRow
 
-VARIANT_COLOURS: dict[str, str] = {"baseline": "tab:blue", "lsd": "tab:green", "full": "tab:red"}
-"""The paper's colours of the three variants."""
+VARIANT_COLOURS: dict[str, str] = {"baseline": OKABE_ITO["blue"],
+                                   "lsd": OKABE_ITO["bluish_green"],
+                                   "full": OKABE_ITO["vermillion"]}
+"""Colours of the three variants (the paper's blue / green / red, from the colour-blind-safe
+Okabe–Ito palette)."""
+_FALLBACK = (OKABE_ITO["orange"], OKABE_ITO["reddish_purple"], OKABE_ITO["sky_blue"],
+             OKABE_ITO["black"], OKABE_ITO["yellow"])
 
 PANELS: tuple[tuple[str, str], ...] = (
     ("reward", "episode reward"),
@@ -55,7 +61,8 @@ def moving_average(values: np.ndarray, window: int) -> np.ndarray:
 def plot_training(
     curves: Sequence[Curve], path: str | os.PathLike[str], window: int = 50, dpi: int = 120
 ) -> None:
-    """Draw the four ablation panels for ``curves`` and write a PNG atomically to ``path``."""
+    """Draw the four ablation panels for ``curves`` and write them atomically to ``path``
+    (png, pdf or svg by its suffix)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -66,7 +73,7 @@ def plot_training(
     moving_average(np.zeros(1), window)  # validates window
     fig = Figure(figsize=(11, 7.5), constrained_layout=True)
     axes = fig.subplots(2, 2).ravel()
-    fallback = iter(["tab:purple", "tab:orange", "tab:brown", "tab:pink", "tab:gray"] * 10)
+    fallback = iter(_FALLBACK * 20)
     colours: dict[str, str] = {}
     for curve in curves:
         colour = VARIANT_COLOURS.get(curve.variant)
@@ -87,7 +94,7 @@ def plot_training(
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="best", fontsize="small")
     fig.suptitle(f"PPO training (faint: per episode; bold: moving mean over {window} episodes)")
-    write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
+    style.save_figure(fig, path, dpi)
 
 
 # ------------------------------------------------------------------ groups of runs (sweeps)
@@ -180,7 +187,7 @@ def plot_training_groups(
     Panels: the four of :func:`plot_training` (each run smoothed over ``window`` episodes,
     then interpolated on the env steps every run of the group reached) and the greedy
     evaluations' mean completeness. The band is :func:`mean_band`'s ``band``; the title says
-    which.
+    which. The format (png, pdf, svg) follows ``path``'s suffix.
     """
     import matplotlib
 
@@ -193,8 +200,7 @@ def plot_training_groups(
     mean_band(np.zeros((1, 1)), band)  # validates band
     fig = Figure(figsize=(15, 7.5), constrained_layout=True)
     axes = fig.subplots(2, 3).ravel()
-    fallback = iter(["tab:purple", "tab:orange", "tab:brown", "tab:pink", "tab:gray",
-                     "tab:olive", "tab:cyan"] * 10)
+    fallback = iter(_FALLBACK * 20)
     used: set[str] = set()
     handles: dict[str, object] = {}
     for group in groups:
@@ -233,4 +239,4 @@ def plot_training_groups(
             else "min-max over runs")
     fig.suptitle(f"PPO training: mean over runs (moving mean over {window} episodes); "
                  f"band: {what}")
-    write_with(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
+    style.save_figure(fig, path, dpi)
