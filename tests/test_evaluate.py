@@ -44,7 +44,7 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[dict[
 def test_tiny_evaluation_writes_every_file(tiny_run: tuple[Path, list[dict[str, object]]]) -> None:
     out, rows = tiny_run
     for name in ("run.json", "episodes.csv", "table.md", "table.csv",
-                 "coverage_vs_time_env1.png", "coverage_vs_path_env1.png",
+                 "completeness_vs_time_env1.png", "completeness_vs_path_env1.png",
                  "trajectories_env1.png"):
         assert (out / name).is_file(), name
     with (out / "episodes.csv").open() as handle:

@@ -121,7 +121,7 @@ def test_two_worlds_with_one_file_name_keep_their_own_episodes(tmp_path: Path) -
     assert grids[0].shape != grids[1].shape or not np.array_equal(grids[0], grids[1])
     for label in labels.values():
         assert (out / "episodes" / label / "frontier" / "trial_000.npz").is_file()
-        assert (out / f"coverage_vs_time_{label}.png").is_file()
+        assert (out / f"completeness_vs_time_{label}.png").is_file()
     table = (out / "table.md").read_text()
     assert all(f"| {label} |" in table for label in labels.values())
 
