@@ -20,7 +20,8 @@ def plot_pose_graph_before_after(
     title: str = "",
     truth: FloatArray | None = None,
 ) -> Path:
-    """Write a two-panel figure (png, pdf or svg by ``path``'s suffix): the graph at its initial guess (left) and optimised (right).
+    """Write a two-panel figure (png, pdf or svg by ``path``'s suffix): the graph at its
+    initial guess (left) and optimised (right).
 
     Args:
         before: ``(N, 3)`` initial poses (world frame, metres / radians).

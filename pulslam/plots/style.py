@@ -122,9 +122,13 @@ def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 150) -> Path:
 
     Vector formats (PDF, SVG) keep text as text and ignore ``dpi`` except for images inside.
     """
+    import matplotlib
+
     fmt = figure_format(path)
-    write_with(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi,
-                                             metadata=_metadata(fmt)))
+    # a fixed salt keeps SVG element ids (hence bytes) equal across re-draws of the same data
+    with matplotlib.rc_context({"svg.hashsalt": "pulslam"}):
+        write_with(path, lambda tmp: fig.savefig(tmp, format=fmt, dpi=dpi,
+                                                 metadata=_metadata(fmt)))
     return Path(path)
 
 

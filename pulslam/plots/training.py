@@ -1,9 +1,9 @@
 """Training curves of the ablation (paper: "Ablation Experiment" figures).
 
 Four panels against training episodes: mean episode reward, episode time (simulated s),
-coverage at episode end and path length (m). One colour per curve (baseline blue,
-LSD green, full vermillion; Okabe–Ito); the raw per-episode values are drawn faint and a trailing moving average
-on top.
+coverage at episode end and path length (m). One colour per curve (baseline blue, LSD green,
+full vermillion; Okabe–Ito); the raw per-episode values are drawn faint and a trailing moving
+average on top.
 """
 
 from __future__ import annotations
