@@ -217,3 +217,16 @@ def test_method_colours_are_distinct_and_stable() -> None:
     assert colours["pul"] == style.OKABE_ITO["vermillion"]
     assert style.method_colours(["mine", "pul"])["pul"] == colours["pul"]
     assert set(colours.values()) <= set(style.OKABE_ITO.values())
+
+
+def test_evaluate_figure_format_adds_vector_figures(
+        evaluation: tuple[Path, dict[str, Any]], monkeypatch: pytest.MonkeyPatch) -> None:
+    out, original = evaluation
+    drawn = _Drawn(monkeypatch)
+    # the same arguments as the fixture's run: every episode is reused, only figures drawn
+    main(["evaluate", "--out", str(out), "--worlds", "env1", "--methods", "frontier,rrt",
+          "--trials", "2", "--seed", "5", "--backend", "oracle", "--max-time", "8",
+          "--jobs", "1", "--figure-format", "svg"])
+    for name in ("completeness_vs_time_env1", "trajectories_env1"):
+        assert ET.parse(out / f"{name}.svg").getroot().tag.endswith("svg")
+        _same_lines(original[f"{name}.png"], drawn.figures[f"{name}.svg"])

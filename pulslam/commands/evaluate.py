@@ -153,6 +153,9 @@ def evaluate_cmd(
     set_: Annotated[list[str] | None, typer.Option("--set", help="override key=value")] = None,
     force: Annotated[bool, typer.Option(
         "--force", help="write into a non-empty folder that holds no pulslam results")] = False,
+    figure_format: Annotated[str, typer.Option(
+        "--figure-format", help="also draw the figures as pdf or svg (png always)")] = "png",
+    dpi: Annotated[int, typer.Option(help="resolution of the PNG figures")] = 150,
 ) -> None:
     """Run every method on every world for N trials; write the Table 2 and figures to OUT.
 
@@ -161,13 +164,20 @@ def evaluate_cmd(
     is a folder of other files (unless --force) or one another evaluation is writing.
     """
     from pulslam.evaluate import default_jobs
+    from pulslam.plots.style import check_dpi, check_format
 
+    figure_format = check_format(figure_format, "--figure-format")
+    dpi = check_dpi(dpi, "--dpi")
     policy_paths = {k: v for k, v in (("pul", policy), ("dasl", dasl_policy)) if v}
-    run_evaluation(
+    rows = run_evaluation(
         _names(worlds, "--worlds"), _names(methods, "--methods"), trials, seed, backend,
         jobs if jobs is not None else default_jobs(), max_time, out, policy_paths, config,
         tuple(set_ or ()), executor=executor, ray_address=ray_address, force=force,
     )
+    if rows and (figure_format != "png" or dpi != 150):  # the report drew 150-dpi PNGs
+        from pulslam.commands.plot import plot_results
+
+        plot_results(out, fmt=figure_format, dpi=dpi)
 
 
 def register(app: typer.Typer) -> None:
