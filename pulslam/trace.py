@@ -100,6 +100,7 @@ class CompletenessMeter:
         self._mode = run.config.metrics.completeness
         self._key: tuple[Any, ...] | None = None
         self._counts = np.zeros((0, 0), dtype=np.int64)
+        self._box: tuple[slice, slice] = (slice(0, 0), slice(0, 0))
 
     def __call__(self, grid: Any) -> float:
         """Completeness of ``grid`` (the run's SLAM grid), in [0, 1]."""
@@ -108,11 +109,20 @@ class CompletenessMeter:
             h, w = grid.shape
             rc = grid.world_to_cell(self._centres)
             inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
-            flat = rc[inside, 0] * w + rc[inside, 1]
-            self._counts = np.bincount(flat, minlength=h * w).reshape(h, w)
+            rc = rc[inside]
+            # only the cells under the world's free region can count: crop to their box
+            if len(rc):
+                r0, c0 = rc.min(axis=0)
+                r1, c1 = rc.max(axis=0) + 1
+            else:
+                r0 = c0 = r1 = c1 = 0
+            self._box = (slice(int(r0), int(r1)), slice(int(c0), int(c1)))
+            flat = (rc[:, 0] - r0) * (c1 - c0) + (rc[:, 1] - c0)
+            self._counts = np.bincount(flat, minlength=(r1 - r0) * (c1 - c0)).reshape(
+                r1 - r0, c1 - c0)
             self._key = key
         mask = grid.observed_mask() if self._mode == "observed" else grid.free_mask()
-        return float(int(self._counts[mask].sum())) / self._n
+        return float(int(self._counts[mask[self._box]].sum())) / self._n
 
 
 @dataclass
