@@ -82,16 +82,25 @@ def plot_completeness(
         if not trials:
             continue
         xs, mean, std = mean_band([completeness_curve(t) for t in trials], column)
-        c = colours[method]
-        ax.plot(xs, 100 * mean, color=c, lw=1.6,
-                label=f"{method_label(method, labels)} (n={len(trials)})")
-        ax.fill_between(xs, 100 * (mean - std), 100 * np.minimum(mean + std, 1.0), color=c,
-                        alpha=0.18, linewidth=0)
+        _band(ax, xs, 100 * mean, 100 * (mean - std), 100 * np.minimum(mean + std, 1.0),
+              colours[method], f"{method_label(method, labels)} (n={len(trials)})")
     ax.set_xlabel(X_AXES[x][1])
     ax.set_ylabel("map completeness [%]")
     ax.set_ylim(0, 101)
+    return _finish(fig, ax, title, path, dpi)
+
+
+def _band(ax: Any, x: np.ndarray, mid: np.ndarray, low: np.ndarray, high: np.ndarray,
+          colour: str, label: str) -> None:
+    ax.plot(x, mid, color=colour, lw=1.6, label=label)
+    ax.fill_between(x, low, high, color=colour, alpha=0.18, linewidth=0)
+
+
+def _finish(fig: Any, ax: Any, title: str | None, path: str | os.PathLike[str],
+            dpi: int) -> Any:
+    """Common end of the curve figures: grid, title, the legend below, atomic save."""
     ax.set_xlim(left=0)
-    ax.grid(alpha=0.3)
+    ax.grid(alpha=0.3, which="both")
     if title:
         ax.set_title(title)
     legend_below(fig, ax.get_legend_handles_labels()[0], ncol=3)
@@ -121,21 +130,13 @@ def plot_dopt(
         ys = np.vstack([np.interp(grid, np.maximum.accumulate(t["time"]), t["d_opt"],
                                   right=float(t["d_opt"][-1])) for t in trials])
         low, mid, high = np.percentile(ys, [25.0, 50.0, 75.0], axis=0)
-        c = colours[method]
-        ax.plot(grid, mid, color=c, lw=1.6,
-                label=f"{method_label(method, labels)} (n={len(trials)})")
-        ax.fill_between(grid, low, high, color=c, alpha=0.18, linewidth=0)
+        _band(ax, grid, mid, low, high, colours[method],
+              f"{method_label(method, labels)} (n={len(trials)})")
     if any(np.any(np.asarray(t["d_opt"]) > 0) for ts in traces.values() for t in ts):
         ax.set_yscale("log")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("D-optimality f(Σ) of the pose covariance")
-    ax.set_xlim(left=0)
-    ax.grid(alpha=0.3, which="both")
-    if title:
-        ax.set_title(title)
-    legend_below(fig, ax.get_legend_handles_labels()[0], ncol=3)
-    style.save_figure(fig, path, dpi)
-    return fig
+    return _finish(fig, ax, title, path, dpi)
 
 
 def plot_trajectories(
