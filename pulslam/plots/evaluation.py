@@ -155,26 +155,28 @@ def plot_trajectories(
         dpi: resolution of raster outputs.
     """
     n = max(len(panels), 1)
-    fig = new_figure(3.6 * n + 0.6, 4.6, layout="constrained")
+    boxes = [b for _, t in panels if (b := known_extent(
+        t.final_map["grid_state"], float(t.final_map["grid_resolution"][0]),
+        t.final_map["grid_origin"])) is not None]
+    union = np.array(boxes) if boxes else None
+    aspect = 1.0 if union is None else float(
+        (union[:, 3].max() - union[:, 2].min()) / (union[:, 1].max() - union[:, 0].min()))
+    # one panel's height follows the shared extent, so no panel is padded with blank space
+    fig = new_figure(3.6 * n + 0.6, min(max(3.6 * aspect, 1.5), 8.0) + 1.6,
+                     layout="constrained")
     axes = fig.subplots(1, n, sharex=True, sharey=True, squeeze=False)[0]
     handles: list[Any] = []
-    boxes = []
     for ax, (label, trace) in zip(axes, panels, strict=False):
         m = trace.final_map
-        res, origin = float(m["grid_resolution"][0]), m["grid_origin"]
-        handles = draw_map(ax, m["grid_state"], res, origin, m["true_path"],
-                           m["estimated_path"]) or handles
-        box = known_extent(m["grid_state"], res, origin)
-        if box is not None:
-            boxes.append(box)
+        handles = draw_map(ax, m["grid_state"], float(m["grid_resolution"][0]),
+                           m["grid_origin"], m["true_path"], m["estimated_path"]) or handles
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("x [m]")
         ax.tick_params(labelsize=7)
     axes[0].set_ylabel("y [m]")
-    if boxes:
-        b = np.array(boxes)
-        axes[0].set_xlim(float(b[:, 0].min()), float(b[:, 1].max()))
-        axes[0].set_ylim(float(b[:, 2].min()), float(b[:, 3].max()))
+    if union is not None:
+        axes[0].set_xlim(float(union[:, 0].min()), float(union[:, 1].max()))
+        axes[0].set_ylim(float(union[:, 2].min()), float(union[:, 3].max()))
     if title:
         fig.suptitle(title)
     legend_below(fig, handles)
