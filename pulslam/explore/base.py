@@ -7,11 +7,13 @@ when the method declares exploration finished. An explorer may set the attribute
 (:func:`pulslam.explore.runner.run_episode`) reports it, ``"finished"`` when absent.
 
 Explorers act only on what the robot knows: ``run.grid`` (the SLAM map), ``run.estimate``
-(the SLAM pose) and the latest lidar scan; never the true pose or the world raster.
+(the SLAM pose) and the latest lidar scan; never the true pose or the world raster. The one
+exception is ``oracle`` (:mod:`pulslam.explore.oracle`), a true-map reference that bounds
+the others, not a method.
 
 Names are registered with :func:`register_explorer` (duplicates refused) and built with
-:func:`make_explorer`; ``frontier`` and ``rrt`` live in this package, ``policy`` (the RL
-agent) in :mod:`pulslam.explore.policy`.
+:func:`make_explorer`; ``frontier``, ``rrt`` and ``oracle`` live in this package, ``policy`` (the
+RL agent) in :mod:`pulslam.explore.policy`.
 """
 
 from __future__ import annotations
@@ -68,6 +70,7 @@ _BUILTIN_MODULES = {
     "frontier": "pulslam.explore.frontier",
     "rrt": "pulslam.explore.rrt",
     "policy": "pulslam.explore.policy",
+    "oracle": "pulslam.explore.oracle",
 }
 
 
@@ -251,6 +254,10 @@ class GoalExplorer:
         """Candidate goal cells ``(cell, path_distance_m)``, best first (to override)."""
         raise NotImplementedError
 
+    def control_pose(self, run: Any) -> FloatArray:
+        """``(3,)`` pose the explorer plans and steers from: the SLAM estimate."""
+        return np.asarray(run.estimate.pose, dtype=np.float64)
+
     def finished_when_empty(self, ctx: PlanContext) -> bool:
         """Whether no usable goal means the end (``True``) or waiting for more (``False``)."""
         return True
@@ -275,7 +282,7 @@ class GoalExplorer:
     def command(self, run: Any) -> tuple[float, float] | None:
         """Next ``(v, ω)`` towards the current goal, or ``None`` when exploration is over."""
         self.on_step(run)
-        pose = np.asarray(run.estimate.pose, dtype=np.float64)
+        pose = self.control_pose(run)
         t = float(run.time)
         replan = t >= self._next_plan
         if self._stalled(pose, t):
