@@ -12,8 +12,15 @@ from __future__ import annotations
 import os
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveInt, ValidationError
+from pydantic import Field, PositiveInt, ValidationError
 
+from pulslam.config_fields import (
+    PAPER_TABLE_1,
+    SB3_DEFAULT,
+    Section,
+    project_choice,
+    sourced,
+)
 from pulslam.errors import ConfigError
 from pulslam.explore.config import ExploreConfig
 from pulslam.registration import MAX_EPISODE_STEPS
@@ -22,58 +29,36 @@ from pulslam.slam.config import SlamConfig
 from pulslam.yamlio import check_value_types, load_yaml_file, load_yaml_text
 
 
-class RewardConfig(BaseModel):
+class RewardConfig(Section):
     """Reward of eq. 1–2 (``pur``) or of DA-SLAM (``dasl``: eq. 1 without P_t)."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    kind: Literal["pur", "dasl"] = Field(
-        "pur",
-        json_schema_extra={"source": "paper (Ablation: PUR eq. 1-2; DA-SLAM eq. 1 without P_t)"},
+    kind: Literal["pur", "dasl"] = sourced(
+        "pur", "paper (Ablation: PUR eq. 1-2; DA-SLAM eq. 1 without P_t)",
     )
-    eta: float = Field(
-        1.0, gt=0, description="scale factor η of eq. 1 (Table 1)",
-        json_schema_extra={"source": "paper Table 1"},
-    )
-    efficiency_threshold: float = Field(
-        0.001, ge=0, description="η_t threshold of eq. 2",
-        json_schema_extra={"source": "paper eq. 2"},
-    )
-    distance_threshold: float = Field(
-        0.001, ge=0, description="d_t threshold of eq. 2, m",
-        json_schema_extra={"source": "paper eq. 2"},
-    )
-    penalty_weight: float = Field(
-        0.1, ge=0, description="weight of −d_t in eq. 2",
-        json_schema_extra={"source": "paper eq. 2"},
-    )
-    idle_reward: float = Field(
-        0.001, description="eq. 1 second branch",
-        json_schema_extra={"source": "paper eq. 1"},
-    )
-    terminal_reward: float = Field(
-        -100.0, description="eq. 1 third branch",
-        json_schema_extra={"source": "paper eq. 1"},
-    )
-    done_first: bool = Field(
-        True,
-        description="a terminating step gets terminal_reward even if Δc_t > 0 (False: eq. 1's "
+    eta: float = sourced(1.0, PAPER_TABLE_1, "scale factor η of eq. 1 (Table 1)", gt=0)
+    efficiency_threshold: float = sourced(0.001, "paper eq. 2", "η_t threshold of eq. 2", ge=0)
+    distance_threshold: float = sourced(0.001, "paper eq. 2", "d_t threshold of eq. 2, m", ge=0)
+    penalty_weight: float = sourced(0.1, "paper eq. 2", "weight of −d_t in eq. 2", ge=0)
+    idle_reward: float = sourced(0.001, "paper eq. 1", "eq. 1 second branch")
+    terminal_reward: float = sourced(-100.0, "paper eq. 1", "eq. 1 third branch")
+    done_first: bool = sourced(
+        True, "project choice (reading of eq. 1, docs/paper-choices.md)",
+        "a terminating step gets terminal_reward even if Δc_t > 0 (False: eq. 1's "
         "cases read literally top to bottom)",
-        json_schema_extra={"source": "project choice (reading of eq. 1, docs/paper-choices.md)"},
     )
-    increment_floor: float = Field(
-        0.0, ge=0,
-        description="noise floor of Δc_t in eq. 1-2, m²: a step's map increment within ±floor "
+    increment_floor: float = sourced(
+        0.0, "project choice (0 = eq. 1 literal)",
+        "noise floor of Δc_t in eq. 1-2, m²: a step's map increment within ±floor "
         "counts as 0 (0 = the paper's literal Δc_t > 0; sensor noise keeps adding single "
         "cells to a finished map, docs/paper-choices.md)",
-        json_schema_extra={"source": "project choice (0 = eq. 1 literal)"},
+        ge=0,
     )
-    uncertainty_scale: float = Field(
-        1.0, gt=0,
-        description="f_ref of the uncertainty term tanh(η·f_ref / f(Σ)), in the units of f(Σ) "
+    uncertainty_scale: float = sourced(
+        1.0, "project choice (1 = eq. 1 literal)",
+        "f_ref of the uncertainty term tanh(η·f_ref / f(Σ)), in the units of f(Σ) "
         "(1 = eq. 1 literally; a D-optimality of a few mm² makes the literal term 1.0 on every "
         "step, docs/paper-choices.md)",
-        json_schema_extra={"source": "project choice (1 = eq. 1 literal)"},
+        gt=0,
     )
     penalised_terminations: list[Literal["collision", "lidar_static", "map_stagnation"]] = Field(
         default_factory=lambda: ["collision", "lidar_static"],
@@ -85,319 +70,219 @@ class RewardConfig(BaseModel):
     )
 
 
-class LSDConfig(BaseModel):
+class LSDConfig(Section):
     """Lightweight Stagnation Detection (eq. 6–12)."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    enabled: bool = Field(
-        True,
-        json_schema_extra={"source": "paper (on for the method; the dasl variant turns it off)"},
+    enabled: bool = sourced(True, "paper (on for the method; the dasl variant turns it off)")
+    alpha: float = sourced(0.98, PAPER_TABLE_1, "similarity threshold α (eq. 8)", gt=0, lt=1)
+    omega: int = sourced(10, PAPER_TABLE_1, "continuity threshold Ω (eq. 10), frames", ge=1)
+    window: float = sourced(
+        20.0, PAPER_TABLE_1, "stagnation window T (eq. 12), in window_unit", gt=0,
     )
-    alpha: float = Field(
-        0.98, gt=0, lt=1, description="similarity threshold α (eq. 8)",
-        json_schema_extra={"source": "paper Table 1"},
-    )
-    omega: int = Field(
-        10, ge=1, description="continuity threshold Ω (eq. 10), frames",
-        json_schema_extra={"source": "paper Table 1"},
-    )
-    window: float = Field(
-        20.0, gt=0, description="stagnation window T (eq. 12), in window_unit",
-        json_schema_extra={"source": "paper Table 1"},
-    )
-    window_unit: Literal["seconds", "steps"] = Field(
-        "seconds",
-        description="unit of T (Table 1 gives 'Time interval T = 20' without one): simulated "
+    window_unit: Literal["seconds", "steps"] = sourced(
+        "seconds", "project choice (Table 1 gives no unit; docs/paper-choices)",
+        "unit of T (Table 1 gives 'Time interval T = 20' without one): simulated "
         "seconds, or control steps like Ω (T·dt seconds: 20 steps = 4 s at dt = 0.2 s)",
-        json_schema_extra={"source": "project choice (Table 1 gives no unit; docs/paper-choices)"},
     )
-    beta: float = Field(
-        0.05, gt=0, description="stagnation threshold factor β (eq. 12)",
-        json_schema_extra={"source": "paper Table 1"},
-    )
-    increment_floor: float = Field(
-        0.0, ge=0,
-        description="noise floor of Δc_t in the expansion rate of eq. 11, m²: a step's map "
+    beta: float = sourced(0.05, PAPER_TABLE_1, "stagnation threshold factor β (eq. 12)", gt=0)
+    increment_floor: float = sourced(
+        0.0, "project choice (0 = eq. 11 literal)",
+        "noise floor of Δc_t in the expansion rate of eq. 11, m²: a step's map "
         "increment within ±floor counts as 0 (0 = literal; see reward.increment_floor)",
-        json_schema_extra={"source": "project choice (0 = eq. 11 literal)"},
+        ge=0,
     )
-    motion: Literal["now", "window"] = Field(
-        "now",
-        description="‖v‖ > 0 of eq. 12: the command at t is non-zero ('now', literal) or on "
+    motion: Literal["now", "window"] = sourced(
+        "now", "project choice (reading of eq. 12, docs/paper-choices.md)",
+        "‖v‖ > 0 of eq. 12: the command at t is non-zero ('now', literal) or on "
         "every step of the window ('window')",
-        json_schema_extra={"source": "project choice (reading of eq. 12, docs/paper-choices.md)"},
     )
-    rate: Literal["window", "step"] = Field(
-        "window",
-        description="ĉ_τ of eq. 12: the mean expansion rate over the last T seconds "
+    rate: Literal["window", "step"] = sourced(
+        "window", "project choice (reading of eq. 12, docs/paper-choices.md)",
+        "ĉ_τ of eq. 12: the mean expansion rate over the last T seconds "
         "('window': the map grew by less than ε·T in T seconds) or the per-step rate ċ_τ of "
         "eq. 11 ('step': every single step of the window below ε)",
-        json_schema_extra={"source": "project choice (reading of eq. 12, docs/paper-choices.md)"},
     )
-    lidar_detector: bool = Field(
-        True,
-        description="end episodes by the lidar static anomaly (eq. 6-10); with 24 beams a "
+    lidar_detector: bool = sourced(
+        True, "paper eq. 6-10 (off is a project option)",
+        "end episodes by the lidar static anomaly (eq. 6-10); with 24 beams a "
         "4 cm forward step and a standing robot give the same similarity (0.9993-0.9998 in "
         "env1-env4), so in the simulator, where a stuck robot is a collision, it only fires "
         "falsely (docs/paper-choices.md)",
-        json_schema_extra={"source": "paper eq. 6-10 (off is a project option)"},
     )
-    reference: Literal["map", "frontier"] = Field(
-        "map",
-        description="what map stagnation (eq. 11-12) is judged against: the map's growth alone "
+    reference: Literal["map", "frontier"] = sourced(
+        "map", "paper eq. 11-12 ('frontier' is a project option)",
+        "what map stagnation (eq. 11-12) is judged against: the map's growth alone "
         "('map', literal) or also the progress along the path to the nearest reachable "
         "frontier ('frontier': no stagnation while that path shrinks or a new frontier is "
         "chosen, and the episode ends as 'explored' when no reachable frontier is left)",
-        json_schema_extra={"source": "paper eq. 11-12 ('frontier' is a project option)"},
     )
-    progress_distance: float = Field(
-        0.3, gt=0,
-        description="reference='frontier': metres the path to the frontier must shrink within "
+    progress_distance: float = project_choice(
+        0.3,
+        "reference='frontier': metres the path to the frontier must shrink within "
         "the window T to count as progress",
-        json_schema_extra={"source": "project choice"},
+        gt=0,
     )
-    scan: Literal["observation", "full"] = Field(
-        "observation",
-        description="vector compared by eq. 6: the N-beam observation ŝ_t or the full "
+    scan: Literal["observation", "full"] = sourced(
+        "observation", "project choice (reading of eq. 6, docs/paper-choices.md)",
+        "vector compared by eq. 6: the N-beam observation ŝ_t or the full "
         "normalised scan",
-        json_schema_extra={"source": "project choice (reading of eq. 6, docs/paper-choices.md)"},
     )
 
 
-class EnvConfig(BaseModel):
+class EnvConfig(Section):
     """The gymnasium environment (observation, actions, episode end)."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    n_beams: int = Field(
-        24, ge=1, le=360, description="N lidar samples in the observation",
-        json_schema_extra={"source": "paper Table 1"},
+    n_beams: int = sourced(24, PAPER_TABLE_1, "N lidar samples in the observation", ge=1, le=360)
+    beam_sampling: Literal["uniform", "min"] = sourced(
+        "uniform", "paper ('uniformly sample'; min is a project option)",
     )
-    beam_sampling: Literal["uniform", "min"] = Field(
-        "uniform",
-        json_schema_extra={"source": "paper ('uniformly sample'; min is a project option)"},
-    )
-    observation: Literal["paper", "frontier"] = Field(
-        "paper",
-        description="'paper': [ŝ_t, c_t] (eq. 3); 'frontier': also the bearing and path "
+    observation: Literal["paper", "frontier"] = sourced(
+        "paper", "paper eq. 3 ('frontier' is a project option, docs/agent.md)",
+        "'paper': [ŝ_t, c_t] (eq. 3); 'frontier': also the bearing and path "
         "distance to the nearest reachable frontier of the SLAM grid (pulslam.guide)",
-        json_schema_extra={"source": "paper eq. 3 ('frontier' is a project option, "
-                           "docs/agent.md)"},
     )
-    actions: Literal["paper", "extended"] = Field(
-        "paper",
-        description="'paper': forward, left arc, right arc at forward_speed (Table 1); "
+    actions: Literal["paper", "extended"] = sourced(
+        "paper", "paper (Action Space; 'extended' is a project option)",
+        "'paper': forward, left arc, right arc at forward_speed (Table 1); "
         "'extended': also turning in place left/right at spin_rate",
-        json_schema_extra={"source": "paper (Action Space; 'extended' is a project option)"},
     )
-    forward_speed: float = Field(
-        0.2, gt=0, description="m/s of every action",
-        json_schema_extra={"source": "paper (Action Space: v = 0.2 m/s)"},
+    forward_speed: float = sourced(
+        0.2, "paper (Action Space: v = 0.2 m/s)", "m/s of every action", gt=0,
     )
-    turn_rate: float = Field(
-        0.4, gt=0, description="rad/s of the turn actions",
-        json_schema_extra={"source": "paper (Action Space)"},
+    turn_rate: float = sourced(0.4, "paper (Action Space)", "rad/s of the turn actions", gt=0)
+    spin_rate: float = project_choice(
+        0.8, "rad/s of the in-place turns of actions='extended'", gt=0,
     )
-    spin_rate: float = Field(
-        0.8, gt=0, description="rad/s of the in-place turns of actions='extended'",
-        json_schema_extra={"source": "project choice"},
-    )
-    shield: bool = Field(
-        False,
-        description="a safety layer under the policy: an action whose motion over "
+    shield: bool = sourced(
+        False, "project choice (off = the paper)",
+        "a safety layer under the policy: an action whose motion over "
         "shield_horizon would bring the footprint within shield_margin of a lidar return "
         "becomes an in-place turn towards the frontier guide's path (else the more open "
         "side); actions='extended' only",
-        json_schema_extra={"source": "project choice (off = the paper)"},
     )
-    shield_margin: float = Field(
-        0.05, ge=0, description="m beyond the footprint the shield keeps from lidar returns",
-        json_schema_extra={"source": "project choice"},
+    shield_margin: float = project_choice(
+        0.05, "m beyond the footprint the shield keeps from lidar returns", ge=0,
     )
-    shield_horizon: float = Field(
-        0.4, gt=0, description="s of the commanded motion the shield checks ahead",
-        json_schema_extra={"source": "project choice"},
+    shield_horizon: float = project_choice(
+        0.4, "s of the commanded motion the shield checks ahead", gt=0,
     )
-    guide_lookahead: float = Field(
-        0.6, gt=0, description="observation='frontier': m along the path to the bearing point",
-        json_schema_extra={"source": "project choice"},
+    guide_lookahead: float = project_choice(
+        0.6, "observation='frontier': m along the path to the bearing point", gt=0,
     )
-    guide_range: float = Field(
-        5.0, gt=0,
-        description="observation='frontier': path distance (m) that maps to 1 in the observation",
-        json_schema_extra={"source": "project choice"},
+    guide_range: float = project_choice(
+        5.0, "observation='frontier': path distance (m) that maps to 1 in the observation", gt=0,
     )
-    max_episode_steps: int = Field(
-        MAX_EPISODE_STEPS, ge=1, description="TimeLimit (Table 1)",
-        json_schema_extra={"source": "paper Table 1"},
+    max_episode_steps: int = sourced(MAX_EPISODE_STEPS, PAPER_TABLE_1, "TimeLimit (Table 1)", ge=1)
+    success_coverage: float | None = sourced(
+        None, "project choice (off, as in the paper)", "off, as in the paper", gt=0, le=1,
     )
-    success_coverage: float | None = Field(
-        None, gt=0, le=1, description="off, as in the paper",
-        json_schema_extra={"source": "project choice (off, as in the paper)"},
-    )
-    start: Literal["world", "random"] = Field(
-        "world",
-        description="start pose of each reset: the world's start pose ('world', the paper) or "
+    start: Literal["world", "random"] = sourced(
+        "world", "project choice (the paper does not say)",
+        "start pose of each reset: the world's start pose ('world', the paper) or "
         "a uniformly random free pose and heading ('random', domain randomisation for "
         "training), seeded by reset(seed=)",
-        json_schema_extra={"source": "project choice (the paper does not say)"},
     )
-    world_episodes: int = Field(
-        1, ge=1,
-        description="with a world distribution: consecutive episodes on each drawn world "
+    world_episodes: int = project_choice(
+        1,
+        "with a world distribution: consecutive episodes on each drawn world "
         "(each with its own start); > 1 spreads the cost of generating a world",
-        json_schema_extra={"source": "project choice"},
+        ge=1,
     )
-    random_start_clearance: float = Field(
-        0.4, gt=0, description="'random' starts keep at least this many metres from obstacles",
-        json_schema_extra={"source": "project choice"},
+    random_start_clearance: float = project_choice(
+        0.4, "'random' starts keep at least this many metres from obstacles", gt=0,
     )
-    coverage_ratio: Literal["known", "free"] = Field(
-        "known",
-        description="c_t of the observation: SLAM known area / free area ('known', the paper's "
+    coverage_ratio: Literal["known", "free"] = sourced(
+        "known", "paper ('map coverage ratio'; free is a project option)",
+        "c_t of the observation: SLAM known area / free area ('known', the paper's "
         "'map coverage ratio'; walls count, so it saturates at 1 before the map is complete) "
         "or SLAM cells marked free / free area ('free')",
-        json_schema_extra={"source": "paper ('map coverage ratio'; free is a project option)"},
     )
-    collision_clearance: float = Field(
-        0.0, ge=0,
-        description="a step that brings the footprint within this many metres of an obstacle "
+    collision_clearance: float = sourced(
+        0.0, "project choice (0 = contact)",
+        "a step that brings the footprint within this many metres of an obstacle "
         "ends the episode as a collision (training safety margin; 0 = contact only)",
-        json_schema_extra={"source": "project choice (0 = contact)"},
+        ge=0,
     )
 
 
-class MetricsConfig(BaseModel):
+class MetricsConfig(Section):
     """How episode metrics are measured (the paper does not define them exactly)."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    completeness: Literal["observed", "free"] = Field(
-        "observed",
-        description=(
-            "map completeness = share of the world's true free cells the SLAM map has "
-            "observed ('observed', any state) or marks free ('free', stricter: the 5 cm "
-            "cells straddling a wall face count as missed)"
-        ),
-        json_schema_extra={"source": "project choice (the paper does not define it)"},
+    completeness: Literal["observed", "free"] = sourced(
+        "observed", "project choice (the paper does not define it)",
+        "map completeness = share of the world's true free cells the SLAM map has "
+        "observed ('observed', any state) or marks free ('free', stricter: the 5 cm "
+        "cells straddling a wall face count as missed)",
     )
 
 
-class TrainConfig(BaseModel):
+def _sb3_default(default: Any, **bounds: Any) -> Any:
+    """A PPO hyperparameter Table 1 does not give: stable-baselines3's default."""
+    return sourced(default, SB3_DEFAULT, "SB3 default (not in Table 1)", **bounds)
+
+
+class TrainConfig(Section):
     """PPO hyperparameters: Table 1 where it gives them, else stable-baselines3 defaults."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    total_timesteps: int = Field(
-        350_000, ge=1, description="Table 1 'training iteration'",
-        json_schema_extra={"source": "paper Table 1"},
-    )
-    batch_size: int = Field(
-        64, ge=1, description="Table 1",
-        json_schema_extra={"source": "paper Table 1"},
-    )
-    gamma: float = Field(
-        0.99, gt=0, le=1, description="Table 1",
-        json_schema_extra={"source": "paper Table 1"},
-    )
-    learning_rate: float = Field(
-        3e-4, gt=0, description="Table 1",
-        json_schema_extra={"source": "paper Table 1"},
-    )
-    learning_rate_schedule: Literal["constant", "linear"] = Field(
-        "constant",
-        description="'constant' (Table 1 gives one value) or 'linear': from learning_rate "
+    total_timesteps: int = sourced(350_000, PAPER_TABLE_1, "Table 1 'training iteration'", ge=1)
+    batch_size: int = sourced(64, PAPER_TABLE_1, "Table 1", ge=1)
+    gamma: float = sourced(0.99, PAPER_TABLE_1, "Table 1", gt=0, le=1)
+    learning_rate: float = sourced(3e-4, PAPER_TABLE_1, "Table 1", gt=0)
+    learning_rate_schedule: Literal["constant", "linear"] = sourced(
+        "constant", "project choice (constant: Table 1 gives one value)",
+        "'constant' (Table 1 gives one value) or 'linear': from learning_rate "
         "down to 0 at total_timesteps (the RL Zoo's 'lin_' schedules; steadier late policies)",
-        json_schema_extra={"source": "project choice (constant: Table 1 gives one value)"},
     )
-    n_steps: int = Field(
-        2048, ge=1, description="SB3 default (not in Table 1)",
-        json_schema_extra={"source": "stable-baselines3 default"},
-    )
-    n_epochs: int = Field(
-        10, ge=1, description="SB3 default (not in Table 1)",
-        json_schema_extra={"source": "stable-baselines3 default"},
-    )
-    clip_range: float = Field(
-        0.2, gt=0, description="SB3 default (not in Table 1)",
-        json_schema_extra={"source": "stable-baselines3 default"},
-    )
-    ent_coef: float = Field(
-        0.0, ge=0, description="SB3 default (not in Table 1)",
-        json_schema_extra={"source": "stable-baselines3 default"},
-    )
-    ent_coef_schedule: Literal["constant", "linear"] = Field(
-        "constant",
-        description="'constant' (SB3) or 'linear': from ent_coef at the start to "
+    n_steps: int = _sb3_default(2048, ge=1)
+    n_epochs: int = _sb3_default(10, ge=1)
+    clip_range: float = _sb3_default(0.2, gt=0)
+    ent_coef: float = _sb3_default(0.0, ge=0)
+    ent_coef_schedule: Literal["constant", "linear"] = sourced(
+        "constant", "project choice (constant = SB3)",
+        "'constant' (SB3) or 'linear': from ent_coef at the start to "
         "ent_coef_final at total_timesteps, set before each PPO update (explore early, "
         "act near-greedily late)",
-        json_schema_extra={"source": "project choice (constant = SB3)"},
     )
-    ent_coef_final: float = Field(
-        0.0, ge=0, description="entropy coefficient at total_timesteps of the 'linear' schedule",
-        json_schema_extra={"source": "project choice"},
+    ent_coef_final: float = project_choice(
+        0.0, "entropy coefficient at total_timesteps of the 'linear' schedule", ge=0,
     )
-    gae_lambda: float = Field(
-        0.95, gt=0, le=1, description="SB3 default (not in Table 1)",
-        json_schema_extra={"source": "stable-baselines3 default"},
-    )
-    vf_coef: float = Field(
-        0.5, ge=0, description="SB3 default (not in Table 1)",
-        json_schema_extra={"source": "stable-baselines3 default"},
-    )
-    max_grad_norm: float = Field(
-        0.5, gt=0, description="SB3 default (not in Table 1)",
-        json_schema_extra={"source": "stable-baselines3 default"},
-    )
+    gae_lambda: float = _sb3_default(0.95, gt=0, le=1)
+    vf_coef: float = _sb3_default(0.5, ge=0)
+    max_grad_norm: float = _sb3_default(0.5, gt=0)
     hidden: list[PositiveInt] = Field(
         default_factory=lambda: [64, 64], min_length=1, description="shared tanh backbone widths",
         json_schema_extra={"source": "paper (Neural Networks: two 64-unit tanh layers)"},
     )
-    checkpoint_every: int = Field(
-        10_000, ge=1, description="env steps between checkpoints (taken at rollout boundaries)",
-        json_schema_extra={"source": "project choice"},
+    checkpoint_every: int = project_choice(
+        10_000, "env steps between checkpoints (taken at rollout boundaries)", ge=1,
     )
-    keep_checkpoints: int = Field(
-        3, ge=1, description="most recent checkpoints kept on disk",
-        json_schema_extra={"source": "project choice"},
-    )
-    eval_every: int = Field(
-        10_000, ge=0,
-        description="env steps between greedy evaluations in the training world (taken at "
+    keep_checkpoints: int = project_choice(3, "most recent checkpoints kept on disk", ge=1)
+    eval_every: int = project_choice(
+        10_000,
+        "env steps between greedy evaluations in the training world (taken at "
         "rollout boundaries; best one kept as best_model.zip); 0 = off",
-        json_schema_extra={"source": "project choice"},
+        ge=0,
     )
-    pretrain_steps: int = Field(
-        0, ge=0,
-        description="env steps of frontier-explorer demonstrations cloned into the policy "
+    pretrain_steps: int = sourced(
+        0, "project choice (0 = the paper)",
+        "env steps of frontier-explorer demonstrations cloned into the policy "
         "before PPO (pulslam.training.pretrain); 0 = off (the paper trains from scratch)",
-        json_schema_extra={"source": "project choice (0 = the paper)"},
+        ge=0,
     )
-    pretrain_epochs: int = Field(
-        10, ge=1, description="passes of behaviour cloning over the demonstrations",
-        json_schema_extra={"source": "project choice"},
+    pretrain_epochs: int = project_choice(
+        10, "passes of behaviour cloning over the demonstrations", ge=1,
     )
-    eval_world: str | None = Field(
+    eval_world: str | None = project_choice(
         None,
-        description="world (or world source, e.g. 'generated:all:validation') of the greedy "
+        "world (or world source, e.g. 'generated:all:validation') of the greedy "
         "evaluations; None = the training world",
-        json_schema_extra={"source": "project choice"},
     )
-    eval_episodes: int = Field(
-        2, ge=1, description="greedy episodes per evaluation",
-        json_schema_extra={"source": "project choice"},
-    )
-    eval_max_steps: int = Field(
-        2000, ge=1, description="step cap of one evaluation episode",
-        json_schema_extra={"source": "project choice"},
-    )
+    eval_episodes: int = project_choice(2, "greedy episodes per evaluation", ge=1)
+    eval_max_steps: int = project_choice(2000, "step cap of one evaluation episode", ge=1)
 
 
-class PulslamConfig(BaseModel):
+class PulslamConfig(Section):
     """Root configuration of a run."""
-
-    model_config = ConfigDict(extra="forbid")
 
     sim: SimConfig = SimConfig()
     slam: SlamConfig = SlamConfig()

@@ -9,10 +9,13 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pulslam.config_fields import Section, project_choice, sourced
+
+LDS01_DATASHEET = "LDS-01 lidar datasheet"
+TURTLEBOT3_DATASHEET = "TurtleBot3 Burger datasheet"
 
 
-class OdometryNoiseConfig(BaseModel):
+class OdometryNoiseConfig(Section):
     """The α1…α4 odometry motion model of Probabilistic Robotics (Thrun et al., table 5.6).
 
     A motion is decomposed into ``rot1`` (turn towards the displacement), ``trans`` and
@@ -23,19 +26,19 @@ class OdometryNoiseConfig(BaseModel):
     dead-reckoned pose drifts by some tens of centimetres.
     """
 
-    model_config = ConfigDict(extra="forbid")
-
-    alpha1: float = Field(5e-4, ge=0, description="rotation noise from rotation, rad²/rad²")
-    alpha2: float = Field(1e-4, ge=0, description="rotation noise from translation, rad²/m²")
-    alpha3: float = Field(4e-4, ge=0, description="translation noise from translation, m²/m²")
-    alpha4: float = Field(1e-5, ge=0, description="translation noise from rotation, m²/rad²")
-    min_variance: float = Field(
-        1e-10, gt=0, description="floor added to the reported covariance's diagonal (keeps it "
-        "invertible when the robot stands still)"
+    alpha1: float = project_choice(5e-4, "rotation noise from rotation, rad²/rad²", ge=0)
+    alpha2: float = project_choice(1e-4, "rotation noise from translation, rad²/m²", ge=0)
+    alpha3: float = project_choice(4e-4, "translation noise from translation, m²/m²", ge=0)
+    alpha4: float = project_choice(1e-5, "translation noise from rotation, m²/rad²", ge=0)
+    min_variance: float = project_choice(
+        1e-10,
+        "floor added to the reported covariance's diagonal (keeps it "
+        "invertible when the robot stands still)",
+        gt=0,
     )
 
 
-class SlipConfig(BaseModel):
+class SlipConfig(Section):
     """Wheel-slip bursts (a fault, off by default).
 
     A burst starts with ``probability`` per step and lasts ``steps`` steps; during it the
@@ -43,51 +46,49 @@ class SlipConfig(BaseModel):
     report the full commanded motion (wheels spinning on the floor).
     """
 
-    model_config = ConfigDict(extra="forbid")
-
-    probability: float = Field(0.0, ge=0, le=1, description="chance per step that a burst starts")
-    steps: int = Field(5, ge=1, description="length of a burst, steps")
-    factor: float = Field(0.5, ge=0, le=1, description="fraction of the motion lost while slipping")
+    probability: float = project_choice(0.0, "chance per step that a burst starts", ge=0, le=1)
+    steps: int = project_choice(5, "length of a burst, steps", ge=1)
+    factor: float = project_choice(0.5, "fraction of the motion lost while slipping", ge=0, le=1)
 
 
-class RobotConfig(BaseModel):
+class RobotConfig(Section):
     """TurtleBot3-Burger-like differential drive robot."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    radius: float = Field(0.105, gt=0, description="footprint radius, m")
-    max_linear_speed: float = Field(
-        0.22, gt=0, description="|v| limit, m/s (TurtleBot3 Burger); commands are clipped"
+    radius: float = project_choice(0.105, "footprint radius, m", gt=0)
+    max_linear_speed: float = sourced(
+        0.22, TURTLEBOT3_DATASHEET,
+        "|v| limit, m/s (TurtleBot3 Burger); commands are clipped",
+        gt=0,
     )
-    max_angular_speed: float = Field(
-        2.84, gt=0, description="|ω| limit, rad/s (TurtleBot3 Burger); commands are clipped"
+    max_angular_speed: float = sourced(
+        2.84, TURTLEBOT3_DATASHEET,
+        "|ω| limit, rad/s (TurtleBot3 Burger); commands are clipped",
+        gt=0,
     )
-    collision_tolerance: float = Field(
-        1e-3, gt=0, description="precision of the stopping point on contact, m"
+    collision_tolerance: float = project_choice(
+        1e-3, "precision of the stopping point on contact, m", gt=0,
     )
     odometry: OdometryNoiseConfig = OdometryNoiseConfig()
     slip: SlipConfig = SlipConfig()
 
 
-class LidarFaultConfig(BaseModel):
+class LidarFaultConfig(Section):
     """Lidar faults for robustness tests (all off by default)."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    beam_dropout: float = Field(0.0, ge=0, le=1, description="chance per beam of no return")
-    sector_probability: float = Field(
-        0.0, ge=0, le=1, description="chance per scan that a whole sector returns nothing"
+    beam_dropout: float = project_choice(0.0, "chance per beam of no return", ge=0, le=1)
+    sector_probability: float = project_choice(
+        0.0, "chance per scan that a whole sector returns nothing", ge=0, le=1,
     )
-    sector_width: float = Field(
-        math.pi / 2, gt=0, le=2 * math.pi, description="width of a dropped sector, rad"
+    sector_width: float = project_choice(
+        math.pi / 2, "width of a dropped sector, rad", gt=0, le=2 * math.pi,
     )
-    freeze_probability: float = Field(
-        0.0, ge=0, le=1, description="chance per step that the lidar freezes (repeats a scan)"
+    freeze_probability: float = project_choice(
+        0.0, "chance per step that the lidar freezes (repeats a scan)", ge=0, le=1,
     )
-    freeze_steps: int = Field(10, ge=1, description="length of a freeze, steps")
+    freeze_steps: int = project_choice(10, "length of a freeze, steps", ge=1)
 
 
-class LidarConfig(BaseModel):
+class LidarConfig(Section):
     """LDS-01-like 360° lidar.
 
     Beam ``i`` points at ``angle_min + i·2π/n_beams`` radians from the robot's heading
@@ -105,44 +106,26 @@ class LidarConfig(BaseModel):
     :class:`pulslam.types.Scan`), ``"inf"`` or ``"-inf"`` (REP 117's "too close").
     """
 
-    model_config = ConfigDict(extra="forbid")
-
-    n_beams: int = Field(
-        360, ge=1, le=100_000, description="beams over 360°",
-        json_schema_extra={"source": "LDS-01 lidar datasheet"},
-    )
-    range_min: float = Field(
-        0.12, ge=0, description="m",
-        json_schema_extra={"source": "LDS-01 lidar datasheet"},
-    )
-    range_max: float = Field(
-        3.5, gt=0, description="m",
-        json_schema_extra={"source": "LDS-01 lidar datasheet"},
-    )
-    angle_min: float = Field(0.0, ge=-math.pi, le=2 * math.pi, description="angle of beam 0, rad")
+    n_beams: int = sourced(360, LDS01_DATASHEET, "beams over 360°", ge=1, le=100_000)
+    range_min: float = sourced(0.12, LDS01_DATASHEET, "m", ge=0)
+    range_max: float = sourced(3.5, LDS01_DATASHEET, "m", gt=0)
+    angle_min: float = project_choice(0.0, "angle of beam 0, rad", ge=-math.pi, le=2 * math.pi)
     noise: Literal["lds01", "gaussian", "none"] = "lds01"
-    near_sigma: float = Field(
-        0.0075, ge=0, description="σ below near_range, m (lds01)",
-        json_schema_extra={"source": "LDS-01 datasheet (±15 mm read as 2σ)"},
+    near_sigma: float = sourced(
+        0.0075, "LDS-01 datasheet (±15 mm read as 2σ)", "σ below near_range, m (lds01)", ge=0,
     )
-    near_range: float = Field(
-        0.5, ge=0, description="m (lds01)",
-        json_schema_extra={"source": "LDS-01 lidar datasheet"},
+    near_range: float = sourced(0.5, LDS01_DATASHEET, "m (lds01)", ge=0)
+    fraction: float = sourced(
+        0.025, "LDS-01 datasheet (±5 % read as 2σ)", "σ / range beyond near_range (lds01)", ge=0,
     )
-    fraction: float = Field(
-        0.025, ge=0, description="σ / range beyond near_range (lds01)",
-        json_schema_extra={"source": "LDS-01 datasheet (±5 % read as 2σ)"},
-    )
-    sigma: float = Field(0.01, ge=0, description="σ, m (gaussian)")
+    sigma: float = project_choice(0.01, "σ, m (gaussian)", ge=0)
     below_min: Literal["nan", "inf", "-inf"] = "nan"
     faults: LidarFaultConfig = LidarFaultConfig()
 
 
-class SimConfig(BaseModel):
+class SimConfig(Section):
     """Simulator settings."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    dt: float = Field(0.2, gt=0, description="simulated seconds per step (lidar at 5 Hz)")
+    dt: float = project_choice(0.2, "simulated seconds per step (lidar at 5 Hz)", gt=0)
     robot: RobotConfig = RobotConfig()
     lidar: LidarConfig = LidarConfig()
