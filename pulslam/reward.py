@@ -45,6 +45,8 @@ IDLE = "idle"
 TERMINAL = "terminal"
 """Branch name of eq. 1's third case (episode terminated by collision or LSD)."""
 
+_DEFAULT = RewardConfig()  # the paper's constants; the functions' defaults come from here
+
 
 @dataclass(frozen=True)
 class RewardTerms:
@@ -156,7 +158,7 @@ def path_penalty(
     return 0.0
 
 
-def uncertainty_term(d_opt: float, eta: float = 1.0) -> float:
+def uncertainty_term(d_opt: float, eta: float = _DEFAULT.eta) -> float:
     """``tanh(η / f(Σ))`` of eq. 1; ``f(Σ) = 0`` gives the limit 1.
 
     Raises:
@@ -200,14 +202,14 @@ def pur_reward(
     distance: float,
     d_opt: float,
     done: bool,
-    eta: float = 1.0,
+    eta: float = _DEFAULT.eta,
     *,
-    threshold: float = 0.001,
-    weight: float = 0.1,
-    distance_threshold: float = 0.001,
-    idle_reward: float = 0.001,
-    terminal_reward: float = -100.0,
-    done_first: bool = True,
+    threshold: float = _DEFAULT.efficiency_threshold,
+    weight: float = _DEFAULT.penalty_weight,
+    distance_threshold: float = _DEFAULT.distance_threshold,
+    idle_reward: float = _DEFAULT.idle_reward,
+    terminal_reward: float = _DEFAULT.terminal_reward,
+    done_first: bool = _DEFAULT.done_first,
 ) -> RewardTerms:
     """The PUR reward of eq. 1 with the path penalty of eq. 2.
 
@@ -232,12 +234,12 @@ def dasl_reward(
     delta_area: float,
     d_opt: float,
     done: bool,
-    eta: float = 1.0,
+    eta: float = _DEFAULT.eta,
     *,
     distance: float = 0.0,
-    idle_reward: float = 0.001,
-    terminal_reward: float = -100.0,
-    done_first: bool = True,
+    idle_reward: float = _DEFAULT.idle_reward,
+    terminal_reward: float = _DEFAULT.terminal_reward,
+    done_first: bool = _DEFAULT.done_first,
 ) -> RewardTerms:
     """The DA-SLAM baseline reward: eq. 1 without the path penalty ``P_t``.
 
@@ -275,19 +277,9 @@ def reward_from_config(
     delta_area = floored_increment(delta_area, config.increment_floor)
     # tanh(η·f_ref / f(Σ)): f_ref = 1 is eq. 1 literally
     eta = config.eta * config.uncertainty_scale
+    penalty = None  # DA-SLAM: eq. 1 without P_t
     if kind == "pur":
-        return pur_reward(
-            delta_area, distance, d_opt, done, eta,
-            threshold=config.efficiency_threshold,
-            weight=config.penalty_weight,
-            distance_threshold=config.distance_threshold,
-            idle_reward=config.idle_reward,
-            terminal_reward=config.terminal_reward,
-            done_first=config.done_first,
-        )
-    return dasl_reward(
-        delta_area, d_opt, done, eta, distance=distance,
-        idle_reward=config.idle_reward,
-        terminal_reward=config.terminal_reward,
-        done_first=config.done_first,
-    )
+        penalty = path_penalty(delta_area, distance, config.efficiency_threshold,
+                               config.penalty_weight, config.distance_threshold)
+    return _reward(delta_area, distance, d_opt, done, eta, penalty, config.idle_reward,
+                   config.terminal_reward, config.done_first)

@@ -165,3 +165,40 @@ def test_pur_minus_dasl_is_the_path_penalty(delta_area: float, distance: float, 
         assert pur.total == pytest.approx(dasl.total + p_t, abs=1e-12)
         assert pur.branch == dasl.branch == ("progress" if delta_area > 0 else "idle")
         assert 0.001 - 0.1 <= pur.total <= 2.0
+
+
+def test_function_defaults_are_the_config_defaults() -> None:
+    import inspect
+
+    cfg = RewardConfig()
+    config_name = {"threshold": "efficiency_threshold", "weight": "penalty_weight"}
+    for func in (path_penalty, uncertainty_term, pur_reward, dasl_reward):
+        for name, param in inspect.signature(func).parameters.items():
+            if param.default is inspect.Parameter.empty or name == "distance":
+                continue
+            assert param.default == getattr(cfg, config_name.get(name, name)), (func, name)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    delta_area=st.floats(-0.1, 0.1),
+    distance=st.floats(0.0, 0.2),
+    d_opt=st.floats(0.0, 10.0),
+    done=st.booleans(),
+    weight=st.floats(0.0, 1.0),
+    idle=st.floats(-1.0, 1.0),
+    done_first=st.booleans(),
+    scale=st.floats(0.1, 10.0),
+)
+def test_reward_from_config_is_the_functions_with_its_constants(
+    delta_area: float, distance: float, d_opt: float, done: bool, weight: float, idle: float,
+    done_first: bool, scale: float,
+) -> None:
+    cfg = RewardConfig(penalty_weight=weight, idle_reward=idle, done_first=done_first,
+                       uncertainty_scale=scale, terminal_reward=-7.0, efficiency_threshold=0.01)
+    ends = {"idle_reward": idle, "terminal_reward": -7.0, "done_first": done_first}
+    pur = pur_reward(delta_area, distance, d_opt, done, scale, threshold=0.01, weight=weight,
+                     **ends)
+    dasl = dasl_reward(delta_area, d_opt, done, scale, distance=distance, **ends)
+    assert reward_from_config("pur", delta_area, distance, d_opt, done, cfg) == pur
+    assert reward_from_config("dasl", delta_area, distance, d_opt, done, cfg) == dasl
