@@ -24,19 +24,11 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO[An
     On an exception the temporary file is removed and ``path`` is untouched.
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, mode) as handle:
-            yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
-        _chmod_like_open(tmp)
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with (_replacing(target, prefix=f".{target.name}.", suffix=".tmp") as (fd, _),
+          os.fdopen(fd, mode) as handle):
+        yield handle
+        handle.flush()
+        os.fsync(handle.fileno())
 
 
 def write_text(path: str | os.PathLike[str], text: str) -> None:
@@ -94,13 +86,22 @@ def write_with(path: str | os.PathLike[str], writer: Callable[[Path], None]) -> 
     writer writes to a temporary path in the same folder, which is then renamed.
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=target.parent)
-    os.close(fd)
-    try:
+    # the target's suffix kept: writers choose the format by it (savefig)
+    with _replacing(target, prefix=f".{target.stem}.", suffix=target.suffix) as (fd, tmp):
+        os.close(fd)
         writer(Path(tmp))
         with open(tmp, "rb") as handle:  # on disk before the rename, as in atomic_open
             os.fsync(handle.fileno())
+
+
+@contextmanager
+def _replacing(target: Path, prefix: str, suffix: str) -> Iterator[tuple[int, str]]:
+    """A new temporary file beside ``target`` as ``(fd, path)``: renamed over ``target`` when
+    the block succeeds, removed when it raises (``target`` untouched)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=suffix, dir=target.parent)
+    try:
+        yield fd, tmp
         _chmod_like_open(tmp)
         os.replace(tmp, target)
     except BaseException:
