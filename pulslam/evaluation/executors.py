@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 from pulslam.errors import InvalidArgumentError
 from pulslam.evaluation.spec import TrialTask
 from pulslam.evaluation.trial import TrialOutcome, run_trial
+from pulslam.ray_session import ray_session
 
 EXECUTORS = ("process", "ray")
 
@@ -72,24 +73,9 @@ def _execute_ray(
     address: str | None,
     on_done: Callable[[TrialOutcome], None],
 ) -> None:
-    try:
-        import ray
-    except ImportError:
-        raise InvalidArgumentError(
-            "executor 'ray' needs the optional extra: pip install 'pulslam[ray]'"
-        ) from None
-    started_here = not ray.is_initialized()
-    if started_here:
-        if address:
-            ray.init(address=address, log_to_driver=False)
-        else:
-            ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
-    try:
+    with ray_session(address, local_cpus=jobs, cluster_logs=False) as ray:
         remote = ray.remote(run_trial)
         pending = [remote.remote(t) for t in tasks]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             on_done(ray.get(done[0]))
-    finally:
-        if started_here:
-            ray.shutdown()

@@ -32,6 +32,7 @@ from multiprocessing.connection import Connection, wait
 from typing import Any
 
 from pulslam.errors import InvalidArgumentError
+from pulslam.ray_session import ray_session
 from pulslam.sweep.cell import CellOutcome, CellTask, run_cell
 
 EXECUTORS: tuple[str, ...] = ("local", "ray")
@@ -132,27 +133,10 @@ def _signal(proc: Any, signum: int) -> None:
 
 
 # -------------------------------------------------------------------------------------- ray
-def import_ray() -> Any:
-    """``import ray``, or :class:`InvalidArgumentError` saying how to install it."""
-    try:
-        import ray
-    except ImportError:
-        raise InvalidArgumentError(
-            "executor 'ray' needs the optional extra: pip install 'pulslam[ray]'") from None
-    return ray
-
-
 def run_ray(tasks: Sequence[CellTask], max_parallel: int | None, address: str | None,
             local_cpus: int, stop: StopRequest, on_start: OnStart, on_done: OnDone) -> None:
     """Run ``tasks`` as Ray tasks (see the module notes)."""
-    ray = import_ray()
-    started_here = not ray.is_initialized()
-    if started_here:
-        if address:
-            ray.init(address=address, log_to_driver=True)
-        else:
-            ray.init(num_cpus=local_cpus, include_dashboard=False, log_to_driver=False)
-    try:
+    with ray_session(address, local_cpus, cluster_logs=True) as ray:
         available = float(ray.cluster_resources().get("CPU", 0.0))
         for task in tasks:
             need = _cpus(task)
@@ -194,9 +178,6 @@ def run_ray(tasks: Sequence[CellTask], max_parallel: int | None, address: str | 
                     outcome = _interrupted(task, f"{type(err).__name__}: "
                                            f"{text[0] if text else ''}", began, "failed")
                 on_done(outcome)
-    finally:
-        if started_here:
-            ray.shutdown()
 
 
 def cores() -> int:

@@ -24,8 +24,9 @@ from pathlib import Path
 from typing import Any
 
 from pulslam.errors import ConfigError, InvalidArgumentError, PulslamError, ResultsError
+from pulslam.ray_session import import_ray
 from pulslam.sweep.cell import CellOutcome, CellTask, cell_mode, check_preset_support
-from pulslam.sweep.executors import EXECUTORS, StopRequest, execute, import_ray
+from pulslam.sweep.executors import EXECUTORS, StopRequest, execute
 from pulslam.sweep.record import (
     SWEEP_FILE,
     new_record,
