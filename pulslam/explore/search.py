@@ -63,6 +63,27 @@ def _pop_min(keys: FloatArray, heap: IntArray, pos: IntArray, size: int) -> int:
     return top
 
 
+@numba.njit(cache=True, inline="always")
+def _step(flat: FloatArray, h: int, w: int, ur: int, uc: int, dr: int, dc: int
+          ) -> tuple[int, float]:
+    """The move from cell ``(ur, uc)`` by ``(dr, dc)``: ``(flat index, cost)`` of the entered
+    cell, the cost being its cell cost times the step length (1 or √2); ``inf`` when there is
+    no such move (off the map, a lethal cell, or a diagonal cutting a lethal corner)."""
+    r = ur + dr
+    c = uc + dc
+    if r < 0 or r >= h or c < 0 or c >= w:
+        return -1, np.inf
+    v = r * w + c
+    cv = flat[v]
+    if cv == np.inf:
+        return v, np.inf
+    if dr != 0 and dc != 0:
+        if flat[ur * w + c] == np.inf or flat[r * w + uc] == np.inf:
+            return v, np.inf
+        return v, math.sqrt(2.0) * cv
+    return v, cv
+
+
 @numba.njit(cache=True)
 def _search_kernel(
     cost: FloatArray, start: int, goal: int, dr: IntArray, dc: IntArray
@@ -99,29 +120,17 @@ def _search_kernel(
         uc = u % w
         du = dist[u]
         for k in range(8):
-            r = ur + dr[k]
-            c = uc + dc[k]
-            if r < 0 or r >= h or c < 0 or c >= w:
+            v, step = _step(flat, h, w, ur, uc, dr[k], dc[k])
+            if step == np.inf or pos[v] == -2:
                 continue
-            v = r * w + c
-            if pos[v] == -2:
-                continue
-            cv = flat[v]
-            if cv == np.inf:
-                continue
-            if dr[k] != 0 and dc[k] != 0:
-                if flat[ur * w + c] == np.inf or flat[r * w + uc] == np.inf:
-                    continue
-                nd = du + sqrt2 * cv
-            else:
-                nd = du + cv
+            nd = du + step
             if nd < dist[v]:
                 dist[v] = nd
                 parent[v] = u
                 hv = 0.0
                 if goal >= 0:
-                    ar = abs(r - gr)
-                    ac = abs(c - gc)
+                    ar = abs(ur + dr[k] - gr)
+                    ac = abs(uc + dc[k] - gc)
                     hv = max(ar, ac) + (sqrt2 - 1.0) * min(ar, ac)
                 keys[v] = nd + hv
                 if pos[v] < 0:
@@ -165,7 +174,6 @@ def _dijkstra_buckets(cost: FloatArray, start: int, dr: IntArray, dc: IntArray
     used = 1
     pending = 1
     cur = 0
-    sqrt2 = math.sqrt(2.0)
     while pending > 0:
         slot = cur % nb
         e = bhead[slot]
@@ -181,22 +189,10 @@ def _dijkstra_buckets(cost: FloatArray, start: int, dr: IntArray, dc: IntArray
             uc = u % w
             du = dist[u]
             for k in range(8):
-                r = ur + dr[k]
-                c = uc + dc[k]
-                if r < 0 or r >= h or c < 0 or c >= w:
+                v, step = _step(flat, h, w, ur, uc, dr[k], dc[k])
+                if step == np.inf or settled[v]:
                     continue
-                v = r * w + c
-                if settled[v]:
-                    continue
-                cv = flat[v]
-                if cv == np.inf:
-                    continue
-                if dr[k] != 0 and dc[k] != 0:
-                    if flat[ur * w + c] == np.inf or flat[r * w + uc] == np.inf:
-                        continue
-                    nd = du + sqrt2 * cv
-                else:
-                    nd = du + cv
+                nd = du + step
                 if nd < dist[v]:
                     dist[v] = nd
                     parent[v] = u

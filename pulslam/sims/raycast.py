@@ -97,6 +97,14 @@ def cast_ray(
     occupied cell returns 0.
     """
     h, w = safe.shape
+    t, status = _walk(safe, h, w, gx, gy, dx, dy, max_cells)
+    return t if status == 1 else math.inf
+
+
+@numba.njit(cache=True, inline="always", fastmath=_FAST)
+def _walk(safe: NDArray[np.float32], h: int, w: int, gx: float, gy: float, dx: float,
+          dy: float, max_cells: float) -> tuple[float, int]:
+    """One whole ray walk from ``(gx, gy)``: ``(t, status)`` of its last :func:`_advance`."""
     t = 0.0
     col = math.floor(gx)
     row = math.floor(gy)
@@ -105,7 +113,7 @@ def cast_ray(
     while status == 0 and budget > 0:
         t, col, row, status = _advance(safe, h, w, gx, gy, dx, dy, t, col, row, max_cells)
         budget -= 1
-    return t if status == 1 else math.inf
+    return t, status
 
 
 @numba.njit(cache=True, inline="always")
@@ -185,14 +193,7 @@ def cast_rays(
     for i in range(n - n % 4, n):
         dx = ct * cos_beam[i] - st * sin_beam[i]
         dy = st * cos_beam[i] + ct * sin_beam[i]
-        t = 0.0
-        col = c0
-        row = r0
-        status = 0
-        budget = _step_budget(h, w, mc)
-        while status == 0 and budget > 0:
-            t, col, row, status = _advance(safe, h, w, gx, gy, dx, dy, t, col, row, mc)
-            budget -= 1
+        t, status = _walk(safe, h, w, gx, gy, dx, dy, mc)
         out[i] = _finish(t, status, resolution, range_max)
 
 
