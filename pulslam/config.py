@@ -272,6 +272,26 @@ class TrainConfig(Section):
     pretrain_epochs: int = project_choice(
         10, "passes of behaviour cloning over the demonstrations", ge=1,
     )
+    pretrain_teacher: Literal["frontier", "guide"] = project_choice(
+        "frontier",
+        "who is imitated: 'frontier' = the frontier explorer's commands, 'guide' "
+        "= a fixed rule on the agent's own frontier-guide observation "
+        "(pulslam.training.teachers)",
+    )
+    dagger_rounds: int = project_choice(
+        0,
+        "DAgger rounds after the cloning: the policy drives, the teacher labels "
+        "the states it visits, the policy is fitted again on all data; 0 = off",
+        ge=0,
+    )
+    dagger_steps: int = project_choice(
+        20_000, "env steps driven by the policy in each DAgger round", ge=1,
+    )
+    init_policy: str | None = project_choice(
+        None,
+        "an SB3 policy zip (e.g. another run's pretrained_model.zip) whose "
+        "weights PPO starts from instead of a warm start of its own; None = off",
+    )
     eval_world: str | None = project_choice(
         None,
         "world (or world source, e.g. 'generated:all:validation') of the greedy "
