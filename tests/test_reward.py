@@ -146,13 +146,13 @@ def test_unknown_reward_kind() -> None:
         reward_from_config("entropy", 0.0, 0.0, 0.5, False, RewardConfig())
 
 
+# one step's inputs: Δc_t (m²), d_t (m), f(Σ), done
+STEP = {"delta_area": st.floats(-1.0, 1.0), "distance": st.floats(0.0, 1.0),
+        "d_opt": st.floats(0.0, 1e3), "done": st.booleans()}
+
+
 @settings(max_examples=200, deadline=None)
-@given(
-    delta_area=st.floats(-1.0, 1.0),
-    distance=st.floats(0.0, 1.0),
-    d_opt=st.floats(0.0, 1e3),
-    done=st.booleans(),
-)
+@given(**STEP)
 def test_pur_minus_dasl_is_the_path_penalty(delta_area: float, distance: float, d_opt: float,
                                             done: bool) -> None:
     pur = pur_reward(delta_area, distance, d_opt, done)
@@ -180,16 +180,8 @@ def test_function_defaults_are_the_config_defaults() -> None:
 
 
 @settings(max_examples=300, deadline=None)
-@given(
-    delta_area=st.floats(-0.1, 0.1),
-    distance=st.floats(0.0, 0.2),
-    d_opt=st.floats(0.0, 10.0),
-    done=st.booleans(),
-    weight=st.floats(0.0, 1.0),
-    idle=st.floats(-1.0, 1.0),
-    done_first=st.booleans(),
-    scale=st.floats(0.1, 10.0),
-)
+@given(**STEP, weight=st.floats(0.0, 1.0), idle=st.floats(-1.0, 1.0),
+       done_first=st.booleans(), scale=st.floats(0.1, 10.0))
 def test_reward_from_config_is_the_functions_with_its_constants(
     delta_area: float, distance: float, d_opt: float, done: bool, weight: float, idle: float,
     done_first: bool, scale: float,
