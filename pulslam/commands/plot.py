@@ -117,10 +117,12 @@ def _subset(wanted: tuple[str, ...], known: list[str], flag: str, present: set[s
 def _plot_trace(path: Path, out: Path, figures: tuple[str, ...], fmt: str, dpi: int,
                 labels: dict[str, str] | None) -> list[Path]:
     from pulslam.commands.explore import map_title
+    from pulslam.evaluation.figures import display_labels
     from pulslam.plots.evaluation import plot_completeness, plot_dopt
     from pulslam.plots.maps import plot_trace_map
     from pulslam.trace import read_trace
 
+    labels = display_labels(labels)
     figures = _check_figures(figures, EXPLORE_FIGURES)
     trace = read_trace(path)
     method = str(trace.meta.get("method", "episode"))

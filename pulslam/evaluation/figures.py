@@ -21,9 +21,14 @@ from typing import Any
 
 from pulslam.evaluation.report import representative_trial
 from pulslam.evaluation.results import episode_file
-from pulslam.evaluation.spec import world_labels
+from pulslam.evaluation.spec import METHOD_LABELS, world_labels
 from pulslam.plots.style import check_dpi, check_format, method_label
 from pulslam.trace import Trace, read_trace
+
+
+def display_labels(labels: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The methods' display names (``METHOD_LABELS``) with ``labels`` over them."""
+    return {**METHOD_LABELS, **(labels or {})}
 
 FIGURES = ("completeness-time", "completeness-path", "dopt-time", "trajectories")
 """Figure names of an evaluation (``pulslam plot --figure``)."""
@@ -77,6 +82,7 @@ def draw_evaluation_figures(
     the files written. ``methods`` sets the legend order; ``labels`` renames methods."""
     from pulslam.plots.evaluation import plot_completeness, plot_dopt, plot_trajectories
 
+    labels = display_labels(labels)
     fmt, dpi = check_format(fmt), check_dpi(dpi)
     target = Path(out) if figure_dir is None else Path(figure_dir)
     written = []

@@ -68,12 +68,14 @@ def method_colours(methods: Iterable[str]) -> dict[str, str]:
 
 
 def method_label(method: str, labels: Mapping[str, str] | None = None) -> str:
-    """The label of ``method``: ``labels[method]`` when given, else its display name."""
+    """The label of ``method``: ``labels[method]`` when given, else the method's name.
+
+    Callers above the plotting layer pass the display names (``METHOD_LABELS`` of
+    :mod:`pulslam.evaluation.spec`) merged with the user's labels; plots never import the
+    evaluation layer."""
     if labels and method in labels:
         return labels[method]
-    from pulslam.evaluation.spec import METHOD_LABELS
-
-    return METHOD_LABELS.get(method, method)
+    return method
 
 
 def parse_labels(text: str | None) -> dict[str, str]:
