@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -74,46 +76,44 @@ def _run_log(
     noise: tuple[float, float, float, float],
 ) -> dict[str, Any]:
     """``--log``: offline SLAM; a stamp warning becomes one stderr line."""
-    import sys
-    import warnings
-
     from pulslam.interop.carmen_log import run_carmen_log
     from pulslam.slam.stamps import StampWarning
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", StampWarning)
-        summary = run_carmen_log(log, out_dir, backend=backend, config=cfg, seed=seed,
-                                 odom_noise=noise)
-    for warning in caught:
-        if issubclass(warning.category, StampWarning):
-            print(f"pulslam: warning: {warning.message}", file=sys.stderr)
-        else:
-            warnings.warn_explicit(warning.message, warning.category, warning.filename,
-                                   warning.lineno)
-    return summary
+    with _warnings_to_stderr(StampWarning):
+        return run_carmen_log(log, out_dir, backend=backend, config=cfg, seed=seed,
+                              odom_noise=noise)
 
 
 def _optimise_g2o(
     g2o: Path, out_dir: Path, method: str, robust: str | None, ignore_unknown: bool
 ) -> dict[str, Any]:
     """``--g2o``: optimise the graph; skipped-line warnings become one stderr line each."""
+    from pulslam.interop.g2o import G2oWarning, optimize_g2o_file
+
+    with _warnings_to_stderr(G2oWarning):
+        return optimize_g2o_file(
+            g2o, out_dir, method=method, robust=robust, ignore_unknown=ignore_unknown
+        )
+
+
+@contextmanager
+def _warnings_to_stderr(category: type[Warning]) -> Iterator[None]:
+    """Inside: each ``category`` warning becomes one ``pulslam: warning: …`` stderr line.
+
+    Other warnings are re-issued unchanged when the block ends.
+    """
     import sys
     import warnings
 
-    from pulslam.interop.g2o import G2oWarning, optimize_g2o_file
-
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", G2oWarning)
-        summary = optimize_g2o_file(
-            g2o, out_dir, method=method, robust=robust, ignore_unknown=ignore_unknown
-        )
+        warnings.simplefilter("always", category)
+        yield
     for warning in caught:
-        if issubclass(warning.category, G2oWarning):
+        if issubclass(warning.category, category):
             print(f"pulslam: warning: {warning.message}", file=sys.stderr)
         else:
             warnings.warn_explicit(warning.message, warning.category, warning.filename,
                                    warning.lineno)
-    return summary
 
 
 def _print_summary(summary: dict[str, Any], out_dir: Path) -> None:

@@ -272,6 +272,10 @@ class LoopClosureConfig(BaseModel):
     window_max: float = Field(
         10.0, gt=0, description="keyframes whose window would be wider are not searched, m"
     )
+    gate_window_max: float = Field(
+        3.0, gt=0, description="the gated search (ICP from the estimate) skips keyframes whose "
+        "window would be wider, m: beyond it a corridor's next door can match as well",
+    )
     window_theta_base: float = Field(
         0.1, ge=0, description="heading half-width of the window at zero travel, rad"
     )

@@ -104,6 +104,20 @@ def _touch(
 
 
 @numba.njit(cache=True)
+def _dda_axis(start: float, cell: int, delta: float) -> tuple[int, float, float]:
+    """Amanatides–Woo set-up on one axis (cell units): ``(step, t_delta, t_max)``.
+
+    ``start`` is the ray's start coordinate, ``cell`` its cell, ``delta`` the ray's extent on
+    this axis; ``t`` is the ray parameter in [0, 1].
+    """
+    if delta > 0.0:
+        return 1, 1.0 / delta, (cell + 1.0 - start) / delta
+    if delta < 0.0:
+        return -1, -1.0 / delta, (start - cell) / -delta
+    return 0, math.inf, math.inf
+
+
+@numba.njit(cache=True)
 def _integrate_scan(
     log_odds: NDArray[np.float32],
     stamp: NDArray[np.int32],
@@ -178,30 +192,8 @@ def _integrate_scan(
         row = math.floor(sy)
         end_col = math.floor(sx + dx)
         end_row = math.floor(sy + dy)
-        if dx > 0.0:
-            step_c = 1
-            t_delta_x = 1.0 / dx
-            t_max_x = (col + 1.0 - sx) / dx
-        elif dx < 0.0:
-            step_c = -1
-            t_delta_x = -1.0 / dx
-            t_max_x = (sx - col) / -dx
-        else:
-            step_c = 0
-            t_delta_x = math.inf
-            t_max_x = math.inf
-        if dy > 0.0:
-            step_r = 1
-            t_delta_y = 1.0 / dy
-            t_max_y = (row + 1.0 - sy) / dy
-        elif dy < 0.0:
-            step_r = -1
-            t_delta_y = -1.0 / dy
-            t_max_y = (sy - row) / -dy
-        else:
-            step_r = 0
-            t_delta_y = math.inf
-            t_max_y = math.inf
+        step_c, t_delta_x, t_max_x = _dda_axis(sx, col, dx)
+        step_r, t_delta_y, t_max_y = _dda_axis(sy, row, dy)
         # Exactly |Δcol| + |Δrow| steps lead from the sensor cell to the end cell.
         n_steps = abs(end_col - col) + abs(end_row - row)
         for _ in range(n_steps):

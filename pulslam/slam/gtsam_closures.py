@@ -282,15 +282,18 @@ class ClosureSearch(GtsamState):
         """``(j+1,) bool``: keyframes close enough to ``j`` in travel for a local search.
 
         A keyframe whose drift bound (``window_base + window_drift · travel``) exceeds
-        ``window_max`` may be metres from where the estimate puts it; a match found near the
-        estimate (a corridor's next door) would lock that drift in. The odometer gives an upper
+        ``gate_window_max`` (at most ``window_max``) may be metres from where the estimate
+        puts it; a match found by ICP near the estimate (a corridor's next door) would lock
+        that drift in. Such keyframes are left to the window search, which searches the whole
+        bound and wants a second, agreeing match. The odometer gives an upper
         bound of the travel; the graph search runs only when that bound is not enough.
         """
         cfg = self.config.loop_closure
         n = j + 1
         if not cfg.window_search:
             return np.ones(n, dtype=bool)
-        limit = (cfg.window_max - cfg.window_base) / max(cfg.window_drift, 1e-12)
+        limit = ((min(cfg.gate_window_max, cfg.window_max) - cfg.window_base)
+                 / max(cfg.window_drift, 1e-12))
         odometer = self._odometer[:n]
         if odometer[j] - odometer[0] <= limit:
             return np.ones(n, dtype=bool)
