@@ -171,6 +171,14 @@ class PoseGraphConfig(BaseModel):
         description="match rejected when its squared Mahalanobis distance to the "
         "odometry prediction exceeds this (odometry covariance)",
     )
+    overrule_sigma_xy: float = Field(
+        0.02, gt=0, description="a match beyond the odometry gate is still used (and the odometry "
+        "factor left out) when its std is below this in every direction, m, and ...",
+    )
+    overrule_sigma_theta: float = Field(
+        0.01, gt=0, description="... below this in heading, rad (wheel slip: the encoders "
+        "report motion the robot did not make)",
+    )
     degraded_inflation: float = Field(
         4.0, ge=1, description="factor on the odometry covariance when a keyframe has no match"
     )
@@ -243,6 +251,10 @@ class LoopClosureConfig(BaseModel):
         1, ge=0, description="a candidate's map: its scan and this many neighbours on each side"
     )
     every: int = Field(2, ge=1, description="search at every n-th keyframe")
+    closure_spacing: float = Field(
+        2.0, ge=0, description="no search within this travel after an accepted closure, m "
+        "(closures of one revisit this close share their error: one factor, not many)",
+    )
     min_fitness: float = Field(0.4, ge=0, le=1, description="inlier fraction to accept a closure")
     max_rmse: float = Field(0.12, gt=0, description="inlier RMSE to accept a closure, m")
     max_correction: float = Field(

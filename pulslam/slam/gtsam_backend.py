@@ -159,6 +159,7 @@ class GtsamBackend(ClosureSearch, GraphKeeping, KeyframeStore):
         self._window = WindowSearch(self.config.loop_closure)
         self._closure_log: list[dict[str, object]] = []
         self._window_searches = 0
+        self._closure_odometer = -math.inf  # odometer at the latest accepted closure, m
 
     @property
     def pose_graph(self) -> PoseGraph:

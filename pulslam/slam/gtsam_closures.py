@@ -145,6 +145,7 @@ class ClosureSearch(GtsamState):
             self._linked.add((min(i, c), max(i, c)))
             self._links.append((i, c, 0.0))
             self._loops += 1
+            self._closure_odometer = float(self._odometer[len(self._keyframes) - 1])
             self._log_closure(i, c, "reuse", "accepted", "ok", verdict.correction,
                               delta=result.delta,
                               covariance=self._closure_cov(result.covariance),
@@ -160,7 +161,16 @@ class ClosureSearch(GtsamState):
         return True
 
     def _try_loop_closure(self, j: int, points: FloatArray) -> None:
+        """Gated search, else (when due) the window search; refresh the poses after a closure.
+
+        Nothing is searched within ``closure_spacing`` m of travel after an accepted closure:
+        closures of one revisit a few decimetres apart match the same scans of the same place,
+        so their errors are nearly the same; as separate factors they would count that one
+        error many times over and make the covariance over-confident (``benchmarks/nees.py``).
+        """
         cfg = self.config.loop_closure
+        if self._odometer[j] - self._closure_odometer < cfg.closure_spacing:
+            return
         usable = self._has_scan[: j + 1].copy()
         usable[: self._base] = False  # keyframes before a graph restart are no longer nodes
         cands = self._detector.candidates(j, self._kf_poses[j], self._kf_cov,
@@ -192,6 +202,7 @@ class ClosureSearch(GtsamState):
                     return
                 continue
             self._loops += 1
+            self._closure_odometer = float(self._odometer[j])
             self._links.append((cand.index, j, 0.0))
             self._log_closure(j, cand.index, "gate", "accepted", "ok", verdict.correction,
                               delta=result.delta,
@@ -273,6 +284,7 @@ class ClosureSearch(GtsamState):
                 self._restart_at(j)
             return 0.0
         self._loops += 2
+        self._closure_odometer = float(self._odometer[j])
         self._links.extend((cl.candidate, cl.keyframe, 0.0) for cl in pair)
         self._mark_window(pair, "accepted", "ok")
         self._window.closed()

@@ -23,6 +23,14 @@ UNKNOWN_AXIS_SIGMA = 1.0
 """Std (m or rad) substituted for an ``inf`` odometry variance when GTSAM needs a value."""
 
 
+def _well_constrained(cov: FloatArray, sigma_xy: float, sigma_theta: float) -> bool:
+    """Whether a match's ``(3, 3)`` covariance is below ``sigma_xy`` (m, every direction of
+    the plane: a corridor's axis fails) and ``sigma_theta`` (rad)."""
+    c = np.asarray(cov, dtype=np.float64)
+    xy = 0.5 * (c[:2, :2] + c[:2, :2].T)
+    return bool(np.linalg.eigvalsh(xy)[-1] <= sigma_xy**2 and c[2, 2] <= sigma_theta**2)
+
+
 class GraphKeeping(GtsamState):
     """Keyframe nodes, their match and odometry factors, fallbacks and graph restarts."""
 
@@ -43,6 +51,7 @@ class GraphKeeping(GtsamState):
         extras: dict[str, float] = {}
         ref = self._reference()
         match_delta = match_cov = None
+        odometry_ok = True
         if points is None:
             status, degraded = "scan_invalid", True
         elif ref is not None:
@@ -60,16 +69,24 @@ class GraphKeeping(GtsamState):
                 except np.linalg.LinAlgError:
                     m2 = float("inf")
                 extras["match_mahalanobis"] = m2
-                if m2 <= pg.max_odometry_mahalanobis:
+                overrule = m2 > pg.max_odometry_mahalanobis and _well_constrained(
+                    result.covariance, pg.overrule_sigma_xy, pg.overrule_sigma_theta)
+                if m2 <= pg.max_odometry_mahalanobis or overrule:
                     match_delta, match_cov = result.delta, result.covariance
                     guess_pose = compose(self._kf_poses[ref], result.delta)
+                    if overrule:
+                        # The odometry lied (wheel slip) and the match alone fixes every
+                        # axis: the odometry factor is left out instead of pulling against it.
+                        odometry_ok = False
+                        extras["odometry_overruled"] = 1.0
                 else:
                     status, degraded = "matcher_diverged", True
             else:
                 status, degraded = "matcher_diverged", True
 
         self._graph.add_pose(j, guess_pose)
-        self._add_odometry_factor(i, j, inflate=match_delta is None and ref is not None)
+        if odometry_ok:
+            self._add_odometry_factor(i, j, inflate=match_delta is None and ref is not None)
         if match_delta is not None:
             assert ref is not None and match_cov is not None
             self._graph.add_between(ref, j, match_delta, match_cov, kind="match")

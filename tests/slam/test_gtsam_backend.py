@@ -221,3 +221,38 @@ def test_keyframe_reuse_bounds_the_graph_on_revisits() -> None:
     rows = on.keyframe_rows()
     assert np.all(np.diff(rows) > 0)
     np.testing.assert_allclose(on.trajectory()[rows], on.keyframe_poses(), atol=1e-9)
+
+
+def _slipping_drive_error(config: SlamConfig) -> tuple[float, int]:
+    """Error (m) after an env4 drive whose encoders report twice the motion for 60 steps.
+
+    Returns ``(final position error, keyframes whose match overruled odometry)``.
+    """
+    sim = Simulator(load_world("env4"), seed=1)
+    start = sim.reset()
+    b = GtsamBackend(config)
+    b.reset(start.true_pose, scan=start.scan)
+    driver = ReactiveDriver()
+    st = start
+    overruled = 0
+    for k in range(160):
+        st = sim.step(*driver.command(st.scan))
+        odo = st.odometry
+        if 40 <= k < 100:  # wheels spin: the encoders count twice the motion, the covariance
+            odo = Odometry(delta=2.0 * np.asarray(odo.delta), covariance=odo.covariance,
+                           time=odo.time)  # says nothing of it
+        e = b.update(st.scan, odo)
+        overruled += int(e.extras.get("odometry_overruled", 0.0) > 0)
+    return float(np.hypot(*(b.estimate.pose[:2] - st.true_pose[:2]))), overruled
+
+
+def test_a_well_constrained_match_overrules_slipping_odometry() -> None:
+    """Wheel slip: the scan match, not the lying encoders, decides the pose."""
+    err, overruled = _slipping_drive_error(SlamConfig())
+    base = SlamConfig()
+    strict = base.model_copy(update={"pose_graph": base.pose_graph.model_copy(
+        update={"overrule_sigma_xy": 1e-6, "overrule_sigma_theta": 1e-6})})
+    err_strict, overruled_strict = _slipping_drive_error(strict)
+    assert overruled > 0 and overruled_strict == 0
+    assert err <= 0.05
+    assert err_strict >= 2 * err  # the odometry gate alone rejects the matches and drifts
