@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 
 from pulslam.atomic import write_json
-from pulslam.sims import SimStep, Simulator, load_world
+from pulslam.sims import SimStep
 from pulslam.sims.config import SimConfig, SlipConfig
-from pulslam.sims.drive import ReactiveDriver
+from pulslam.sims.drive import scripted_drive
 from pulslam.slam.base import make_backend
 from pulslam.slam.config import SlamConfig
 
@@ -39,14 +39,7 @@ def slip_drive(world: str, steps: int, seed: int,
     """``(reset step, steps)`` of a reactive drive in ``world`` with slip bursts ``slip``."""
     base = SimConfig()
     config = base.model_copy(update={"robot": base.robot.model_copy(update={"slip": slip})})
-    sim = Simulator(load_world(world), config, seed=seed)
-    start = sim.reset()
-    driver = ReactiveDriver()
-    out, st = [], start
-    for _ in range(steps):
-        st = sim.step(*driver.command(st.scan))
-        out.append(st)
-    return start, out
+    return scripted_drive(world, steps, seed, config)
 
 
 def run_backend(name: str, start: SimStep, steps: list[SimStep]) -> dict[str, Any]:

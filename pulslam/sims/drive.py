@@ -56,8 +56,11 @@ class ReactiveDriver:
         return self.speed * slow, steer
 
 
-def scripted_drive(world: str = "env4", steps: int = 2000, seed: int = 0) -> tuple[Any, list[Any]]:
+def scripted_drive(world: str = "env4", steps: int = 2000, seed: int = 0,
+                   config: Any = None) -> tuple[Any, list[Any]]:
     """Drive a :class:`~pulslam.sims.Simulator` in ``world`` with a :class:`ReactiveDriver`.
+
+    ``config``: the simulator's :class:`~pulslam.sims.config.SimConfig` (``None`` = defaults).
 
     Returns:
         ``(start, steps)``: the reset :class:`~pulslam.sims.SimStep` and the ``steps``
@@ -65,7 +68,7 @@ def scripted_drive(world: str = "env4", steps: int = 2000, seed: int = 0) -> tup
     """
     from pulslam.sims import Simulator, load_world
 
-    sim = Simulator(load_world(world), seed=seed)
+    sim = Simulator(load_world(world), config, seed=seed)
     start = sim.reset()
     driver = ReactiveDriver()
     out, st = [], start

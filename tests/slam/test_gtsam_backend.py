@@ -13,7 +13,7 @@ from pulslam.slam.base import SlamBackend, check_backend, make_backend
 from pulslam.slam.config import SlamConfig
 from pulslam.slam.gtsam_backend import GtsamBackend
 from pulslam.slam.uncertainty import d_optimality
-from pulslam.types import Odometry, Scan
+from pulslam.types import FloatArray, Odometry, Scan
 
 
 def _drive(steps: int, seed: int = 0) -> tuple[SimStep, list[SimStep]]:
@@ -256,3 +256,25 @@ def test_a_well_constrained_match_overrules_slipping_odometry() -> None:
     assert overruled > 0 and overruled_strict == 0
     assert err <= 0.05
     assert err_strict >= 2 * err  # the odometry gate alone rejects the matches and drifts
+
+
+def _closure_travel_gaps(b: GtsamBackend, start: SimStep, steps: list[SimStep]) -> FloatArray:
+    """Odometer gaps (m) between consecutive accepted gate closures of a drive."""
+    b.reset(start.true_pose)
+    for st in steps:
+        b.update(st.scan, st.odometry)
+    kfs = [r["keyframe"] for r in b.closure_records()["records"]  # type: ignore[union-attr]
+           if r["source"] == "gate" and r["outcome"] == "accepted"]
+    return np.diff(b._odometer[np.array(kfs, dtype=np.int64)])
+
+
+def test_closures_of_one_revisit_are_spaced(drive500: tuple[SimStep, list[SimStep]]) -> None:
+    """After a closure, none within ``closure_spacing`` of travel (they share their error)."""
+    start, steps = drive500
+    gaps = _closure_travel_gaps(GtsamBackend(), start, steps)
+    assert gaps.size > 0 and gaps.min() >= SlamConfig().loop_closure.closure_spacing - 1e-9
+    base = SlamConfig()
+    dense = base.model_copy(update={"loop_closure": base.loop_closure.model_copy(
+        update={"closure_spacing": 0.0})})
+    dense_gaps = _closure_travel_gaps(GtsamBackend(dense), start, steps)
+    assert dense_gaps.size > gaps.size and dense_gaps.min() < 1.0
