@@ -159,7 +159,8 @@ class GtsamBackend(ClosureSearch, GraphKeeping, KeyframeStore):
         self._window = WindowSearch(self.config.loop_closure)
         self._closure_log: list[dict[str, object]] = []
         self._window_searches = 0
-        self._closure_odometer = -math.inf  # odometer at the latest accepted closure, m
+        # (odometer m, k) of the latest accepted gated closure and its place in its run.
+        self._closure_run: tuple[float, int] = (-math.inf, 0)
 
     @property
     def pose_graph(self) -> PoseGraph:

@@ -86,6 +86,11 @@ class ClosureSearch(GtsamState):
         """
         return self.config.loop_closure.covariance_scale * np.asarray(covariance)
 
+    def _run_length(self, odometer: float) -> int:
+        """k of a gated closure at ``odometer`` m: 1 + the length of the run it continues."""
+        last, k = self._closure_run
+        return k + 1 if odometer - last < self.config.loop_closure.closure_spacing else 1
+
     def _try_reuse(self, points: FloatArray) -> bool:
         """Re-anchor on an old keyframe where the robot is back instead of adding a node.
 
@@ -145,7 +150,6 @@ class ClosureSearch(GtsamState):
             self._linked.add((min(i, c), max(i, c)))
             self._links.append((i, c, 0.0))
             self._loops += 1
-            self._closure_odometer = float(self._odometer[len(self._keyframes) - 1])
             self._log_closure(i, c, "reuse", "accepted", "ok", verdict.correction,
                               delta=result.delta,
                               covariance=self._closure_cov(result.covariance),
@@ -163,14 +167,14 @@ class ClosureSearch(GtsamState):
     def _try_loop_closure(self, j: int, points: FloatArray) -> None:
         """Gated search, else (when due) the window search; refresh the poses after a closure.
 
-        Nothing is searched within ``closure_spacing`` m of travel after an accepted closure:
-        closures of one revisit a few decimetres apart match the same scans of the same place,
-        so their errors are nearly the same; as separate factors they would count that one
-        error many times over and make the covariance over-confident (``benchmarks/nees.py``).
+        A gated closure within ``closure_spacing`` m of travel of the previous accepted one
+        continues its *run*; the k-th closure of a run enters with k × its covariance.
+        Closures of one revisit a few decimetres apart match the same scans of the same place,
+        so their errors are nearly the same; at full weight they would count that one error
+        many times over and make the covariance over-confident (``benchmarks/nees.py``). With
+        these weights a run of n closures carries about ln n closures' information.
         """
         cfg = self.config.loop_closure
-        if self._odometer[j] - self._closure_odometer < cfg.closure_spacing:
-            return
         usable = self._has_scan[: j + 1].copy()
         usable[: self._base] = False  # keyframes before a graph restart are no longer nodes
         cands = self._detector.candidates(j, self._kf_poses[j], self._kf_cov,
@@ -187,8 +191,9 @@ class ClosureSearch(GtsamState):
                 self._log_closure(j, cand.index, "gate", "rejected", verdict.reason,
                                   verdict.correction)
                 continue
-            self._graph.add_between(cand.index, j, result.delta,
-                                    self._closure_cov(result.covariance), kind="loop",
+            run = self._run_length(float(self._odometer[j]))
+            cov = run * self._closure_cov(result.covariance)
+            self._graph.add_between(cand.index, j, result.delta, cov, kind="loop",
                                     robust=cfg.robust_kernel, kernel_width=cfg.kernel_width)
             try:
                 self._graph.update()
@@ -202,11 +207,10 @@ class ClosureSearch(GtsamState):
                     return
                 continue
             self._loops += 1
-            self._closure_odometer = float(self._odometer[j])
+            self._closure_run = (float(self._odometer[j]), run)
             self._links.append((cand.index, j, 0.0))
             self._log_closure(j, cand.index, "gate", "accepted", "ok", verdict.correction,
-                              delta=result.delta,
-                              covariance=self._closure_cov(result.covariance))
+                              delta=result.delta, covariance=cov)
             accepted = True
             largest = max(largest, verdict.correction)
         if accepted:
@@ -284,7 +288,6 @@ class ClosureSearch(GtsamState):
                 self._restart_at(j)
             return 0.0
         self._loops += 2
-        self._closure_odometer = float(self._odometer[j])
         self._links.extend((cl.candidate, cl.keyframe, 0.0) for cl in pair)
         self._mark_window(pair, "accepted", "ok")
         self._window.closed()
