@@ -252,8 +252,8 @@ class LoopClosureConfig(BaseModel):
     )
     every: int = Field(2, ge=1, description="search at every n-th keyframe")
     closure_spacing: float = Field(
-        2.0, ge=0, description="gated closures this close in travel form a run whose k-th "
-        "enters with k × its covariance, m (closures of one revisit share their error)",
+        1.0, ge=0, description="a gated closure enters with k × its covariance, k − 1 the "
+        "closures accepted less than this travel before it, m (they share their error)",
     )
     min_fitness: float = Field(0.4, ge=0, le=1, description="inlier fraction to accept a closure")
     max_rmse: float = Field(0.12, gt=0, description="inlier RMSE to accept a closure, m")

@@ -159,8 +159,7 @@ class GtsamBackend(ClosureSearch, GraphKeeping, KeyframeStore):
         self._window = WindowSearch(self.config.loop_closure)
         self._closure_log: list[dict[str, object]] = []
         self._window_searches = 0
-        # (odometer m, k) of the latest accepted gated closure and its place in its run.
-        self._closure_run: tuple[float, int] = (-math.inf, 0)
+        self._recent_closures: list[float] = []  # odometer (m) of recent accepted gated closures
 
     @property
     def pose_graph(self) -> PoseGraph:

@@ -87,9 +87,10 @@ class ClosureSearch(GtsamState):
         return self.config.loop_closure.covariance_scale * np.asarray(covariance)
 
     def _run_length(self, odometer: float) -> int:
-        """k of a gated closure at ``odometer`` m: 1 + the length of the run it continues."""
-        last, k = self._closure_run
-        return k + 1 if odometer - last < self.config.loop_closure.closure_spacing else 1
+        """k of a gated closure at ``odometer`` m: 1 + accepted ones within the spacing."""
+        spacing = self.config.loop_closure.closure_spacing
+        self._recent_closures = [o for o in self._recent_closures if odometer - o < spacing]
+        return 1 + len(self._recent_closures)
 
     def _try_reuse(self, points: FloatArray) -> bool:
         """Re-anchor on an old keyframe where the robot is back instead of adding a node.
@@ -167,12 +168,11 @@ class ClosureSearch(GtsamState):
     def _try_loop_closure(self, j: int, points: FloatArray) -> None:
         """Gated search, else (when due) the window search; refresh the poses after a closure.
 
-        A gated closure within ``closure_spacing`` m of travel of the previous accepted one
-        continues its *run*; the k-th closure of a run enters with k × its covariance.
-        Closures of one revisit a few decimetres apart match the same scans of the same place,
-        so their errors are nearly the same; at full weight they would count that one error
-        many times over and make the covariance over-confident (``benchmarks/nees.py``). With
-        these weights a run of n closures carries about ln n closures' information.
+        A gated closure enters with k × its covariance, k − 1 the accepted gated closures
+        less than ``closure_spacing`` m of travel before it. Closures of one revisit a few
+        decimetres apart match the same scans of the same place, so their errors are nearly
+        the same; at full weight they would count that one error many times over and make the
+        covariance over-confident (``benchmarks/nees.py``).
         """
         cfg = self.config.loop_closure
         usable = self._has_scan[: j + 1].copy()
@@ -207,7 +207,7 @@ class ClosureSearch(GtsamState):
                     return
                 continue
             self._loops += 1
-            self._closure_run = (float(self._odometer[j]), run)
+            self._recent_closures.append(float(self._odometer[j]))
             self._links.append((cand.index, j, 0.0))
             self._log_closure(j, cand.index, "gate", "accepted", "ok", verdict.correction,
                               delta=result.delta, covariance=cov)

@@ -72,7 +72,7 @@ class GtsamState(GridBackend):
     _window: WindowSearch
     _closure_log: list[dict[str, object]]
     _window_searches: int
-    _closure_run: tuple[float, int]
+    _recent_closures: list[float]
 
     # Implemented by the other parts (declared for the type checker).
     def _full_refresh(self) -> None:

@@ -258,23 +258,40 @@ def test_a_well_constrained_match_overrules_slipping_odometry() -> None:
     assert err_strict >= 2 * err  # the odometry gate alone rejects the matches and drifts
 
 
-def _closure_travel_gaps(b: GtsamBackend, start: SimStep, steps: list[SimStep]) -> FloatArray:
-    """Odometer gaps (m) between consecutive accepted gate closures of a drive."""
+def _gate_closures(config: SlamConfig, start: SimStep,
+                   steps: list[SimStep]) -> tuple[list[dict[str, object]], FloatArray]:
+    """Accepted gate-closure records of a drive and the final pose covariance."""
+    b = GtsamBackend(config)
     b.reset(start.true_pose)
     for st in steps:
         b.update(st.scan, st.odometry)
-    kfs = [r["keyframe"] for r in b.closure_records()["records"]  # type: ignore[union-attr]
-           if r["source"] == "gate" and r["outcome"] == "accepted"]
-    return np.diff(b._odometer[np.array(kfs, dtype=np.int64)])
+    recs = [r for r in b.closure_records()["records"]  # type: ignore[union-attr]
+            if r["source"] == "gate" and r["outcome"] == "accepted"]
+    return recs, np.asarray(b.estimate.covariance)
 
 
-def test_closures_of_one_revisit_are_spaced(drive500: tuple[SimStep, list[SimStep]]) -> None:
-    """After a closure, none within ``closure_spacing`` of travel (they share their error)."""
+def test_run_length_counts_closures_within_the_spacing() -> None:
+    b = GtsamBackend()  # closure_spacing 1 m
+    assert b._run_length(0.0) == 1  # no closure yet
+    b._recent_closures = [9.0, 10.2, 10.5]
+    assert b._run_length(11.0) == 3  # 9.0 is 2 m back
+    assert b._run_length(11.4) == 2
+    assert b._run_length(11.5) == 1
+
+
+def test_closures_of_one_revisit_are_down_weighted(
+        drive500: tuple[SimStep, list[SimStep]]) -> None:
+    """A closure enters with k × its covariance (k − 1 closures within 2 m before it)."""
     start, steps = drive500
-    gaps = _closure_travel_gaps(GtsamBackend(), start, steps)
-    assert gaps.size > 0 and gaps.min() >= SlamConfig().loop_closure.closure_spacing - 1e-9
+    recs, cov = _gate_closures(SlamConfig(), start, steps)
     base = SlamConfig()
-    dense = base.model_copy(update={"loop_closure": base.loop_closure.model_copy(
+    flat = base.model_copy(update={"loop_closure": base.loop_closure.model_copy(
         update={"closure_spacing": 0.0})})
-    dense_gaps = _closure_travel_gaps(GtsamBackend(dense), start, steps)
-    assert dense_gaps.size > gaps.size and dense_gaps.min() < 1.0
+    recs_flat, cov_flat = _gate_closures(flat, start, steps)
+    assert [r["keyframe"] for r in recs] == [r["keyframe"] for r in recs_flat]
+    # Each closure's covariance is its flat one × k (1, 2, 3 …).
+    ratios = [np.asarray(r["covariance"])[0, 0] / np.asarray(f["covariance"])[0, 0]
+              for r, f in zip(recs, recs_flat, strict=True)]
+    assert ratios[0] == pytest.approx(1.0, rel=0.05)
+    assert max(ratios) >= 2.0 - 0.1
+    assert np.linalg.det(cov) > np.linalg.det(cov_flat)
