@@ -7,11 +7,13 @@ when the method declares exploration finished. An explorer may set the attribute
 (:func:`pulslam.explore.runner.run_episode`) reports it, ``"finished"`` when absent.
 
 Explorers act only on what the robot knows: ``run.grid`` (the SLAM map), ``run.estimate``
-(the SLAM pose) and the latest lidar scan; never the true pose or the world raster.
+(the SLAM pose) and the latest lidar scan; never the true pose or the world raster. The one
+exception is ``oracle`` (:mod:`pulslam.explore.oracle`), a true-map reference that bounds
+the others, not a method.
 
 Names are registered with :func:`register_explorer` (duplicates refused) and built with
-:func:`make_explorer`; ``frontier`` and ``rrt`` live in this package, ``policy`` (the RL
-agent) in :mod:`pulslam.explore.policy`.
+:func:`make_explorer`; ``frontier``, ``rrt`` and ``oracle`` live in this package, ``policy`` (the
+RL agent) in :mod:`pulslam.explore.policy`.
 """
 
 from __future__ import annotations
@@ -68,6 +70,7 @@ _BUILTIN_MODULES = {
     "frontier": "pulslam.explore.frontier",
     "rrt": "pulslam.explore.rrt",
     "policy": "pulslam.explore.policy",
+    "oracle": "pulslam.explore.oracle",
 }
 
 
@@ -190,10 +193,12 @@ class GoalExplorer:
     from the SLAM grid, runs Dijkstra from the robot, asks :meth:`choose_goals` for goal
     cells (best first), and follows the smoothed path to the first goal that is not
     blacklisted. Goals are blacklisted (within ``blacklist_radius``) when the path distance
-    to them has not shrunk by ``progress_epsilon`` for ``progress_timeout`` seconds
-    (explore_lite's rule), when they are reached and proposed again, or when the robot has
-    not moved ``stall_distance`` for ``stall_timeout`` s while following them (a guard against
-    goals that alternate, or a lidar veto on a path the map allows). No goal left →
+    to them, or to where they were at the last progress (a goal within ``same_goal_radius``
+    of the previous one is the same goal, e.g. a frontier receding down a corridor), has
+    not shrunk by ``progress_epsilon`` for ``progress_timeout`` seconds (explore_lite's
+    rule), when they are reached and proposed again, or when the robot has not moved
+    ``stall_distance`` for ``stall_timeout`` s while following them (a guard against goals
+    that alternate, or a lidar veto on a path the map allows). No goal left →
     ``command`` returns ``None`` with ``termination_reason = "finished"``.
 
     Subclasses implement :meth:`choose_goals` and may override :meth:`on_reset` and
@@ -226,6 +231,7 @@ class GoalExplorer:
         self.planning_seconds: list[float] = []
         self._reached: list[FloatArray] = []
         self._best_distance = np.inf
+        self._progress_goal: FloatArray | None = None
         self._last_progress = 0.0
         self._next_plan = -np.inf
         self._stuck_since: float | None = None
@@ -247,6 +253,10 @@ class GoalExplorer:
     def choose_goals(self, ctx: PlanContext) -> list[tuple[IntArray, float]]:
         """Candidate goal cells ``(cell, path_distance_m)``, best first (to override)."""
         raise NotImplementedError
+
+    def control_pose(self, run: Any) -> FloatArray:
+        """``(3,)`` pose the explorer plans and steers from: the SLAM estimate."""
+        return np.asarray(run.estimate.pose, dtype=np.float64)
 
     def finished_when_empty(self, ctx: PlanContext) -> bool:
         """Whether no usable goal means the end (``True``) or waiting for more (``False``)."""
@@ -272,7 +282,7 @@ class GoalExplorer:
     def command(self, run: Any) -> tuple[float, float] | None:
         """Next ``(v, ω)`` towards the current goal, or ``None`` when exploration is over."""
         self.on_step(run)
-        pose = np.asarray(run.estimate.pose, dtype=np.float64)
+        pose = self.control_pose(run)
         t = float(run.time)
         replan = t >= self._next_plan
         if self._stalled(pose, t):
@@ -367,6 +377,23 @@ class GoalExplorer:
             self.inflation_radius - 0.5 * grid.resolution,
         )
 
+    def _mark_progress(self, xy: FloatArray, dist: float, t: float) -> None:
+        self._best_distance = dist
+        self._progress_goal = xy.copy()
+        self._last_progress = t
+
+    def _progressed(self, costmap: Costmap, field: DistanceField, dist: float) -> bool:
+        """Whether the path distance to the goal, or to where the goal was at the last
+        progress, shrank by ``progress_epsilon``. A frontier recedes as the robot chases it
+        down a corridor: its goal creeps ahead (staying "the same goal") at the robot's
+        speed, so the distance to it never shrinks although the robot keeps mapping."""
+        ref = dist
+        if self._progress_goal is not None:
+            cell = costmap.world_to_cell(self._progress_goal)
+            if costmap.in_bounds(cell):
+                ref = min(ref, float(field.distance[int(cell[0]), int(cell[1])]))
+        return ref < self._best_distance - self.progress_epsilon
+
     def _decide(self, run: Any, pose: FloatArray, t: float) -> str:
         import time as _time
 
@@ -417,17 +444,15 @@ class GoalExplorer:
                 self.blacklist.append(xy)
                 continue
             if self.goal is not None and np.hypot(*(xy - self.goal)) <= self.same_goal_radius:
-                if dist < self._best_distance - self.progress_epsilon:
-                    self._best_distance = dist
-                    self._last_progress = t
+                if self._progressed(costmap, field, dist):
+                    self._mark_progress(xy, dist, t)
                 elif t - self._last_progress > self.progress_timeout:
                     self.blacklist.append(xy)
                     self.blacklist.append(self.goal.copy())
                     self._drop_goal()
                     continue
             else:
-                self._best_distance = dist
-                self._last_progress = t
+                self._mark_progress(xy, dist, t)
             cells = field.path_to(cell)
             if cells is None:
                 continue

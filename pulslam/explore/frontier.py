@@ -17,11 +17,12 @@ explore_lite's straight-line ``min_distance``, ``distance`` here is the path dis
 Dijkstra over the inflated costmap) from the robot to the frontier's goal cell: the reachable
 costmap cell closest to the cluster (within ``goal_search_radius``; among near-ties, the one
 nearest along paths). The cheapest cluster is the goal. A goal the robot does not get
-closer to (path distance) for ``progress_timeout`` = 30 s is blacklisted, as is a goal
-reached while its frontier remains; frontiers with no reachable goal cell are skipped
-(listed in ``unreachable``). Exploration is finished when no reachable, non-blacklisted
-frontier is left. Plans are refreshed at 1 Hz of simulated time and when
-the path becomes blocked (see :class:`pulslam.explore.base.GoalExplorer`).
+closer to (path distance to it, or to where it was at the last progress: a frontier
+receding down a corridor moves its goal ahead of the robot) for ``progress_timeout`` = 30 s
+is blacklisted, as is a goal reached while its frontier remains; frontiers with no
+reachable goal cell are skipped (listed in ``unreachable``). Exploration is finished when no
+reachable, non-blacklisted frontier is left. Plans are refreshed at 1 Hz of simulated time
+and when the path becomes blocked (see :class:`pulslam.explore.base.GoalExplorer`).
 """
 
 from __future__ import annotations
@@ -41,21 +42,61 @@ from pulslam.types import FloatArray
 
 IntArray = NDArray[np.int64]
 
+# Neighbour offsets (row, col) of the 8- and the 4-neighbourhood; the kernels read them as
+# compile-time constants.
 _DR8 = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
 _DC8 = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
 _DR4 = np.array([-1, 1, 0, 0], dtype=np.int64)
 _DC4 = np.array([0, 0, -1, 1], dtype=np.int64)
 
 
+@numba.njit(cache=True, inline="always")
+def _neighbour(u: int, dr: int, dc: int, h: int, w: int) -> int:
+    """Flat index of the cell ``(dr, dc)`` away from flat cell ``u``, or −1 off the grid."""
+    r = u // w + dr
+    c = u % w + dc
+    if r < 0 or r >= h or c < 0 or c >= w:
+        return -1
+    return r * w + c
+
+
 @numba.njit(cache=True)
-def _wfd_kernel(
-    state: NDArray[np.int8],
-    start: int,
-    dr8: IntArray,
-    dc8: IntArray,
-    dr4: IntArray,
-    dc4: IntArray,
-) -> IntArray:
+def _touches(mark: IntArray, g: int, h: int, w: int) -> bool:
+    """Whether flat cell ``g`` has a 4-neighbour marked in ``mark``."""
+    for m in range(4):
+        v = _neighbour(g, _DR4[m], _DC4[m], h, w)
+        if v >= 0 and mark[v] != 0:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _flood(flat: NDArray[np.int8], seed: int, kind: int, mark: IntArray, value: int,
+           touch: IntArray, need_touch: bool, queue: IntArray, h: int, w: int) -> int:
+    """8-connected BFS from ``seed`` over unmarked cells of state ``kind`` (and, with
+    ``need_touch``, 4-adjacent to a cell marked in ``touch``), marking them ``value``;
+    returns how many were reached (``queue[:n]`` in BFS order)."""
+    mark[seed] = value
+    queue[0] = seed
+    head = 0
+    tail = 1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        for k in range(8):
+            v = _neighbour(u, _DR8[k], _DC8[k], h, w)
+            if v < 0 or flat[v] != kind or mark[v] != 0:
+                continue
+            if need_touch and not _touches(touch, v, h, w):
+                continue
+            mark[v] = value
+            queue[tail] = v
+            tail += 1
+    return tail
+
+
+@numba.njit(cache=True)
+def _wfd_kernel(state: NDArray[np.int8], start: int) -> IntArray:
     """Wavefront frontier detection; returns ``(H*W,) int64`` cluster labels (0 = none).
 
     1. Map wavefront: BFS over free cells (state 0), 8-connected, from ``start``.
@@ -66,74 +107,21 @@ def _wfd_kernel(
     h, w = state.shape
     n = h * w
     flat = state.ravel()
-    reached = np.zeros(n, dtype=np.bool_)
+    reached = np.zeros(n, dtype=np.int64)
     labels = np.zeros(n, dtype=np.int64)
     if flat[start] != 0:
         return labels
     queue = np.empty(n, dtype=np.int64)
-    queue[0] = start
-    reached[start] = True
-    head = 0
-    tail = 1
-    while head < tail:
-        u = queue[head]
-        head += 1
-        ur = u // w
-        uc = u % w
-        for k in range(8):
-            r = ur + dr8[k]
-            c = uc + dc8[k]
-            if r < 0 or r >= h or c < 0 or c >= w:
-                continue
-            v = r * w + c
-            if flat[v] == 0 and not reached[v]:
-                reached[v] = True
-                queue[tail] = v
-                tail += 1
+    tail = _flood(flat, start, 0, reached, 1, reached, False, queue, h, w)
     fqueue = np.empty(n, dtype=np.int64)
     next_label = 1
     for qi in range(tail):
         u = queue[qi]
-        ur = u // w
-        uc = u % w
         for k in range(4):
-            r = ur + dr4[k]
-            c = uc + dc4[k]
-            if r < 0 or r >= h or c < 0 or c >= w:
-                continue
-            v = r * w + c
-            if flat[v] != -1 or labels[v] != 0:
-                continue
-            lab = next_label
-            next_label += 1
-            labels[v] = lab
-            fqueue[0] = v
-            fh = 0
-            ft = 1
-            while fh < ft:
-                f = fqueue[fh]
-                fh += 1
-                fr = f // w
-                fc = f % w
-                for j in range(8):
-                    r2 = fr + dr8[j]
-                    c2 = fc + dc8[j]
-                    if r2 < 0 or r2 >= h or c2 < 0 or c2 >= w:
-                        continue
-                    g = r2 * w + c2
-                    if flat[g] != -1 or labels[g] != 0:
-                        continue
-                    is_frontier = False
-                    for m in range(4):
-                        r3 = r2 + dr4[m]
-                        c3 = c2 + dc4[m]
-                        if 0 <= r3 < h and 0 <= c3 < w and reached[r3 * w + c3]:
-                            is_frontier = True
-                            break
-                    if is_frontier:
-                        labels[g] = lab
-                        fqueue[ft] = g
-                        ft += 1
+            v = _neighbour(u, _DR4[k], _DC4[k], h, w)
+            if v >= 0 and flat[v] == -1 and labels[v] == 0:
+                _flood(flat, v, -1, labels, next_label, reached, True, fqueue, h, w)
+                next_label += 1
     return labels
 
 
@@ -181,7 +169,7 @@ def detect_frontiers(
     seed = _nearest_free(padded, r, c, 10)
     if seed is None:
         return []
-    labels = _wfd_kernel(padded, seed[0] * w + seed[1], _DR8, _DC8, _DR4, _DC4).reshape(h, w)
+    labels = _wfd_kernel(padded, seed[0] * w + seed[1]).reshape(h, w)
     return _clusters(labels, resolution, np.asarray(origin, dtype=np.float64), min_size_cells)
 
 
@@ -202,12 +190,19 @@ def _nearest_free(state: NDArray[np.int8], r: int, c: int, k: int) -> tuple[int,
 def _clusters(
     labels_padded: IntArray, resolution: float, origin: FloatArray, min_size: int
 ) -> list[Frontier]:
-    labels = labels_padded[1:-1, 1:-1]
-    flat = labels.ravel()
+    labels = labels_padded[1:-1, 1:-1].copy()
     n = int(labels_padded.max())
     if n == 0:
         return []
-    # Cells of the padding ring are frontier cells outside the grid: dropped.
+    # Frontier cells of the padding ring lie just outside the grid (free space reaching the
+    # grid's edge, e.g. rays ending at their maximum range on the last cell): each is moved
+    # onto the edge cell next to it, so that frontier is kept rather than dropped.
+    for edge, ring in ((labels[0, :], labels_padded[0, 1:-1]),
+                       (labels[-1, :], labels_padded[-1, 1:-1]),
+                       (labels[:, 0], labels_padded[1:-1, 0]),
+                       (labels[:, -1], labels_padded[1:-1, -1])):
+        np.copyto(edge, ring, where=(ring > 0) & (edge == 0))
+    flat = labels.ravel()
     nz = np.flatnonzero(flat)
     order = nz[np.argsort(flat[nz], kind="stable")]
     sorted_labels = flat[order]
@@ -228,17 +223,24 @@ def frontier_mask_reference(state: NDArray[np.int8], start: IntArray) -> NDArray
     """Frontier cells by whole-image operations (for checking the WFD kernel).
 
     Free cells 8-connected to ``start`` (``scipy.ndimage.label``), then unknown cells with a
-    4-neighbour among them.
+    4-neighbour among them, on the grid padded by one unknown cell; frontier cells of the
+    padding are moved onto the edge cells next to them (as :func:`detect_frontiers` does).
     """
-    free = state == 0
+    padded = np.pad(np.asarray(state), 1, constant_values=-1)
+    free = padded == 0
     lab, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=int))
-    r, c = int(start[0]), int(start[1])
+    r, c = int(start[0]) + 1, int(start[1]) + 1
     if not free[r, c]:
         return np.zeros(state.shape, dtype=bool)
     reached = lab == lab[r, c]
     cross = ndimage.generate_binary_structure(2, 1)
-    near = ndimage.binary_dilation(reached, structure=cross)
-    return near & (state == -1)
+    near = ndimage.binary_dilation(reached, structure=cross) & (padded == -1)
+    mask = near[1:-1, 1:-1].copy()
+    mask[0, :] |= near[0, 1:-1]
+    mask[-1, :] |= near[-1, 1:-1]
+    mask[:, 0] |= near[1:-1, 0]
+    mask[:, -1] |= near[1:-1, -1]
+    return mask
 
 
 def frontier_goals(
