@@ -171,6 +171,14 @@ class PoseGraphConfig(BaseModel):
         description="match rejected when its squared Mahalanobis distance to the "
         "odometry prediction exceeds this (odometry covariance)",
     )
+    overrule_sigma_xy: float = Field(
+        0.02, gt=0, description="a match beyond the odometry gate is still used (and the odometry "
+        "factor left out) when its std is below this in every direction, m, and ...",
+    )
+    overrule_sigma_theta: float = Field(
+        0.01, gt=0, description="... below this in heading, rad (wheel slip: the encoders "
+        "report motion the robot did not make)",
+    )
     degraded_inflation: float = Field(
         4.0, ge=1, description="factor on the odometry covariance when a keyframe has no match"
     )
@@ -243,6 +251,10 @@ class LoopClosureConfig(BaseModel):
         1, ge=0, description="a candidate's map: its scan and this many neighbours on each side"
     )
     every: int = Field(2, ge=1, description="search at every n-th keyframe")
+    closure_spacing: float = Field(
+        1.0, ge=0, description="a gated closure enters with k × its covariance, k − 1 the "
+        "closures accepted less than this travel before it, m (they share their error)",
+    )
     min_fitness: float = Field(0.4, ge=0, le=1, description="inlier fraction to accept a closure")
     max_rmse: float = Field(0.12, gt=0, description="inlier RMSE to accept a closure, m")
     max_correction: float = Field(
@@ -271,6 +283,10 @@ class LoopClosureConfig(BaseModel):
     window_base: float = Field(1.0, ge=0, description="window half-width at zero travel, m")
     window_max: float = Field(
         10.0, gt=0, description="keyframes whose window would be wider are not searched, m"
+    )
+    gate_window_max: float = Field(
+        3.0, gt=0, description="the gated search (ICP from the estimate) skips keyframes whose "
+        "window would be wider, m: beyond it a corridor's next door can match as well",
     )
     window_theta_base: float = Field(
         0.1, ge=0, description="heading half-width of the window at zero travel, rad"

@@ -86,6 +86,12 @@ class ClosureSearch(GtsamState):
         """
         return self.config.loop_closure.covariance_scale * np.asarray(covariance)
 
+    def _run_length(self, odometer: float) -> int:
+        """k of a gated closure at ``odometer`` m: 1 + accepted ones within the spacing."""
+        spacing = self.config.loop_closure.closure_spacing
+        self._recent_closures = [o for o in self._recent_closures if odometer - o < spacing]
+        return 1 + len(self._recent_closures)
+
     def _try_reuse(self, points: FloatArray) -> bool:
         """Re-anchor on an old keyframe where the robot is back instead of adding a node.
 
@@ -160,6 +166,14 @@ class ClosureSearch(GtsamState):
         return True
 
     def _try_loop_closure(self, j: int, points: FloatArray) -> None:
+        """Gated search, else (when due) the window search; refresh the poses after a closure.
+
+        A gated closure enters with k × its covariance, k − 1 the accepted gated closures
+        less than ``closure_spacing`` m of travel before it. Closures of one revisit a few
+        decimetres apart match the same scans of the same place, so their errors are nearly
+        the same; at full weight they would count that one error many times over and make the
+        covariance over-confident (``benchmarks/nees.py``).
+        """
         cfg = self.config.loop_closure
         usable = self._has_scan[: j + 1].copy()
         usable[: self._base] = False  # keyframes before a graph restart are no longer nodes
@@ -177,8 +191,9 @@ class ClosureSearch(GtsamState):
                 self._log_closure(j, cand.index, "gate", "rejected", verdict.reason,
                                   verdict.correction)
                 continue
-            self._graph.add_between(cand.index, j, result.delta,
-                                    self._closure_cov(result.covariance), kind="loop",
+            run = self._run_length(float(self._odometer[j]))
+            cov = run * self._closure_cov(result.covariance)
+            self._graph.add_between(cand.index, j, result.delta, cov, kind="loop",
                                     robust=cfg.robust_kernel, kernel_width=cfg.kernel_width)
             try:
                 self._graph.update()
@@ -192,10 +207,10 @@ class ClosureSearch(GtsamState):
                     return
                 continue
             self._loops += 1
+            self._recent_closures.append(float(self._odometer[j]))
             self._links.append((cand.index, j, 0.0))
             self._log_closure(j, cand.index, "gate", "accepted", "ok", verdict.correction,
-                              delta=result.delta,
-                              covariance=self._closure_cov(result.covariance))
+                              delta=result.delta, covariance=cov)
             accepted = True
             largest = max(largest, verdict.correction)
         if accepted:
@@ -282,15 +297,18 @@ class ClosureSearch(GtsamState):
         """``(j+1,) bool``: keyframes close enough to ``j`` in travel for a local search.
 
         A keyframe whose drift bound (``window_base + window_drift · travel``) exceeds
-        ``window_max`` may be metres from where the estimate puts it; a match found near the
-        estimate (a corridor's next door) would lock that drift in. The odometer gives an upper
+        ``gate_window_max`` (at most ``window_max``) may be metres from where the estimate
+        puts it; a match found by ICP near the estimate (a corridor's next door) would lock
+        that drift in. Such keyframes are left to the window search, which searches the whole
+        bound and wants a second, agreeing match. The odometer gives an upper
         bound of the travel; the graph search runs only when that bound is not enough.
         """
         cfg = self.config.loop_closure
         n = j + 1
         if not cfg.window_search:
             return np.ones(n, dtype=bool)
-        limit = (cfg.window_max - cfg.window_base) / max(cfg.window_drift, 1e-12)
+        limit = ((min(cfg.gate_window_max, cfg.window_max) - cfg.window_base)
+                 / max(cfg.window_drift, 1e-12))
         odometer = self._odometer[:n]
         if odometer[j] - odometer[0] <= limit:
             return np.ones(n, dtype=bool)

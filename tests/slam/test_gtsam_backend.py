@@ -13,7 +13,7 @@ from pulslam.slam.base import SlamBackend, check_backend, make_backend
 from pulslam.slam.config import SlamConfig
 from pulslam.slam.gtsam_backend import GtsamBackend
 from pulslam.slam.uncertainty import d_optimality
-from pulslam.types import Odometry, Scan
+from pulslam.types import FloatArray, Odometry, Scan
 
 
 def _drive(steps: int, seed: int = 0) -> tuple[SimStep, list[SimStep]]:
@@ -221,3 +221,77 @@ def test_keyframe_reuse_bounds_the_graph_on_revisits() -> None:
     rows = on.keyframe_rows()
     assert np.all(np.diff(rows) > 0)
     np.testing.assert_allclose(on.trajectory()[rows], on.keyframe_poses(), atol=1e-9)
+
+
+def _slipping_drive_error(config: SlamConfig) -> tuple[float, int]:
+    """Error (m) after an env4 drive whose encoders report twice the motion for 60 steps.
+
+    Returns ``(final position error, keyframes whose match overruled odometry)``.
+    """
+    sim = Simulator(load_world("env4"), seed=1)
+    start = sim.reset()
+    b = GtsamBackend(config)
+    b.reset(start.true_pose, scan=start.scan)
+    driver = ReactiveDriver()
+    st = start
+    overruled = 0
+    for k in range(160):
+        st = sim.step(*driver.command(st.scan))
+        odo = st.odometry
+        if 40 <= k < 100:  # wheels spin: the encoders count twice the motion, the covariance
+            odo = Odometry(delta=2.0 * np.asarray(odo.delta), covariance=odo.covariance,
+                           time=odo.time)  # says nothing of it
+        e = b.update(st.scan, odo)
+        overruled += int(e.extras.get("odometry_overruled", 0.0) > 0)
+    return float(np.hypot(*(b.estimate.pose[:2] - st.true_pose[:2]))), overruled
+
+
+def test_a_well_constrained_match_overrules_slipping_odometry() -> None:
+    """Wheel slip: the scan match, not the lying encoders, decides the pose."""
+    err, overruled = _slipping_drive_error(SlamConfig())
+    base = SlamConfig()
+    strict = base.model_copy(update={"pose_graph": base.pose_graph.model_copy(
+        update={"overrule_sigma_xy": 1e-6, "overrule_sigma_theta": 1e-6})})
+    err_strict, overruled_strict = _slipping_drive_error(strict)
+    assert overruled > 0 and overruled_strict == 0
+    assert err <= 0.05
+    assert err_strict >= 2 * err  # the odometry gate alone rejects the matches and drifts
+
+
+def _gate_closures(config: SlamConfig, start: SimStep,
+                   steps: list[SimStep]) -> tuple[list[dict[str, object]], FloatArray]:
+    """Accepted gate-closure records of a drive and the final pose covariance."""
+    b = GtsamBackend(config)
+    b.reset(start.true_pose)
+    for st in steps:
+        b.update(st.scan, st.odometry)
+    recs = [r for r in b.closure_records()["records"]  # type: ignore[union-attr]
+            if r["source"] == "gate" and r["outcome"] == "accepted"]
+    return recs, np.asarray(b.estimate.covariance)
+
+
+def test_run_length_counts_closures_within_the_spacing() -> None:
+    b = GtsamBackend()  # closure_spacing 1 m
+    assert b._run_length(0.0) == 1  # no closure yet
+    b._recent_closures = [9.0, 10.2, 10.5]
+    assert b._run_length(11.0) == 3  # 9.0 is 2 m back
+    assert b._run_length(11.4) == 2
+    assert b._run_length(11.5) == 1
+
+
+def test_closures_of_one_revisit_are_down_weighted(
+        drive500: tuple[SimStep, list[SimStep]]) -> None:
+    """A closure enters with k × its covariance (k − 1 closures within 2 m before it)."""
+    start, steps = drive500
+    recs, cov = _gate_closures(SlamConfig(), start, steps)
+    base = SlamConfig()
+    flat = base.model_copy(update={"loop_closure": base.loop_closure.model_copy(
+        update={"closure_spacing": 0.0})})
+    recs_flat, cov_flat = _gate_closures(flat, start, steps)
+    assert [r["keyframe"] for r in recs] == [r["keyframe"] for r in recs_flat]
+    # Each closure's covariance is its flat one × k (1, 2, 3 …).
+    ratios = [np.asarray(r["covariance"])[0, 0] / np.asarray(f["covariance"])[0, 0]
+              for r, f in zip(recs, recs_flat, strict=True)]
+    assert ratios[0] == pytest.approx(1.0, rel=0.05)
+    assert max(ratios) >= 2.0 - 0.1
+    assert np.linalg.det(cov) > np.linalg.det(cov_flat)
