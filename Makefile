@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean-venv
+.PHONY: demo test test-ros2 lint bench clean-venv
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,11 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check pulslam tests benchmarks
 	$(BIN)/python -m pytest -q
+
+# The ROS 2 nodes as processes over real DDS (needs the ros2 extra, else they skip); kept out
+# of `make test` so that no other test loads the machine while they time their topics.
+test-ros2: $(STAMP)
+	$(BIN)/python -m pytest -q -m ros2_dds tests/ros2
 
 lint: $(STAMP)
 	$(BIN)/ruff check pulslam tests benchmarks

@@ -13,9 +13,9 @@ explorer's command is published. The robot is stopped (zero ``cmd_vel``) and the
 when the explorer is done (LSD stagnation for a policy, no frontier left, …), at
 ``max_time``, on an error it cannot step past, and on SIGINT/SIGTERM. While no step has been
 made for ``watchdog_timeout`` seconds of wall time (scans or odometry stopped), a zero
-``cmd_vel`` is published every ``watchdog_period``. A bad message (a scan without beams or
-valid readings, odometry going backwards in time) is logged, answered by a zero ``cmd_vel``
-and skipped.
+``cmd_vel`` is published every ``watchdog_period``, and so it is after the end while the
+node lingers (``exit_linger``). A bad message (a scan without beams or valid readings,
+odometry going backwards in time) is logged, answered by a zero ``cmd_vel`` and skipped.
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ from pulslam.ros2.runtime import (
     COMMAND_QOS,
     LATCHED_QOS,
     LATEST_SCAN_QOS,
-    SENSOR_QOS,
+    ODOMETRY_QOS,
     TransformOutput,
 )
 from pulslam.types import Scan
@@ -155,7 +155,7 @@ class ExploreNode(Node):
         self.status_pub = self.create_publisher(String, "pulslam/status", COMMAND_QOS)
         self.tf = TransformOutput(self, "pulslam/map_to_odom")
         self.create_subscription(LaserScan, "scan", self._on_scan, LATEST_SCAN_QOS)
-        self.create_subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
+        self.create_subscription(Odometry, "odom", self._on_odom, ODOMETRY_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(_positive(p, "watchdog_period"), self._watchdog, clock=steady)
         self.create_timer(_positive(p, "map_period"), self.publish_map, clock=steady)
@@ -233,7 +233,8 @@ class ExploreNode(Node):
         self._process()
 
     def _watchdog(self) -> None:
-        if self.done:
+        if self.done:  # lingering after the end: a subscriber discovered late gets the stop
+            self.stop_robot()
             return
         idle = time.monotonic() - self._last_step_wall
         if idle > float(self.params["watchdog_timeout"]):

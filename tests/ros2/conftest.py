@@ -1,20 +1,23 @@
 """Fixtures of the ROS 2 tests: nodes in separate processes over real DDS, one domain per test.
 
-Each test gets a random ``ROS_DOMAIN_ID`` and discovery limited to this machine, starts the
-``pulslam ros2`` commands as subprocesses (always killed at teardown) and watches their
-topics from a probe node in the test process. Tests skip with the reason when the ``ros2``
-extra is not installed.
+Each test gets a ``ROS_DOMAIN_ID`` that no other pulslam test on this machine holds (a lock
+file per domain) and discovery limited to this machine, starts the ``pulslam ros2`` commands
+as subprocesses (always killed at teardown) and watches their topics from a probe node in the
+test process. Tests skip with the reason when the ``ros2`` extra is not installed.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
 import random
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -34,11 +37,34 @@ def ros_available() -> str | None:
     return None
 
 
+DDS_DOMAINS = range(1, 101)
+"""Domains of the DDS tests (ids up to 101 keep Fast DDS's ports below Linux's ephemeral
+range); the lockstep tests, which need no discovery, use 101–200."""
+
+
+@contextmanager
+def reserved_domain(domains: range = DDS_DOMAINS) -> Iterator[int]:
+    """A random domain of ``domains`` that no other process on this machine has reserved,
+    held (a lock file per domain) until the block ends, so that tests running at once in
+    other checkouts never share a domain."""
+    ids = list(domains)
+    random.SystemRandom().shuffle(ids)
+    for domain in ids:
+        with open(Path(tempfile.gettempdir()) / f"pulslam-ros-domain-{domain}.lock", "w") as fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                continue
+            yield domain
+            return
+    raise RuntimeError(f"every ROS domain in {domains} is reserved by another process")
+
 
 def _default_sigint() -> None:
     """In the child before exec: SIGINT back to its default. A disposition of "ignore" left
     in the test process by another library is inherited and would hide Ctrl-C from the node."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
 
 class Processes:
     """``pulslam`` subprocesses of one test, in one ROS domain."""
@@ -95,7 +121,7 @@ class Probe:
         from sensor_msgs.msg import LaserScan
         from std_msgs.msg import String
 
-        from pulslam.ros2.runtime import COMMAND_QOS, LATCHED_QOS, SENSOR_QOS
+        from pulslam.ros2.runtime import COMMAND_QOS, LATCHED_QOS
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain)
@@ -106,12 +132,18 @@ class Probe:
         self.scans: list[float] = []  # wall times
         self.maps: list[Any] = []
         self.status: list[str] = []
-        self.node.create_subscription(Twist, "/cmd_vel", self._on_cmd, COMMAND_QOS)
-        self.node.create_subscription(OccupancyGrid, "/map", self.maps.append, LATCHED_QOS)
-        self.node.create_subscription(String, "/pulslam/status",
-                                      lambda m: self.status.append(m.data), COMMAND_QOS)
-        self.node.create_subscription(LaserScan, "/scan",
-                                      lambda m: self.scans.append(time.monotonic()), SENSOR_QOS)
+        # reliable subscriptions (the nodes publish these reliably): once matched, nothing
+        # is lost to a busy machine, so "the last scan" is the last one the sim sent
+        self.subscriptions = {
+            "/cmd_vel": self.node.create_subscription(Twist, "/cmd_vel", self._on_cmd,
+                                                      COMMAND_QOS),
+            "/map": self.node.create_subscription(OccupancyGrid, "/map", self.maps.append,
+                                                  LATCHED_QOS),
+            "/pulslam/status": self.node.create_subscription(
+                String, "/pulslam/status", lambda m: self.status.append(m.data), COMMAND_QOS),
+            "/scan": self.node.create_subscription(
+                LaserScan, "/scan", lambda m: self.scans.append(time.monotonic()), COMMAND_QOS),
+        }
 
     def _on_cmd(self, msg: Any) -> None:
         self.cmds.append((time.monotonic(), float(msg.linear.x), float(msg.angular.z)))
@@ -124,6 +156,14 @@ class Probe:
                 return True
             self.executor.spin_once(timeout_sec=0.05)
         return done()
+
+    def matched(self, topic: str, publishers: int = 1) -> bool:
+        """Whether the probe's subscription to ``topic`` is matched with ``publishers``."""
+        return self.subscriptions[topic].get_publisher_count() >= publishers
+
+    def wait_matched(self, topic: str, publishers: int = 1, timeout: float = 90.0) -> bool:
+        """Spin until DDS discovery matched ``publishers`` publishers of ``topic``."""
+        return self.spin_until(lambda: self.matched(topic, publishers), timeout)
 
     def close(self) -> None:
         import rclpy
@@ -140,13 +180,13 @@ def ros_domain(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
     reason = ros_available()
     if reason is not None:
         pytest.skip(f"ROS 2 not installed (pip install 'pulslam[ros2]'): {reason}")
-    domain = random.SystemRandom().randint(1, 100)
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
-    procs = Processes(tmp_path, domain)
-    probe = Probe(domain)
-    try:
-        yield procs, probe
-    finally:
-        procs.stop_all()
-        probe.close()
+    with reserved_domain() as domain:
+        procs = Processes(tmp_path, domain)
+        probe = Probe(domain)
+        try:
+            yield procs, probe
+        finally:
+            procs.stop_all()
+            probe.close()

@@ -2,6 +2,8 @@
 
 ``pulslam ros2 sim`` plays the robot, ``pulslam ros2 explore`` explores, and a probe node in
 the test process reads ``/map``, ``/cmd_vel``, ``/pulslam/status`` (see ``conftest.py``).
+Marked ``ros2_dds``: the default run leaves them out, ``make test-ros2`` (a CI step of its
+own) runs them, one at a time, on a machine the rest of the suite does not load.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import numpy as np
 import pytest
 
 from pulslam.ros2.convert import map_completeness, stamp_seconds
+
+pytestmark = pytest.mark.ros2_dds
 
 TIME_OFFSET = 1.0  # the sim's default time_offset: stamps = 1 s + simulated time
 
@@ -69,7 +73,6 @@ def last_status(probe):
     return json.loads(probe.status[-1]) if probe.status else {}
 
 
-@pytest.mark.slow  # about 75 s: the in-process reference, then ~250 s simulated at rate 5
 def test_frontier_over_dds_maps_env2_like_the_in_process_harness(ros_domain):
     from pulslam.sims import load_world
 
@@ -98,7 +101,6 @@ def test_frontier_over_dds_maps_env2_like_the_in_process_harness(ros_domain):
     assert "Traceback" not in log
 
 
-@pytest.mark.slow  # about 50 s; test_ros2_lockstep runs the same path without DDS by default
 def test_pul_with_the_shipped_policy_runs_end_to_end_and_stops_by_itself(ros_domain, tmp_path):
     from pulslam.interop.rosbag import read_scan_odometry
     from pulslam.sims import load_world
@@ -127,24 +129,24 @@ def test_pul_with_the_shipped_policy_runs_end_to_end_and_stops_by_itself(ros_dom
     assert pairs[0][0].ranges.shape == (360,)
 
 
-@pytest.mark.slow  # the in-test probe sometimes misses every /scan in a full-suite run (DDS
-# discovery under load), though the node got them; passes alone, so kept out of the default run
 def test_watchdog_stops_the_robot_when_scans_stop_and_sigint_leaves_zero_last(ros_domain):
     procs, probe = ros_domain
     explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2")
-    # the idle node already publishes zero commands: wait until it is up and discovered
-    assert probe.spin_until(lambda: len(probe.cmds) > 0, timeout=90), procs.log(explore)
+    # the idle node already publishes zero commands (its watchdog): wait until it is discovered
+    assert probe.wait_matched("/cmd_vel"), procs.log(explore)
+    assert probe.spin_until(lambda: len(probe.cmds) > 0, timeout=30), procs.log(explore)
     sim = procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
-    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds), timeout=90), (
+    assert probe.wait_matched("/scan"), procs.log(sim)
+    assert probe.spin_until(lambda: len(probe.scans) >= 5
+                            and any(v != 0 for _, v, _ in probe.cmds), timeout=90), (
         procs.log(explore), procs.log(sim))
     # the sim ends: scans stop → a zero command within 1 s of the last scan
     sim.send_signal(signal.SIGINT)
-    assert probe.spin_until(lambda: sim.poll() is not None, timeout=30)
+    assert probe.spin_until(lambda: sim.poll() is not None, timeout=30), procs.log(sim)
     probe.spin_until(lambda: False, timeout=1.5)
     last_scan = probe.scans[-1]
-    after = [c for c in probe.cmds if c[0] > last_scan]
-    zero = next(c for c in after if c[1:] == (0.0, 0.0))
-    assert zero[0] - last_scan < 1.0
+    zeros = [t for t, v, w in probe.cmds if t > last_scan and (v, w) == (0.0, 0.0)]
+    assert zeros and zeros[0] - last_scan < 1.0, (zeros[:3], last_scan, procs.log(explore))
     assert explore.poll() is None  # still waiting for scans, not crashed
     # a second sim (its clock later than the first's) drives it again; SIGINT then ends the
     # node with a zero command last
@@ -154,7 +156,7 @@ def test_watchdog_stops_the_robot_when_scans_stop_and_sigint_leaves_zero_last(ro
     assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds[n:]), timeout=90), (
         procs.log(explore))
     explore.send_signal(signal.SIGINT)
-    probe.spin_until(lambda: explore.poll() is not None, timeout=30)
+    assert probe.spin_until(lambda: explore.poll() is not None, timeout=30)
     probe.spin_until(lambda: False, timeout=1.0)
     log = procs.log(explore)
     assert explore.returncode == 130, log[-2000:]
@@ -187,8 +189,11 @@ def test_bad_input_is_logged_answered_by_a_zero_command_and_survived(ros_domain)
                           "--ros-args", "-p", "watchdog_timeout:=600.0")
     scan_pub = probe.node.create_publisher(LaserScan, "/scan", 10)
     odom_pub = probe.node.create_publisher(Odometry, "/odom", 10)
+    # discovery both ways: the node's subscriptions match the probe's publishers, and the
+    # probe's /cmd_vel subscription the node's publisher
     assert probe.spin_until(lambda: scan_pub.get_subscription_count() > 1
-                            and odom_pub.get_subscription_count() > 0, timeout=90)
+                            and odom_pub.get_subscription_count() > 0
+                            and probe.matched("/cmd_vel"), timeout=90), procs.log(explore)
     probe.spin_until(lambda: False, timeout=1.0)
 
     def send_and_expect_zero(pub, msg, words):
@@ -219,10 +224,13 @@ def test_a_policy_file_that_is_not_one_is_refused_with_a_zero_command(ros_domain
     procs, probe = ros_domain
     bad = tmp_path / "bad.zip"
     bad.write_bytes(b"not a zip")
+    # the node repeats its zero command while it lingers, so a probe that discovers it late
+    # still gets one
     explore = procs.start("ros2", "explore", "--method", "pul", "--policy", str(bad),
-                          "--world", "env2", "--ros-args", "-p", "exit_linger:=3.0")
-    probe.spin_until(lambda: explore.poll() is not None and bool(probe.cmds), timeout=90)
+                          "--world", "env2", "--ros-args", "-p", "exit_linger:=10.0")
+    probe.spin_until(lambda: explore.poll() is not None, timeout=120)
     log = procs.log(explore)
     assert explore.returncode == 2, log[-2000:]
-    assert probe.cmds and probe.cmds[-1][1:] == (0.0, 0.0)
-    assert "pulslam: error:" in log and "bad.zip" in log and "Traceback" not in log
+    assert probe.cmds and {c[1:] for c in probe.cmds} == {(0.0, 0.0)}, log[-2000:]
+    assert "[ERROR]" in log and "pulslam: error:" in log and "bad.zip" in log
+    assert "Traceback" not in log
