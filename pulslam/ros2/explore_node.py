@@ -24,6 +24,7 @@ import json
 import math
 import re
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -52,7 +53,7 @@ from pulslam.ros2.runtime import (
     COMMAND_QOS,
     LATCHED_QOS,
     LATEST_SCAN_QOS,
-    ODOMETRY_QOS,
+    SENSOR_QOS,
     TransformOutput,
 )
 from pulslam.types import Scan
@@ -73,6 +74,9 @@ PARAMETERS: dict[str, Any] = {
 }
 """ROS parameters of the node and their defaults (``--ros-args -p name:=value``); the site
 numbers default to the world's when ``--world`` is given (0 = unset)."""
+
+PENDING_SCANS = 50
+"""Scans kept while waiting for the odometry at their stamps (10 s of a 5 Hz lidar)."""
 
 RECORDED_TOPICS = {
     "/scan": "sensor_msgs/msg/LaserScan",
@@ -140,7 +144,7 @@ class ExploreNode(Node):
         self._world_free = (None if world is None else
                             world.cell_to_world(np.argwhere(world.free_mask)))
         self._odom = OdometryBuffer(max_dt=_positive(p, "odom_max_dt"))
-        self._pending: Scan | None = None
+        self._pending: deque[Scan] = deque(maxlen=PENDING_SCANS)
         self._prev_odom_stamp: float | None = None
         self._lsd: Any = None
         self._last_v = 0.0
@@ -155,7 +159,7 @@ class ExploreNode(Node):
         self.status_pub = self.create_publisher(String, "pulslam/status", COMMAND_QOS)
         self.tf = TransformOutput(self, "pulslam/map_to_odom")
         self.create_subscription(LaserScan, "scan", self._on_scan, LATEST_SCAN_QOS)
-        self.create_subscription(Odometry, "odom", self._on_odom, ODOMETRY_QOS)
+        self.create_subscription(Odometry, "odom", self._on_odom, SENSOR_QOS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(_positive(p, "watchdog_period"), self._watchdog, clock=steady)
         self.create_timer(_positive(p, "map_period"), self.publish_map, clock=steady)
@@ -216,7 +220,7 @@ class ExploreNode(Node):
                     f"LaserScan at t={scan.time:.3f} s is older than the last step's "
                     f"(t={self.run.last.stamp:.3f} s): scans went backwards in time; skipped"))
             return
-        self._pending = scan
+        self._pending.append(scan)
         self._process()
 
     def _on_odom(self, msg: Odometry) -> None:
@@ -246,18 +250,27 @@ class ExploreNode(Node):
 
     # ----------------------------------------------------------------------------- steps
     def _process(self) -> None:
-        scan = self._pending
-        if scan is None:
-            return
-        try:
-            odom_pose = self._odom.pose_at(scan.time)
-        except DataFormatError as err:
-            self._pending = None
-            self._reject(err)
-            return
-        if odom_pose is None:
-            return  # the odometry at the scan's stamp has not arrived yet
-        self._pending = None
+        """Step with the newest pending scan whose odometry has arrived.
+
+        Scans wait here rather than one replacing the other: on a node that cannot keep up,
+        odometry lags behind the (newest) scans, and a scan would never meet its odometry.
+        Scans older than the one stepped with are dropped.
+        """
+        for i in range(len(self._pending) - 1, -1, -1):
+            scan = self._pending[i]
+            try:
+                odom_pose = self._odom.pose_at(scan.time)
+            except DataFormatError as err:  # this scan and older ones predate the odometry
+                for _ in range(i + 1):
+                    self._pending.popleft()
+                self._reject(err)
+                return
+            if odom_pose is not None:
+                break
+        else:
+            return  # no pending scan has its odometry yet
+        for _ in range(i + 1):
+            self._pending.popleft()
         try:
             self._step(scan, odom_pose)
         except PulslamError as err:
@@ -265,6 +278,10 @@ class ExploreNode(Node):
         except Exception as err:  # a bug must still stop the robot, not leave it driving
             self.get_logger().error(f"{type(err).__name__} while stepping: {err}")
             self.fail(err)
+        # the scans still waiting must be a control period later than this step's
+        last = self.run.last.stamp if self.run.started else -math.inf
+        while self._pending and self._pending[0].time - last < 0.75 * self.dt:
+            self._pending.popleft()
 
     def _step(self, sensor: Scan, odom_pose: np.ndarray) -> None:
         lid = self.config.sim.lidar

@@ -28,14 +28,8 @@ SENSOR_QOS = qos_profile_sensor_data
 LATEST_SCAN_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.BEST_EFFORT)
 """Best effort, keep last 1: a node slower than the lidar maps the newest scan, not a
-backlog of old ones."""
-
-ODOMETRY_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST,
-                          reliability=ReliabilityPolicy.BEST_EFFORT)
-"""Best effort, keep last 100 (3 s of a TurtleBot3's 30 Hz odometry): while a slow step (a
-loop closure, a busy machine) holds the node, odometry waits instead of being overwritten,
-so each later scan still finds the odometry at its stamp and a recording keeps every
-message."""
+backlog of old ones (odometry keeps ``SENSOR_QOS``'s depth: a deeper queue would only lag
+further behind the scans on a node that cannot keep up)."""
 
 LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE,

@@ -114,3 +114,37 @@ def test_pul_in_lockstep_explores_like_the_in_process_harness(context, tmp_path)
                                   last[np.isfinite(last)])
     explore.destroy_node()
     sim.destroy_node()
+
+
+def test_scans_wait_for_odometry_that_arrives_after_them(context):
+    """A node that cannot keep up takes the newest scans while odometry lags behind: each
+    scan still steps once the odometry at its stamp arrives, oldest first, none lost."""
+    from pulslam.config import PulslamConfig
+    from pulslam.ros2.convert import stamp_seconds
+    from pulslam.ros2.explore_node import ExploreNode
+    from pulslam.ros2.sim_node import SimNode
+    from pulslam.sims import Simulator, load_world
+    from pulslam.slam.base import make_backend
+
+    cfg = PulslamConfig()
+    world = load_world("env2")
+    sim = SimNode(Simulator(world, cfg.sim, seed=0), rate=1.0, context=context)
+    sim.scan_pub, sim.odom_pub = Forward(None), Forward(None)
+    sim.command = (0.1, 0.2)
+    sim.publish_start()
+    for _ in range(3):
+        sim.step()
+    explore = ExploreNode(cfg, make_backend("gtsam", cfg.slam), "frontier", "gtsam",
+                          world=world, context=context)
+    for msg in sim.scan_pub.sent:  # all four scans first, no odometry yet
+        explore._on_scan(msg)
+    assert not explore.run.started
+    stamps = []
+    for msg in sim.odom_pub.sent:  # then the odometry, one message at a time
+        explore._on_odom(msg)
+        stamps.append(explore.run.last.stamp)
+    # one step per odometry message, each with the scan of the same stamp
+    assert stamps == pytest.approx([stamp_seconds(m.header.stamp) for m in sim.scan_pub.sent])
+    assert explore.status.steps == 3 and explore.status.errors == 0
+    explore.destroy_node()
+    sim.destroy_node()
