@@ -75,6 +75,9 @@ PARAMETERS: dict[str, Any] = {
 """ROS parameters of the node and their defaults (``--ros-args -p name:=value``); the site
 numbers default to the world's when ``--world`` is given (0 = unset)."""
 
+LATE_STEP = 1.5
+"""A step more than this many control periods after the previous one counts as late."""
+
 PENDING_SCANS = 50
 """Scans kept while waiting for the odometry at their stamps (10 s of a 5 Hz lidar)."""
 
@@ -107,6 +110,7 @@ class ExploreStatus:
     termination_reason: str | None = None
     errors: int = 0
     scans: int = 0
+    late_steps: int = 0
 
     def to_json(self) -> str:
         """One JSON object."""
@@ -203,6 +207,18 @@ class ExploreNode(Node):
             self.get_logger().error(str(err))
         self.stop_robot()
 
+    def _late(self, gap: float) -> None:
+        """Count a step that came ``gap`` s after the previous one; warn now and then: the
+        methods were built and trained for one step per control period."""
+        self.status.late_steps += 1
+        now = time.monotonic()
+        if now - self._logged.get("late", -math.inf) >= 5.0:
+            self._logged["late"] = now
+            self.get_logger().warn(
+                f"step {gap:.2f} s after the previous one (control_period {self.dt:g} s; "
+                f"{self.status.late_steps} late steps so far): the node cannot keep up with "
+                "the robot's time; on a busy machine, slow the robot or the simulator down")
+
     def _on_scan(self, msg: LaserScan) -> None:
         if self.done:
             return
@@ -297,6 +313,8 @@ class ExploreNode(Node):
                 self.explorer.reset(self.run)
         else:
             gap = sensor.time - self.run.last.stamp
+            if gap > LATE_STEP * self.dt:
+                self._late(gap)
             report = self.run.update(sensor, scan, odom_pose,
                                      self._odom.twist_covariance() * gap * gap)
             reason = self._lsd.update(

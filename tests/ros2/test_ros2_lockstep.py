@@ -146,5 +146,12 @@ def test_scans_wait_for_odometry_that_arrives_after_them(context):
     # one step per odometry message, each with the scan of the same stamp
     assert stamps == pytest.approx([stamp_seconds(m.header.stamp) for m in sim.scan_pub.sent])
     assert explore.status.steps == 3 and explore.status.errors == 0
+    assert explore.status.late_steps == 0
+    # four control periods later: that step is counted late (the node fell behind)
+    for _ in range(4):
+        sim.step()
+    explore._on_odom(sim.odom_pub.sent[-1])
+    explore._on_scan(sim.scan_pub.sent[-1])
+    assert explore.status.steps == 4 and explore.status.late_steps == 1
     explore.destroy_node()
     sim.destroy_node()
