@@ -37,6 +37,10 @@ def ros_available() -> str | None:
     return None
 
 
+STARTUP_TIMEOUT = 300.0
+"""Wall seconds a ``pulslam ros2`` command may take to start and be discovered (its imports
+alone take minutes on a machine busy with other work); no test times this part."""
+
 DDS_DOMAINS = range(1, 101)
 """Domains of the DDS tests (ids up to 101 keep Fast DDS's ports below Linux's ephemeral
 range); the lockstep tests, which need no discovery, use 101–200."""
@@ -115,7 +119,7 @@ class Probe:
 
     def __init__(self, domain: int) -> None:
         import rclpy
-        from geometry_msgs.msg import Twist
+        from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
         from nav_msgs.msg import OccupancyGrid
         from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import LaserScan
@@ -132,6 +136,7 @@ class Probe:
         self.scans: list[float] = []  # wall times
         self.maps: list[Any] = []
         self.status: list[str] = []
+        self.pose_stamps: list[Any] = []  # header stamps of /pulslam/pose, one per step
         # reliable subscriptions (the nodes publish these reliably): once matched, nothing
         # is lost to a busy machine, so "the last scan" is the last one the sim sent
         self.subscriptions = {
@@ -141,6 +146,9 @@ class Probe:
                                                   LATCHED_QOS),
             "/pulslam/status": self.node.create_subscription(
                 String, "/pulslam/status", lambda m: self.status.append(m.data), COMMAND_QOS),
+            "/pulslam/pose": self.node.create_subscription(
+                PoseWithCovarianceStamped, "/pulslam/pose",
+                lambda m: self.pose_stamps.append(m.header.stamp), COMMAND_QOS),
             "/scan": self.node.create_subscription(
                 LaserScan, "/scan", lambda m: self.scans.append(time.monotonic()), COMMAND_QOS),
         }
@@ -161,7 +169,8 @@ class Probe:
         """Whether the probe's subscription to ``topic`` is matched with ``publishers``."""
         return self.subscriptions[topic].get_publisher_count() >= publishers
 
-    def wait_matched(self, topic: str, publishers: int = 1, timeout: float = 90.0) -> bool:
+    def wait_matched(self, topic: str, publishers: int = 1,
+                     timeout: float = STARTUP_TIMEOUT) -> bool:
         """Spin until DDS discovery matched ``publishers`` publishers of ``topic``."""
         return self.spin_until(lambda: self.matched(topic, publishers), timeout)
 

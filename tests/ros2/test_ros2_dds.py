@@ -14,13 +14,11 @@ import signal
 
 import numpy as np
 import pytest
+from conftest import STARTUP_TIMEOUT
 
 from pulslam.ros2.convert import map_completeness, stamp_seconds
 
 pytestmark = pytest.mark.ros2_dds
-
-TIME_OFFSET = 1.0  # the sim's default time_offset: stamps = 1 s + simulated time
-
 
 def free_centres(world):
     return world.cell_to_world(np.argwhere(world.free_mask))
@@ -73,26 +71,40 @@ def last_status(probe):
     return json.loads(probe.status[-1]) if probe.status else {}
 
 
+def start_explore_then_sim(procs, probe, explore_args, sim_args=("--rate", "5")):
+    """Start the explore node, wait until the probe has discovered it, then start the sim:
+    the sim's clock starts with the node ready, and no start-up time is exploration time."""
+    explore = procs.start("ros2", "explore", *explore_args)
+    up = probe.spin_until(lambda: (probe.matched("/cmd_vel") and probe.matched("/pulslam/pose"))
+                          or explore.poll() is not None, timeout=STARTUP_TIMEOUT)
+    assert up and explore.poll() is None, procs.log(explore)[-2000:]
+    sim = procs.start("ros2", "sim", "--world", "env2", *sim_args)
+    return explore, sim
+
+
 def test_frontier_over_dds_maps_env2_like_the_in_process_harness(ros_domain):
     from pulslam.sims import load_world
 
     procs, probe = ros_domain
     world = load_world("env2")
     t_ref = in_process_frontier_time(world, 0.95)
-    procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
-    explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2",
-                          "--ros-args", "-p", "use_sim_time:=true")
+    explore, _ = start_explore_then_sim(
+        procs, probe, ("--method", "frontier", "--world", "env2",
+                       "--ros-args", "-p", "use_sim_time:=true"))
     centres = free_centres(world)
     reached: list[float] = []
 
     def mapped() -> bool:
-        if probe.maps and not reached:
+        if probe.maps and probe.pose_stamps and not reached:
             msg = probe.maps[-1]
             if message_completeness(msg, centres) >= 0.95:
-                reached.append(stamp_seconds(msg.header.stamp) - TIME_OFFSET)
+                # simulated time since the node's first step (the stamp of its first pose)
+                reached.append(stamp_seconds(msg.header.stamp)
+                               - stamp_seconds(probe.pose_stamps[0]))
         return bool(reached) or explore.poll() is not None
 
-    probe.spin_until(mapped, timeout=1.5 * t_ref / 5 + 150)
+    # generous in wall time (a busy machine slows the sim down); judged in simulated time
+    probe.spin_until(mapped, timeout=STARTUP_TIMEOUT + 3 * 1.5 * t_ref / 5)
     log = procs.log(explore)
     assert reached, f"/map never reached 95 % (last status {last_status(probe)}):\n{log[-2000:]}"
     assert reached[0] <= 1.5 * t_ref, (reached[0], t_ref)
@@ -107,10 +119,10 @@ def test_pul_with_the_shipped_policy_runs_end_to_end_and_stops_by_itself(ros_dom
 
     procs, probe = ros_domain
     bag = tmp_path / "run"
-    procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
-    explore = procs.start("ros2", "explore", "--method", "pul", "--world", "env2",
-                          "--record", str(bag), "--out", str(tmp_path / "out"))
-    probe.spin_until(lambda: explore.poll() is not None, timeout=300)
+    explore, _ = start_explore_then_sim(
+        procs, probe, ("--method", "pul", "--world", "env2", "--record", str(bag),
+                       "--out", str(tmp_path / "out")))
+    probe.spin_until(lambda: explore.poll() is not None, timeout=2 * STARTUP_TIMEOUT)
     probe.spin_until(lambda: False, timeout=0.5)
     log = procs.log(explore)
     assert explore.returncode == 0, log[-2000:]
@@ -134,15 +146,16 @@ def test_watchdog_stops_the_robot_when_scans_stop_and_sigint_leaves_zero_last(ro
     explore = procs.start("ros2", "explore", "--method", "frontier", "--world", "env2")
     # the idle node already publishes zero commands (its watchdog): wait until it is discovered
     assert probe.wait_matched("/cmd_vel"), procs.log(explore)
-    assert probe.spin_until(lambda: len(probe.cmds) > 0, timeout=30), procs.log(explore)
+    assert probe.spin_until(lambda: len(probe.cmds) > 0, timeout=60), procs.log(explore)
     sim = procs.start("ros2", "sim", "--world", "env2", "--rate", "5")
     assert probe.wait_matched("/scan"), procs.log(sim)
     assert probe.spin_until(lambda: len(probe.scans) >= 5
-                            and any(v != 0 for _, v, _ in probe.cmds), timeout=90), (
+                            and any(v != 0 for _, v, _ in probe.cmds),
+                            timeout=STARTUP_TIMEOUT), (
         procs.log(explore), procs.log(sim))
     # the sim ends: scans stop → a zero command within 1 s of the last scan
     sim.send_signal(signal.SIGINT)
-    assert probe.spin_until(lambda: sim.poll() is not None, timeout=30), procs.log(sim)
+    assert probe.spin_until(lambda: sim.poll() is not None, timeout=120), procs.log(sim)
     probe.spin_until(lambda: False, timeout=1.5)
     last_scan = probe.scans[-1]
     zeros = [t for t, v, w in probe.cmds if t > last_scan and (v, w) == (0.0, 0.0)]
@@ -153,10 +166,11 @@ def test_watchdog_stops_the_robot_when_scans_stop_and_sigint_leaves_zero_last(ro
     procs.start("ros2", "sim", "--world", "env2", "--rate", "5",
                 "--ros-args", "-p", "time_offset:=300.0")
     n = len(probe.cmds)
-    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds[n:]), timeout=90), (
+    assert probe.spin_until(lambda: any(v != 0 for _, v, _ in probe.cmds[n:]),
+                            timeout=STARTUP_TIMEOUT), (
         procs.log(explore))
     explore.send_signal(signal.SIGINT)
-    assert probe.spin_until(lambda: explore.poll() is not None, timeout=30)
+    assert probe.spin_until(lambda: explore.poll() is not None, timeout=120)
     probe.spin_until(lambda: False, timeout=1.0)
     log = procs.log(explore)
     assert explore.returncode == 130, log[-2000:]
@@ -193,14 +207,15 @@ def test_bad_input_is_logged_answered_by_a_zero_command_and_survived(ros_domain)
     # probe's /cmd_vel subscription the node's publisher
     assert probe.spin_until(lambda: scan_pub.get_subscription_count() > 1
                             and odom_pub.get_subscription_count() > 0
-                            and probe.matched("/cmd_vel"), timeout=90), procs.log(explore)
+                            and probe.matched("/cmd_vel"), timeout=STARTUP_TIMEOUT), (
+        procs.log(explore))
     probe.spin_until(lambda: False, timeout=1.0)
 
     def send_and_expect_zero(pub, msg, words):
         before = len(probe.cmds)
         pub.publish(msg)
         ok = probe.spin_until(lambda: len(probe.cmds) > before
-                              and words in procs.log(explore), timeout=10)
+                              and words in procs.log(explore), timeout=60)
         assert ok, (words, procs.log(explore)[-2000:])
         assert probe.cmds[-1][1:] == (0.0, 0.0)
 
@@ -215,7 +230,7 @@ def test_bad_input_is_logged_answered_by_a_zero_command_and_survived(ros_domain)
     odom_pub.publish(messages.odometry(np.array([1.0, 2.0, 0.0]), np.zeros(3),
                                        np.zeros((3, 3)), 6.0, "odom", "base_footprint"))
     scan_pub.publish(_scan_msg([1.0] * 360, 6.0))
-    assert probe.spin_until(lambda: bool(probe.status), timeout=10), procs.log(explore)
+    assert probe.spin_until(lambda: bool(probe.status), timeout=60), procs.log(explore)
     assert last_status(probe)["errors"] == 3
     assert "Traceback" not in procs.log(explore)
 
@@ -228,7 +243,7 @@ def test_a_policy_file_that_is_not_one_is_refused_with_a_zero_command(ros_domain
     # still gets one
     explore = procs.start("ros2", "explore", "--method", "pul", "--policy", str(bad),
                           "--world", "env2", "--ros-args", "-p", "exit_linger:=10.0")
-    probe.spin_until(lambda: explore.poll() is not None, timeout=120)
+    probe.spin_until(lambda: explore.poll() is not None, timeout=STARTUP_TIMEOUT)
     log = procs.log(explore)
     assert explore.returncode == 2, log[-2000:]
     assert probe.cmds and {c[1:] for c in probe.cmds} == {(0.0, 0.0)}, log[-2000:]
