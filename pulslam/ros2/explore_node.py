@@ -13,9 +13,9 @@ explorer's command is published. The robot is stopped (zero ``cmd_vel``) and the
 when the explorer is done (LSD stagnation for a policy, no frontier left, …), at
 ``max_time``, on an error it cannot step past, and on SIGINT/SIGTERM. While no step has been
 made for ``watchdog_timeout`` seconds of wall time (scans or odometry stopped), a zero
-``cmd_vel`` is published every ``watchdog_period``. A bad message (a scan without beams or
-valid readings, odometry going backwards in time) is logged, answered by a zero ``cmd_vel``
-and skipped.
+``cmd_vel`` is published every ``watchdog_period``, and so it is after the end while the
+node lingers (``exit_linger``). A bad message (a scan without beams or valid readings,
+odometry going backwards in time) is logged, answered by a zero ``cmd_vel`` and skipped.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import json
 import math
 import re
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -74,6 +75,12 @@ PARAMETERS: dict[str, Any] = {
 """ROS parameters of the node and their defaults (``--ros-args -p name:=value``); the site
 numbers default to the world's when ``--world`` is given (0 = unset)."""
 
+LATE_STEP = 1.5
+"""A step more than this many control periods after the previous one counts as late."""
+
+PENDING_SCANS = 50
+"""Scans kept while waiting for the odometry at their stamps (10 s of a 5 Hz lidar)."""
+
 RECORDED_TOPICS = {
     "/scan": "sensor_msgs/msg/LaserScan",
     "/odom": "nav_msgs/msg/Odometry",
@@ -103,6 +110,7 @@ class ExploreStatus:
     termination_reason: str | None = None
     errors: int = 0
     scans: int = 0
+    late_steps: int = 0
 
     def to_json(self) -> str:
         """One JSON object."""
@@ -140,7 +148,7 @@ class ExploreNode(Node):
         self._world_free = (None if world is None else
                             world.cell_to_world(np.argwhere(world.free_mask)))
         self._odom = OdometryBuffer(max_dt=_positive(p, "odom_max_dt"))
-        self._pending: Scan | None = None
+        self._pending: deque[Scan] = deque(maxlen=PENDING_SCANS)
         self._prev_odom_stamp: float | None = None
         self._lsd: Any = None
         self._last_v = 0.0
@@ -199,6 +207,18 @@ class ExploreNode(Node):
             self.get_logger().error(str(err))
         self.stop_robot()
 
+    def _late(self, gap: float) -> None:
+        """Count a step that came ``gap`` s after the previous one; warn now and then: the
+        methods were built and trained for one step per control period."""
+        self.status.late_steps += 1
+        now = time.monotonic()
+        if now - self._logged.get("late", -math.inf) >= 5.0:
+            self._logged["late"] = now
+            self.get_logger().warn(
+                f"step {gap:.2f} s after the previous one (control_period {self.dt:g} s; "
+                f"{self.status.late_steps} late steps so far): the node cannot keep up with "
+                "the robot's time; on a busy machine, slow the robot or the simulator down")
+
     def _on_scan(self, msg: LaserScan) -> None:
         if self.done:
             return
@@ -216,7 +236,7 @@ class ExploreNode(Node):
                     f"LaserScan at t={scan.time:.3f} s is older than the last step's "
                     f"(t={self.run.last.stamp:.3f} s): scans went backwards in time; skipped"))
             return
-        self._pending = scan
+        self._pending.append(scan)
         self._process()
 
     def _on_odom(self, msg: Odometry) -> None:
@@ -233,7 +253,8 @@ class ExploreNode(Node):
         self._process()
 
     def _watchdog(self) -> None:
-        if self.done:
+        if self.done:  # lingering after the end: a subscriber discovered late gets the stop
+            self.stop_robot()
             return
         idle = time.monotonic() - self._last_step_wall
         if idle > float(self.params["watchdog_timeout"]):
@@ -245,18 +266,27 @@ class ExploreNode(Node):
 
     # ----------------------------------------------------------------------------- steps
     def _process(self) -> None:
-        scan = self._pending
-        if scan is None:
-            return
-        try:
-            odom_pose = self._odom.pose_at(scan.time)
-        except DataFormatError as err:
-            self._pending = None
-            self._reject(err)
-            return
-        if odom_pose is None:
-            return  # the odometry at the scan's stamp has not arrived yet
-        self._pending = None
+        """Step with the newest pending scan whose odometry has arrived.
+
+        Scans wait here rather than one replacing the other: on a node that cannot keep up,
+        odometry lags behind the (newest) scans, and a scan would never meet its odometry.
+        Scans older than the one stepped with are dropped.
+        """
+        for i in range(len(self._pending) - 1, -1, -1):
+            scan = self._pending[i]
+            try:
+                odom_pose = self._odom.pose_at(scan.time)
+            except DataFormatError as err:  # this scan and older ones predate the odometry
+                for _ in range(i + 1):
+                    self._pending.popleft()
+                self._reject(err)
+                return
+            if odom_pose is not None:
+                break
+        else:
+            return  # no pending scan has its odometry yet
+        for _ in range(i + 1):
+            self._pending.popleft()
         try:
             self._step(scan, odom_pose)
         except PulslamError as err:
@@ -264,6 +294,10 @@ class ExploreNode(Node):
         except Exception as err:  # a bug must still stop the robot, not leave it driving
             self.get_logger().error(f"{type(err).__name__} while stepping: {err}")
             self.fail(err)
+        # the scans still waiting must be a control period later than this step's
+        last = self.run.last.stamp if self.run.started else -math.inf
+        while self._pending and self._pending[0].time - last < 0.75 * self.dt:
+            self._pending.popleft()
 
     def _step(self, sensor: Scan, odom_pose: np.ndarray) -> None:
         lid = self.config.sim.lidar
@@ -279,6 +313,8 @@ class ExploreNode(Node):
                 self.explorer.reset(self.run)
         else:
             gap = sensor.time - self.run.last.stamp
+            if gap > LATE_STEP * self.dt:
+                self._late(gap)
             report = self.run.update(sensor, scan, odom_pose,
                                      self._odom.twist_covariance() * gap * gap)
             reason = self._lsd.update(

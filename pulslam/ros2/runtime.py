@@ -28,7 +28,8 @@ SENSOR_QOS = qos_profile_sensor_data
 LATEST_SCAN_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.BEST_EFFORT)
 """Best effort, keep last 1: a node slower than the lidar maps the newest scan, not a
-backlog of old ones (odometry keeps ``SENSOR_QOS``'s depth for interpolation)."""
+backlog of old ones (odometry keeps ``SENSOR_QOS``'s depth: a deeper queue would only lag
+further behind the scans on a node that cannot keep up)."""
 
 LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE,
