@@ -8,6 +8,7 @@ else is a project choice (the choices that matter are in ``docs/paper-choices.md
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -112,3 +113,11 @@ def config_rows(config: BaseModel, layers: list[tuple[str, set[str]]] = ()) -> l
         rows.append(FieldRow(key, value, defaults.get(key), source, set_by,
                              info.description or ""))
     return rows
+
+
+def config_digest(config: BaseModel) -> str:
+    """SHA-256 of an effective config's content (its JSON dump; not the file it came from).
+
+    Two runs with equal digests ran with the same settings, however the settings were given
+    (defaults, preset, file, ``--set``)."""
+    return hashlib.sha256(config.model_dump_json().encode()).hexdigest()

@@ -74,10 +74,8 @@ def test_same_seed_same_trial_across_methods() -> None:
     for t in tasks:
         by_trial.setdefault(t.trial, set()).add(t.seed)
     assert all(len(seeds) == 1 for seeds in by_trial.values())
-    assert by_trial[0] != by_trial[1]
-    assert trial_seed(3, "env1", 0) == trial_seed(3, "env1", 0)
-    assert trial_seed(3, "env1", 0) != trial_seed(3, "env2", 0)
-    assert trial_seed(3, "env1", 0) != trial_seed(4, "env1", 0)
+    assert by_trial == {0: {3}, 1: {4}}  # trial i has seed base + i
+    assert trial_seed(3, 0) == 3 and trial_seed(3, 5) == 8
 
 
 def test_jobs_two_equals_jobs_one(

@@ -7,7 +7,6 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
-from rich.table import Table
 
 from pulslam.errors import CheckpointError, InvalidArgumentError
 
@@ -50,23 +49,11 @@ def shipped_missing(methods: tuple[str, ...], policy_paths: dict[str, str]) -> l
     return missing
 
 
-def print_table(rows: list[dict[str, Any]], spec: Any, console: Console) -> None:
-    """The evaluation summary as a rich table in the terminal."""
-    from pulslam.evaluate import METHOD_LABELS, summarise
+def print_table(rows: list[dict[str, Any]], spec: Any, table_format: str = "text") -> None:
+    """The evaluation summary on stdout: an 80-column text table, or Markdown / CSV / JSON."""
+    from pulslam.evaluation.report import format_table, summarise
 
-    table = Table(title=f"pulslam evaluation ({spec.trials} trial(s), backend {spec.backend})")
-    for col in ("world", "method", "time (s)", "path (m)", "completeness (%)", "finished",
-                "collisions"):
-        table.add_column(col, justify="right" if "(" in col or col in ("finished",
-                                                                       "collisions") else "left")
-    for s in summarise(rows, spec):
-        table.add_row(
-            s.world, METHOD_LABELS.get(s.method, s.method), f"{s.time_mean:.1f} ± {s.time_std:.1f}",
-            f"{s.path_mean:.1f} ± {s.path_std:.1f}",
-            f"{s.completeness_mean:.1f} ± {s.completeness_std:.1f}", f"{s.finished}/{s.n}",
-            f"{s.collisions}/{s.n}",
-        )
-    console.print(table)
+    typer.echo(format_table(summarise(rows, spec), spec, table_format), nl=False)
 
 
 def run_evaluation(
@@ -85,12 +72,18 @@ def run_evaluation(
     ray_address: str | None = None,
     console: Console | None = None,
     force: bool = False,
+    table_format: str = "text",
 ) -> list[dict[str, Any]]:
     """Shared by ``evaluate`` and ``demo``: skip RL methods without a shipped policy (saying
-    so), run, print the table."""
+    so), run, print the table in ``table_format`` (on stdout; with a machine-readable format
+    everything else goes to stderr)."""
     from pulslam.evaluate import EvalSpec, evaluate
+    from pulslam.evaluation.report import TABLE_FORMATS
 
-    console = console or Console()
+    if table_format not in TABLE_FORMATS:
+        raise InvalidArgumentError(f"--format {table_format!r}: use one of "
+                                   f"{', '.join(TABLE_FORMATS)}")
+    console = console or Console(stderr=table_format != "text")
     missing = shipped_missing(methods, policy_paths)
     for method in missing:
         console.print(f"[yellow]note:[/] no shipped policy for {method!r}; it is left out "
@@ -116,15 +109,17 @@ def run_evaluation(
         def progress(row: dict[str, Any], done: int, total: int) -> None:
             status.update(f"evaluating… {done}/{total} episodes")
             console.print(
-                f"  {row['world']:>10} {row['method']:>8} trial {row['trial']:>2}: "
+                f"  {row['world']:>10} {row['method']:>8} trial {row['trial']:>2} "
+                f"(seed {row['seed']}): "
                 f"{row['time_s']:7.1f} s, {row['path_m']:6.1f} m, "
                 f"{100 * row['completeness']:5.1f} % ({row['termination_reason']})"
             )
 
         rows = evaluate(spec, out, jobs=jobs, executor=executor, ray_address=ray_address,
                         progress=progress, force=force)
-    print_table(rows, spec, console)
-    console.print(f"results in {out}/ (episodes.csv, table.md, figures)")
+    print_table(rows, spec, table_format)
+    console.print(f"results in {out}/ (episodes.csv: a row and its replay command per "
+                  "episode; table.md, figures)")
     return rows
 
 
@@ -135,7 +130,7 @@ def evaluate_cmd(
         str, typer.Option(help="comma-separated: frontier, rrt, dasl, pul")
     ] = "frontier,rrt,dasl,pul",
     trials: Annotated[int, typer.Option(help="trials per world × method")] = 10,
-    seed: Annotated[int, typer.Option(help="base seed of the trials")] = 0,
+    seed: Annotated[int, typer.Option(help="base seed: trial i uses seed + i")] = 0,
     backend: Annotated[str, typer.Option(help="SLAM backend")] = "gtsam",
     jobs: Annotated[int | None, typer.Option(help="parallel processes (default: cores)")] = None,
     max_time: Annotated[float, typer.Option("--max-time", help="time cap, simulated s")] = 1000.0,
@@ -153,12 +148,17 @@ def evaluate_cmd(
     set_: Annotated[list[str] | None, typer.Option("--set", help="override key=value")] = None,
     force: Annotated[bool, typer.Option(
         "--force", help="write into a non-empty folder that holds no pulslam results")] = False,
+    table_format: Annotated[str, typer.Option(
+        "--format", help="table on stdout: text (80 columns) | markdown | csv | json")] = "text",
 ) -> None:
     """Run every method on every world for N trials; write the Table 2 and figures to OUT.
 
-    Re-running with the same arguments skips finished episodes; a folder holding results of
-    other arguments, other policy weights or other config/world content is refused, and so
-    is a folder of other files (unless --force) or one another evaluation is writing.
+    Trial i uses seed --seed + i in every world and method; `pulslam explore --seed S` with
+    the same world, method, --max-time and config replays the trial of seed S (episodes.csv
+    holds each row's command). Re-running with the same arguments skips finished episodes; a
+    folder holding results of other arguments, other policy weights or other config/world
+    content is refused, and so is a folder of other files (unless --force) or one another
+    evaluation is writing.
     """
     from pulslam.evaluate import default_jobs
 
@@ -167,6 +167,7 @@ def evaluate_cmd(
         _names(worlds, "--worlds"), _names(methods, "--methods"), trials, seed, backend,
         jobs if jobs is not None else default_jobs(), max_time, out, policy_paths, config,
         tuple(set_ or ()), executor=executor, ray_address=ray_address, force=force,
+        table_format=table_format,
     )
 
 

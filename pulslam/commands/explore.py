@@ -1,8 +1,14 @@
 """``pulslam explore``: run one exploration episode with a classical method.
 
 Writes ``metrics.json`` (time, path length, completeness, coverage, collisions, steps,
-ATE, termination reason, planning cost, the settings used) and ``map.png`` (the final SLAM
-map with the true and estimated trajectories) into ``--out``.
+ATE, termination reason, planning cost, the settings used, the command that replays it and
+the SHA-256 digests of the policy, the effective config and the world) and ``map.png`` (the
+final SLAM map with the true and estimated trajectories) into ``--out``.
+
+The seed decides the episode: the simulator's noise, the explorer's sampling and, unless
+``--start`` is given, the start pose (the world's start pose ``seed mod K``). An evaluation's
+trial with seed ``S`` is therefore ``pulslam explore --seed S`` with the same world, method,
+time cap, backend and config (``episodes.csv`` holds that command per row).
 """
 
 from __future__ import annotations
@@ -32,12 +38,15 @@ def explore(
     backend: Annotated[str, typer.Option(help="SLAM backend: gtsam | odometry | oracle")] = (
         "gtsam"
     ),
-    seed: Annotated[int, typer.Option(help="seed of the simulator noise and RRT sampling")] = 0,
+    seed: Annotated[int, typer.Option(
+        help="seed of the episode (noise, sampling, start pose); an evaluate trial's seed "
+        "replays that trial")] = 0,
     max_time: Annotated[
         float, typer.Option("--max-time", help="common time cap, simulated s")
     ] = 1000.0,
     start: Annotated[
-        str | None, typer.Option(help="start pose x,y,theta (m, m, rad)")
+        str | None, typer.Option(help="start pose x,y,theta (m, m, rad) [default: the "
+                                 "world's start pose number seed mod K]")
     ] = None,
     config: Annotated[Path | None, typer.Option(help="YAML config file")] = None,
     set_: Annotated[
@@ -49,6 +58,7 @@ def explore(
     and map.png."""
     from pulslam.config import load_config
     from pulslam.evaluate import make_method_explorer
+    from pulslam.evaluation.spec import explore_command
 
     cfg = load_config(config, tuple(set_ or ()))
     # An unknown method or unreadable policy fails here, before the folder is created.
@@ -66,10 +76,12 @@ def explore(
     if start_pose is not None and not loaded.is_free_pose(start_pose[0], start_pose[1]):
         raise InvalidArgumentError(f"--start {start!r} puts the robot inside an obstacle or "
                                    f"off the map of world {loaded.name!r}")
+    command = explore_command(world, method, seed, max_time, backend, str(out), policy=policy,
+                              config_path=None if config is None else str(config),
+                              overrides=tuple(set_ or ()), start=start_pose)
     with output_folder(out, "metrics.json", force, kind="explore") as out_dir:
-        summary = explore_episode(
-            loaded, method, backend, seed, max_time, start_pose, cfg, out_dir, model=policy
-        )
+        summary = explore_episode(loaded, method, backend, seed, max_time, start_pose, cfg,
+                                  out_dir, model=policy, command=command)
     _print_summary(summary, out_dir)
 
 
@@ -83,6 +95,7 @@ def explore_episode(
     config: Any,
     out_dir: Path,
     model: str | None = None,
+    command: str | None = None,
 ) -> dict[str, Any]:
     """Run one episode and write ``metrics.json`` + ``map.png``; return the summary dict.
 
@@ -93,15 +106,20 @@ def explore_episode(
 
     from pulslam.atomic import write_json
     from pulslam.evaluate import make_method_explorer
+    from pulslam.evaluation.results import config_digest, policy_digest, world_digest
+    from pulslam.evaluation.spec import METHODS, trial_start
     from pulslam.explore.runner import run_episode
     from pulslam.plots.maps import plot_exploration_map
     from pulslam.run import ExplorationRun
 
     explorer = make_method_explorer(method, config, seed=seed, model=model)
+    if start is None:  # the seed picks the start pose, as in an evaluation's trial
+        start = trial_start(world, seed)
     run = ExplorationRun(world, backend=backend, config=config, seed=seed, start=start)
     run.reset(seed=seed)
     result = run_episode(run, explorer, max_time=max_time)
     summary = result.to_dict()
+    policy_model = model or METHODS.get(method, ("", None))[1]  # None: not a policy method
     plan = np.asarray(getattr(explorer, "planning_seconds", []), dtype=np.float64) * 1e3
     blacklist = getattr(explorer, "blacklist", [])
     summary.update(
@@ -117,6 +135,11 @@ def explore_episode(
         planning_ms_max=float(plan.max()) if plan.size else 0.0,
         blacklisted_goals=[np.asarray(b).tolist() for b in blacklist],
         config=config.explore.model_dump(),
+        command=command,
+        policy=policy_model,
+        policy_digest=None if policy_model is None else policy_digest(policy_model),
+        config_digest=config_digest(config),
+        world_digest=world_digest(run.world),
     )
     write_json(out_dir / "metrics.json", summary)
     plot_exploration_map(

@@ -1,8 +1,10 @@
 """Evaluation harness: methods × worlds × trials → episodes, the paper's Table 2 and figures.
 
 Every method runs in the same :class:`~pulslam.run.ExplorationRun` through the same episode
-loop. A trial's seed is derived from the base seed, the world and the trial index only, so all
-methods of one trial see the same start pose and the same noise stream.
+loop. Trial ``i`` has seed ``seed + i`` in every world and method, and the seed alone picks the
+start pose, so all methods of one trial see the same start and noise stream, and
+``pulslam explore --seed`` with a trial's seed replays it (``episodes.csv`` holds each row's
+command).
 
 Methods:
 
@@ -29,9 +31,13 @@ import numpy as np
 from pulslam.evaluation.executors import execute
 from pulslam.evaluation.report import (
     PAPER_TABLE2,
+    TABLE_FORMATS,
     Summary,
+    format_table,
     format_table_csv,
+    format_table_json,
     format_table_md,
+    format_table_text,
     representative_trial,
     summarise,
     write_report,
@@ -48,9 +54,12 @@ from pulslam.evaluation.run import check_inputs, default_jobs, evaluate
 from pulslam.evaluation.spec import (
     METHOD_LABELS,
     METHODS,
+    SEED_RULE,
     EvalSpec,
     TrialTask,
+    explore_command,
     make_tasks,
+    replay_command,
     trial_seed,
     trial_start,
     world_labels,
@@ -80,6 +89,8 @@ __all__ = [
     "METHODS",
     "METHOD_LABELS",
     "PAPER_TABLE2",
+    "SEED_RULE",
+    "TABLE_FORMATS",
     "EvalSpec",
     "Summary",
     "TrialOutcome",
@@ -89,13 +100,18 @@ __all__ = [
     "episode_file",
     "evaluate",
     "execute",
+    "explore_command",
+    "format_table",
     "format_table_csv",
+    "format_table_json",
     "format_table_md",
+    "format_table_text",
     "load_episode_arrays",
     "make_method_explorer",
     "make_tasks",
     "policy_digest",
     "read_episodes",
+    "replay_command",
     "representative_trial",
     "run_trial",
     "save_arrays",

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -208,6 +209,87 @@ def format_table_md(summaries: Sequence[Summary], spec: EvalSpec) -> str:
 def _cell(mean: float, std: float, bold: bool) -> str:
     text = f"{mean:.2f} ± {std:.2f}"
     return f"**{text}**" if bold else text
+
+
+TABLE_FORMATS = ("text", "markdown", "csv", "json")
+"""What :func:`format_table` writes: an aligned terminal table (80 columns), the Markdown
+Table 2, CSV, or JSON."""
+
+
+def format_table(summaries: Sequence[Summary], spec: EvalSpec, table_format: str) -> str:
+    """The summaries in ``table_format`` (one of :data:`TABLE_FORMATS`)."""
+    if table_format == "text":
+        return format_table_text(summaries, spec)
+    if table_format == "markdown":
+        return format_table_md(summaries, spec)
+    if table_format == "csv":
+        return format_table_csv(summaries)
+    if table_format == "json":
+        return format_table_json(summaries)
+    raise InvalidArgumentError(f"table_format: {table_format!r}; use one of "
+                               f"{', '.join(TABLE_FORMATS)}")
+
+
+TEXT_HEADERS = ("method", "time s", "path m", "compl. %", "done", "coll.")
+
+
+def format_table_text(summaries: Sequence[Summary], spec: EvalSpec) -> str:
+    """A plain aligned table for an 80-column terminal: one block per world (its label on a
+    line of its own), a row per method with compact mean ± std, ``*`` on the best value
+    (time and path only among methods without collisions), ``done`` = ended by itself."""
+    labels = world_labels(spec.worlds)
+    blocks: list[tuple[str, list[list[str]]]] = []
+    for world in spec.worlds:
+        best = _best(summaries, world)
+        rows = [[s.method,
+                 _compact_cell(s.time_mean, s.time_std, best.get("time") == s.method),
+                 _compact_cell(s.path_mean, s.path_std, best.get("path") == s.method),
+                 _compact_cell(s.completeness_mean, s.completeness_std,
+                               best.get("completeness") == s.method),
+                 f"{s.finished}/{s.n}", f"{s.collisions}/{s.n}"]
+                for s in summaries if s.world == world]
+        if rows:
+            blocks.append((labels[world], rows))
+    cells = [list(TEXT_HEADERS)] + [r for _, rows in blocks for r in rows]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(TEXT_HEADERS))]
+
+    def line(row: Sequence[str]) -> str:
+        first = f"  {row[0]:<{widths[0]}}"
+        rest = [f"{c:>{w}}" for c, w in zip(row[1:], widths[1:], strict=True)]
+        return "  ".join([first, *rest]).rstrip()
+
+    trials = f"{spec.trials} trial{'s' if spec.trials != 1 else ''}"
+    out = [f"{trials}, backend {spec.backend}, cap {spec.max_time:g} s, seeds "
+           f"{spec.seed}..{spec.seed + spec.trials - 1}; mean ± std, * best",
+           line(TEXT_HEADERS)]
+    for label, rows in blocks:
+        out.append(label)
+        out.extend(line(r) for r in rows)
+    return "\n".join(out) + "\n"
+
+
+def _compact(value: float) -> str:
+    """A number in at most 4 significant digits' room: 1234, 123, 12.3, 1.23."""
+    magnitude = abs(value)
+    if not np.isfinite(value) or magnitude >= 100:
+        return f"{value:.0f}"
+    return f"{value:.1f}" if magnitude >= 10 else f"{value:.2f}"
+
+
+def _compact_cell(mean: float, std: float, best: bool) -> str:
+    return f"{_compact(mean)} ± {_compact(std)}{'*' if best else ' '}"
+
+
+def format_table_json(summaries: Sequence[Summary]) -> str:
+    """The summaries as a JSON list of objects (the :class:`Summary` fields and the paper's
+    values, ``null`` where the paper has none)."""
+    items = []
+    for s in summaries:
+        paper = PAPER_TABLE2.get(world_slug(s.world), {}).get(s.method)
+        items.append({**asdict(s), "paper_time": paper[0] if paper else None,
+                      "paper_path": paper[1] if paper else None,
+                      "paper_completeness": paper[2] if paper else None})
+    return json.dumps(items, indent=2) + "\n"
 
 
 def format_table_csv(summaries: Sequence[Summary]) -> str:

@@ -32,8 +32,9 @@ import numpy as np
 
 from pulslam.atomic import write_bytes, write_json, write_text
 from pulslam.errors import ResultsError
-from pulslam.evaluation.spec import EvalSpec, trial_seed, world_labels
+from pulslam.evaluation.spec import SEED_RULE, EvalSpec, trial_seed, world_labels
 from pulslam.evaluation.trial import ARRAY_KEYS, EPISODE_COLUMNS
+from pulslam.provenance import config_digest  # noqa: F401  (re-exported: run.json digests)
 
 RUN_FILE = "run.json"
 EPISODES_FILE = "episodes.csv"
@@ -103,7 +104,8 @@ def _parse_episodes(path: Path) -> tuple[list[dict[str, Any]], list[str]]:
     reader = csv.DictReader(io.StringIO(text, newline=""))
     if reader.fieldnames is None:
         return [], []
-    if tuple(reader.fieldnames) != EPISODE_COLUMNS:
+    header = tuple(reader.fieldnames)
+    if header not in (EPISODE_COLUMNS, EPISODE_COLUMNS[:-1]):  # older files: no command
         raise ResultsError(f"{path}: header must be {','.join(EPISODE_COLUMNS)}; "
                            "use another folder")
     rows, problems = [], []
@@ -118,7 +120,7 @@ def _parse_episodes(path: Path) -> tuple[list[dict[str, Any]], list[str]]:
 def _parse_row(raw: dict[str | None, Any]) -> dict[str, Any]:
     if None in raw or any(v is None for v in raw.values()):
         raise ValueError("wrong number of fields")
-    row: dict[str, Any] = {k: v for k, v in raw.items() if k is not None}
+    row: dict[str, Any] = {"command": "", **{k: v for k, v in raw.items() if k is not None}}
     for key in INT_COLUMNS:
         try:
             row[key] = int(row[key])
@@ -149,7 +151,7 @@ def reusable_episodes(out: Path, spec: EvalSpec) -> dict[tuple[str, str, int], d
             problems.append(f"{out / EPISODES_FILE}: a row for {key} that this run does not "
                             "hold")
             continue
-        if row["seed"] != trial_seed(spec.seed, row["world"], row["trial"]):
+        if row["seed"] != trial_seed(spec.seed, row["trial"]):
             problems.append(f"{out / EPISODES_FILE}: {key} has seed {row['seed']}, not the "
                             "trial's seed")
             continue
@@ -189,8 +191,10 @@ def row_order(spec: EvalSpec) -> Callable[[dict[str, Any]], tuple[int, int, int]
 
 def run_identity(spec: EvalSpec, policy_digests: dict[str, str],
                  input_digests: dict[str, Any]) -> dict[str, Any]:
-    """What ``run.json`` records: the spec, the policies' and the inputs' digests."""
-    return {**spec.to_json(), "policy_digests": policy_digests, "input_digests": input_digests}
+    """What ``run.json`` records: the spec, the rule of the trial seeds, the policies' and the
+    inputs' digests."""
+    return {**spec.to_json(), "trial_seeds": SEED_RULE, "policy_digests": policy_digests,
+            "input_digests": input_digests}
 
 
 def check_run_json(out: Path, wanted: dict[str, Any]) -> None:
@@ -233,11 +237,6 @@ def _changed_inputs(found: Any, wanted: dict[str, Any]) -> list[str]:
     worlds = found.get("worlds") if isinstance(found.get("worlds"), dict) else {}
     changed += [f"world {w!r}" for w, d in wanted["worlds"].items() if worlds.get(w) != d]
     return changed
-
-
-def config_digest(config: Any) -> str:
-    """SHA-256 of a resolved config's content (not of the file path it came from)."""
-    return hashlib.sha256(config.model_dump_json().encode()).hexdigest()
 
 
 def world_digest(world: Any) -> str:

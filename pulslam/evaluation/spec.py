@@ -1,7 +1,9 @@
 """What an evaluation runs: methods, the spec, per-trial seeds and start poses, the task list.
 
-A trial's seed is derived from the base seed, the world and the trial index only, so all
-methods of one trial see the same start pose and the same noise stream.
+Seeds: trial ``i`` of an evaluation with base seed ``S`` has seed ``S + i`` in every world and
+for every method, and an episode's seed alone picks its start pose among the world's start
+poses (:func:`trial_start`). ``pulslam explore --seed S+i`` therefore replays that trial
+exactly; ``episodes.csv`` records the seed and the full command of each row.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ class EvalSpec:
         worlds: built-in world names or map files.
         methods: keys of :data:`METHODS` or registered explorer names (plugins too).
         trials: trials per world × method (≥ 1).
-        seed: base seed (≥ 0); trial seeds derive from it (:func:`trial_seed`).
+        seed: base seed (≥ 0); trial ``i`` has seed ``seed + i`` (:func:`trial_seed`).
         backend: SLAM backend of every run.
         max_time: common time cap, simulated seconds.
         policy_paths: model overrides for ``pul`` / ``dasl`` (a shipped name, folder or zip).
@@ -78,8 +80,9 @@ class EvalSpec:
         if not _is_int(self.trials) or self.trials < 1:
             raise InvalidArgumentError(f"trials: must be an integer of at least 1, "
                                        f"got {self.trials!r}")
-        if not _is_int(self.seed) or not 0 <= self.seed < 2**63:
-            raise InvalidArgumentError(f"seed: must be an integer from 0 to 2**63 - 1, "
+        if not _is_int(self.seed) or not 0 <= self.seed <= SEED_MAX - (self.trials - 1):
+            raise InvalidArgumentError(f"seed: must be an integer from 0 to "
+                                       f"2**63 - {self.trials} (trial seeds are seed + trial), "
                                        f"got {self.seed!r}")
         if isinstance(self.max_time, bool) or not (
             isinstance(self.max_time, int | float) and self.max_time > 0
@@ -124,20 +127,28 @@ class TrialTask:
     model: str | None
 
 
-def trial_seed(base_seed: int, world: str, trial: int) -> int:
-    """Seed of one trial: a function of the base seed, the world's name and the trial only.
+SEED_MAX = 2**63 - 1
+"""Largest episode seed."""
 
-    The world name enters through its CRC-32 so the seed is stable across Python processes
-    (``hash()`` of a string is salted per process).
+SEED_RULE = "seed+trial"
+"""How trial seeds follow from the base seed (recorded in ``run.json``): trial ``i`` has seed
+``seed + i``. A results folder made under another rule is refused, not mixed."""
+
+
+def trial_seed(base_seed: int, trial: int) -> int:
+    """Seed of trial ``trial`` of an evaluation with base seed ``base_seed``: their sum.
+
+    Every world and every method of the trial use it, and ``pulslam explore --seed`` with
+    this value replays the trial.
     """
-    seq = np.random.SeedSequence([int(base_seed), zlib.crc32(world.encode()), int(trial)])
-    return int(seq.generate_state(1, dtype=np.uint32)[0])
+    return int(base_seed) + int(trial)
 
 
-def trial_start(world: Any, trial: int) -> np.ndarray:
-    """Start pose of a trial: the world's start poses in turn (trial k → pose k mod K)."""
+def trial_start(world: Any, seed: int) -> np.ndarray:
+    """Start pose of an episode with ``seed``: the world's start pose ``seed mod K`` (K start
+    poses), so the seed alone decides it and ``explore --seed`` meets the same start."""
     starts = np.asarray(world.start_poses, dtype=np.float64).reshape(-1, 3)
-    return starts[trial % len(starts)].copy()
+    return starts[int(seed) % len(starts)].copy()
 
 
 def make_tasks(spec: EvalSpec) -> list[TrialTask]:
@@ -152,7 +163,7 @@ def make_tasks(spec: EvalSpec) -> list[TrialTask]:
                         world=world,
                         method=method,
                         trial=trial,
-                        seed=trial_seed(spec.seed, world, trial),
+                        seed=trial_seed(spec.seed, trial),
                         backend=spec.backend,
                         max_time=spec.max_time,
                         config_path=spec.config_path,
@@ -161,6 +172,50 @@ def make_tasks(spec: EvalSpec) -> list[TrialTask]:
                     )
                 )
     return tasks
+
+
+def explore_command(
+    world: str,
+    method: str,
+    seed: int,
+    max_time: float,
+    backend: str,
+    out: str,
+    policy: str | None = None,
+    config_path: str | None = None,
+    overrides: tuple[str, ...] = (),
+    start: Any = None,
+) -> str:
+    """The ``pulslam explore`` command line of one episode (shell-quoted).
+
+    ``start`` (x, y, θ) is written only when given; without it the seed picks the start pose
+    (:func:`trial_start`).
+    """
+    import shlex
+
+    args = ["pulslam", "explore", "--world", world, "--method", method, "--seed", str(seed),
+            "--max-time", repr(float(max_time)), "--backend", backend]
+    if policy is not None:
+        args += ["--policy", policy]
+    if start is not None:
+        args += ["--start", ",".join(repr(float(v)) for v in start)]
+    if config_path is not None:
+        args += ["--config", config_path]
+    for override in overrides:
+        args += ["--set", override]
+    return shlex.join([*args, "--out", out])
+
+
+def replay_command(task: TrialTask) -> str:
+    """The ``pulslam explore`` command that replays ``task`` exactly (same numbers), writing to
+    ``replays/<world>-<method>-<trial>``. Paths appear as the evaluation was given them."""
+    shipped = METHODS.get(task.method, ("", None))[1]
+    return explore_command(
+        task.world, task.method, task.seed, task.max_time, task.backend,
+        out=f"replays/{world_slug(task.world)}-{task.method}-{task.trial:03d}",
+        policy=task.model if task.model != shipped else None,
+        config_path=task.config_path, overrides=task.overrides,
+    )
 
 
 def world_slug(world: str) -> str:

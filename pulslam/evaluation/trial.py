@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from pulslam.errors import InvalidArgumentError, UnknownNameError
-from pulslam.evaluation.spec import METHODS, TrialTask, trial_start
+from pulslam.evaluation.spec import METHODS, TrialTask, replay_command, trial_start
 
 EPISODE_COLUMNS = (
     "world",
@@ -30,7 +30,10 @@ EPISODE_COLUMNS = (
     "steps",
     "wall_seconds",
     "ate_m",
+    "command",
 )
+"""Columns of ``episodes.csv``; ``command`` is the ``pulslam explore`` line that replays the
+row (:func:`~pulslam.evaluation.spec.replay_command`)."""
 
 ARRAY_KEYS = ("curve", "true_path", "estimated_path", "grid_state", "grid_origin",
               "grid_resolution")
@@ -86,7 +89,7 @@ def run_trial(task: TrialTask) -> TrialOutcome:
     world = load_world(task.world)
     explorer = make_method_explorer(task.method, config, seed=task.seed, model=task.model)
     run = ExplorationRun(world, task.backend, config, seed=task.seed)
-    first = run.reset(seed=task.seed, start=trial_start(world, task.trial))
+    first = run.reset(seed=task.seed, start=trial_start(world, task.seed))
     curve: list[tuple[float, float, float]] = [(first.time, 0.0, first.coverage)]
 
     def record(r: Any, report: Any) -> None:
@@ -112,6 +115,7 @@ def run_trial(task: TrialTask) -> TrialOutcome:
         "steps": int(m.steps),
         "wall_seconds": round(float(result.wall_seconds), 3),
         "ate_m": float(m.ate_rmse),
+        "command": replay_command(task),
     }
     grid = run.grid
     arrays = {
