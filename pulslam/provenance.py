@@ -12,6 +12,7 @@ import hashlib
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 from pydantic import BaseModel
 
 _HINTS = (
@@ -121,3 +122,15 @@ def config_digest(config: BaseModel) -> str:
     Two runs with equal digests ran with the same settings, however the settings were given
     (defaults, preset, file, ``--set``)."""
     return hashlib.sha256(config.model_dump_json().encode()).hexdigest()
+
+
+def world_digest(world: Any) -> str:
+    """SHA-256 of what a loaded world *is*: raster, geometry, free region, start poses, ε."""
+    h = hashlib.sha256()
+    for array in (world.occupancy, world.free_mask, world.origin, world.start_poses):
+        a = np.ascontiguousarray(array)
+        h.update(f"{a.dtype.str}{a.shape}".encode())
+        h.update(a.tobytes())
+    h.update(repr((float(world.resolution), float(world.area_env), float(world.t_max),
+                   float(world.robot_radius))).encode())
+    return h.hexdigest()

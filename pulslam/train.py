@@ -19,7 +19,7 @@ import shutil
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +36,10 @@ from pulslam.training.callbacks import (
     CheckpointCallback,
     EntropyScheduleCallback,
     EpisodeCsvCallback,
+    StopBeforeStep,
     StopFlag,
+    StopRequested,
+    train_partial_rollout,
 )
 from pulslam.training.checkpoints import (
     CHECKPOINT_DIR,
@@ -64,6 +67,13 @@ from pulslam.training.evaluation import (
     EVALUATIONS_FILE,
     GreedyEvalCallback,
 )
+from pulslam.training.portable import (
+    WORLD_FILES_KEY,
+    WORLDS_DIR,
+    copy_world_files,
+    training_world,
+)
+from pulslam.training.progress import ProgressCallback, planned_timesteps
 from pulslam.training.variants import check_variant, variant_config
 
 TB_RUN_NAME = "PPO"
@@ -231,9 +241,26 @@ def _resume_settings(
     )
 
 
+def _whole_rollouts(settings: TrainSettings, start: int,
+                    notify: Callable[[str], None] | None) -> TrainSettings:
+    """``settings`` with ``train.total_timesteps`` rounded up to the step PPO really stops at
+    (whole rollouts from ``start``), saying so through ``notify`` when it changes."""
+    t = settings.config.train
+    rollout = t.n_steps * settings.n_envs
+    planned = planned_timesteps(t.total_timesteps, start, rollout)
+    if planned == t.total_timesteps:
+        return settings
+    if notify is not None:
+        notify(f"timesteps {t.total_timesteps:,} is not a whole number of rollouts "
+               f"(train.n_steps {t.n_steps} × n_envs {settings.n_envs} = {rollout:,} steps"
+               f"{f' from step {start:,}' if start else ''}); training {planned:,} steps")
+    return TrainSettings(settings.variant, settings.world, settings.backend, settings.seed,
+                         settings.n_envs, _with_timesteps(settings.config, planned))
+
+
 def _clear_run_artifacts(run_dir: Path) -> None:
     """``--force``: remove the files a previous run left (only the ones training writes)."""
-    for name in (CHECKPOINT_DIR, TB_DIR):
+    for name in (CHECKPOINT_DIR, TB_DIR, WORLDS_DIR):
         shutil.rmtree(run_dir / name, ignore_errors=True)
     for name in (RUN_FILE, CONFIG_FILE, EPISODES_FILE, FINAL_MODEL, FINAL_META, "training.png",
                  EVALUATIONS_FILE, BEST_MODEL, BEST_META):
@@ -324,6 +351,8 @@ def train(
     env_factory: EnvFactory | None = None,
     start_method: str | None = None,
     torch_threads: int | None = 1,
+    progress_every: float = 30.0,
+    notify: Callable[[str], None] | None = None,
 ) -> TrainResult:
     """Train (or resume) one variant with PPO and write the run folder ``out``.
 
@@ -334,22 +363,33 @@ def train(
         world: training world (default ``env1``).
         backend: SLAM backend of the env (default ``gtsam``).
         timesteps: total env steps (default: ``train.total_timesteps``, Table 1: 350,000).
-            On resume the total may be raised; training continues up to it.
+            PPO trains whole rollouts (``train.n_steps × n_envs`` steps), so a total that is
+            not a whole number of rollouts is rounded up to one, recorded as the run's
+            ``train.total_timesteps`` and reported through ``notify``. On resume the total may
+            be raised; training continues up to it.
         seed: seeds PyTorch, NumPy and env ``i`` (``seed + i`` at the first reset).
         n_envs: parallel environments (default: CPU cores). ``SubprocVecEnv`` when > 1.
         config_path, overrides: YAML file and ``key=value`` overrides over the variant preset.
         resume: continue from ``out``'s newest checkpoint. Omitted settings come from the run;
             given ones must equal it.
-        progress_bar: show SB3's tqdm/rich progress bar.
+        progress_bar: report progress on stdout: a bar on a terminal, else a plain line
+            every ``progress_every`` seconds (steps, steps/s, ETA, mean coverage) and at the
+            end (:mod:`pulslam.training.progress`).
         env_factory: environment class with ``ExplorationEnv``'s signature (default
             :class:`pulslam.env.ExplorationEnv`).
         start_method: multiprocessing start method of ``SubprocVecEnv`` (SB3 default).
         torch_threads: ``torch.set_num_threads`` for this process (default 1: the 64×64 MLP
             gains nothing from intra-op threads, and the env workers need the cores);
             ``None`` leaves PyTorch's setting alone.
+        progress_every: seconds between plain progress lines (output not a terminal).
+        notify: receives one-line notices (a rounded ``timesteps``); default: none shown.
+
+    A world given as a file is copied into the run folder (:mod:`pulslam.training.portable`),
+    so a run resumes from any directory.
 
     Returns:
-        :class:`TrainResult`. On Ctrl-C a checkpoint is written and ``interrupted`` is set.
+        :class:`TrainResult`. On Ctrl-C the steps taken so far are trained on (a short last
+        rollout), a checkpoint is written at that step and ``interrupted`` is set.
 
     Raises:
         UnknownNameError: unknown variant. ConfigError: bad config key or value.
@@ -394,8 +434,10 @@ def train(
             raise ResultsError(f"{run_dir}: already holds a training run; resume it or pass "
                                "force=True (--force) to replace it")
 
-    spec = EnvSpec(world=settings.world, backend=settings.backend, config=settings.config,
-                   factory=env_factory)
+    settings = _whole_rollouts(settings, start_timestep, notify)
+    env_world = training_world(read_json(run_dir / RUN_FILE), run_dir) if resume else None
+    spec = EnvSpec(world=env_world or settings.world, backend=settings.backend,
+                   config=settings.config, factory=env_factory)
     # Build one env here first: a bad world or backend name is then a clear error raised in
     # this process (not a crashed worker), before anything is written to the run folder.
     build_env(spec).close()
@@ -412,6 +454,9 @@ def train(
     provenance = {"git_revision": git_revision(), "versions": package_versions()}
     run_info = dict(settings.as_json(), **provenance)
     if not resume:
+        run_info[WORLD_FILES_KEY] = copy_world_files(settings.world, run_dir)
+        spec = EnvSpec(world=training_world(run_info, run_dir), backend=settings.backend,
+                       config=settings.config, factory=env_factory)
         write_json(run_dir / RUN_FILE, dict(run_info, created=now_utc()))
     else:
         # Record the resume (and a raised budget) in run.json; keep what the run started with.
@@ -421,14 +466,18 @@ def train(
                     "total_timesteps": settings.config.train.total_timesteps,
                     "git_revision": provenance["git_revision"]}]
         saved["config"] = run_info["config"]
+        if WORLD_FILES_KEY in saved:
+            run_info[WORLD_FILES_KEY] = saved[WORLD_FILES_KEY]
         resumed_run = dict(saved, resumes=resumes)  # written once the weights are restored
     write_text(run_dir / CONFIG_FILE,
                yaml.safe_dump(settings.config.model_dump(mode="json"), sort_keys=False))
 
     writer = EpisodeWriter(run_dir / EPISODES_FILE)
     writer.start(resume_timestep=start_timestep if resume else None)
-    venv = make_vec_env(spec, settings.n_envs, start_method=start_method)
     flag = StopFlag()
+    venv = StopBeforeStep(make_vec_env(spec, settings.n_envs, start_method=start_method), flag)
+    stopped = False
+    progress: ProgressCallback | None = None
     try:
         if ckpt_path is not None:
             model = build_model(settings, venv, run_dir)
@@ -465,28 +514,36 @@ def train(
         if train_cfg.ent_coef_schedule == "linear":
             callback_list.append(EntropyScheduleCallback(
                 train_cfg.ent_coef, train_cfg.ent_coef_final, train_cfg.total_timesteps))
-        callbacks = CallbackList(callback_list)
         total = settings.config.train.total_timesteps
+        if progress_bar:
+            progress = ProgressCallback(total, every=progress_every)
+            callback_list.append(progress)
+        callbacks = CallbackList(callback_list)
         began = time.perf_counter()
         with _sigint_requests_stop(flag):
-            model.learn(
-                total_timesteps=total - start_timestep,
-                callback=callbacks,
-                reset_num_timesteps=not resume,
-                tb_log_name=TB_RUN_NAME,
-                progress_bar=progress_bar,
-            )
+            try:
+                model.learn(
+                    total_timesteps=total - start_timestep,
+                    callback=callbacks,
+                    reset_num_timesteps=not resume,
+                    tb_log_name=TB_RUN_NAME,
+                )
+            except StopRequested:  # Ctrl-C: train on the steps taken, then save at them
+                stopped = True
+                callbacks.on_rollout_end()
+                train_partial_rollout(model)
+        if progress is not None:
+            progress.close()
         elapsed = time.perf_counter() - began
         trained = int(model.num_timesteps) - start_timestep
-        if flag.requested:
-            model_path = ckpt_cb.save_interrupted()
-            timesteps_done = ckpt_cb.rollout_start_timestep
+        timesteps_done = int(model.num_timesteps)
+        if stopped:
+            model_path = ckpt_cb.save()
         else:
             ckpt_cb.save()
             final_info = dict(checkpoint_info(), train_seconds=elapsed,
                               steps_per_second=trained / elapsed if elapsed > 0 else 0.0)
             model_path = save_final(model, run_dir, final_info)
-            timesteps_done = int(model.num_timesteps)
     finally:
         writer.close()
         venv.close()
@@ -496,7 +553,7 @@ def train(
         timesteps=timesteps_done,
         start_timestep=start_timestep,
         episodes=writer.episodes,
-        interrupted=flag.requested,
+        interrupted=stopped,
         model_path=model_path,
         elapsed=elapsed,
         steps_per_second=trained / elapsed if elapsed > 0 else 0.0,

@@ -34,7 +34,7 @@ from pulslam.atomic import write_bytes, write_json, write_text
 from pulslam.errors import ResultsError
 from pulslam.evaluation.spec import SEED_RULE, EvalSpec, trial_seed, world_labels
 from pulslam.evaluation.trial import ARRAY_KEYS, EPISODE_COLUMNS
-from pulslam.provenance import config_digest  # noqa: F401  (re-exported: run.json digests)
+from pulslam.provenance import config_digest, world_digest  # noqa: F401  (re-exported)
 
 RUN_FILE = "run.json"
 EPISODES_FILE = "episodes.csv"
@@ -237,18 +237,6 @@ def _changed_inputs(found: Any, wanted: dict[str, Any]) -> list[str]:
     worlds = found.get("worlds") if isinstance(found.get("worlds"), dict) else {}
     changed += [f"world {w!r}" for w, d in wanted["worlds"].items() if worlds.get(w) != d]
     return changed
-
-
-def world_digest(world: Any) -> str:
-    """SHA-256 of what a loaded world *is*: raster, geometry, free region, start poses, ε."""
-    h = hashlib.sha256()
-    for array in (world.occupancy, world.free_mask, world.origin, world.start_poses):
-        a = np.ascontiguousarray(array)
-        h.update(f"{a.dtype.str}{a.shape}".encode())
-        h.update(a.tobytes())
-    h.update(repr((float(world.resolution), float(world.area_env), float(world.t_max),
-                   float(world.robot_radius))).encode())
-    return h.hexdigest()
 
 
 def policy_digest(model: str) -> str:

@@ -1,10 +1,12 @@
 """SB3 callbacks of a training run: per-episode CSV, periodic checkpoints, clean stop on Ctrl-C.
 
 Checkpoints are taken at the *start* of a rollout: the policy has just been updated with every
-step counted in ``num_timesteps``, so a resumed run trains on exactly the steps it counts. A
-stop request (Ctrl-C) ends ``learn`` at the next env step; the partial rollout has not been
-trained on, so the interrupt checkpoint is the state at the start of that rollout (the policy
-and optimiser do not change while collecting), saved with that rollout-start timestep.
+step counted in ``num_timesteps``, so a resumed run trains on exactly the steps it counts.
+
+A stop request (Ctrl-C) takes effect *before* the next env step (:class:`StopBeforeStep`):
+every step taken so far is in the rollout buffer. :func:`train_partial_rollout` then runs the
+PPO update on that shorter rollout, so the interrupt checkpoint holds a policy trained on
+exactly the steps it counts, at the step training was stopped, not at the last rollout start.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from pulslam.training.checkpoints import save_checkpoint
 from pulslam.training.episodes import EpisodeRow, EpisodeWriter
@@ -22,9 +25,69 @@ from pulslam.training.episodes import EpisodeRow, EpisodeWriter
 
 @dataclass
 class StopFlag:
-    """Set by the SIGINT handler; checked by :class:`CheckpointCallback` every step."""
+    """Set by the SIGINT handler; checked by :class:`StopBeforeStep` before every env step."""
 
     requested: bool = False
+
+
+class StopRequested(Exception):
+    """Raised by :class:`StopBeforeStep` to end ``learn`` between two env steps."""
+
+
+class StopBeforeStep(VecEnvWrapper):
+    """A vectorised env that raises :class:`StopRequested` instead of stepping once ``flag``
+    is set, so ``learn`` stops with every step taken already in the rollout buffer."""
+
+    def __init__(self, venv: Any, flag: StopFlag) -> None:
+        super().__init__(venv)
+        self.flag = flag
+
+    def step_async(self, actions: Any) -> None:
+        """Start a step, or raise :class:`StopRequested` if a stop was requested."""
+        if self.flag.requested:
+            raise StopRequested
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> Any:
+        """Finish the step started by :meth:`step_async`."""
+        return self.venv.step_wait()
+
+    def reset(self) -> Any:
+        """Reset every env."""
+        return self.venv.reset()
+
+
+def train_partial_rollout(model: Any) -> int:
+    """Run PPO's update on the steps collected since the last rollout start; return them.
+
+    After a :class:`StopRequested` the buffer holds ``pos`` complete steps per env (the
+    transitions, values and log-probabilities of a normal rollout); it is cut to them, the
+    returns and advantages are computed with the value of the latest observation, and
+    ``model.train()`` runs as at the end of a full rollout (smaller minibatch count).
+    """
+    import torch
+    from stable_baselines3.common.utils import obs_as_tensor
+
+    buffer = model.rollout_buffer
+    steps = int(buffer.pos)
+    if steps == 0:
+        return 0
+    for name in ("actions", "rewards", "returns", "episode_starts", "values", "log_probs",
+                 "advantages"):
+        setattr(buffer, name, getattr(buffer, name)[:steps])
+    if isinstance(buffer.observations, dict):
+        buffer.observations = {k: v[:steps] for k, v in buffer.observations.items()}
+    else:
+        buffer.observations = buffer.observations[:steps]
+    buffer.buffer_size = steps
+    with torch.no_grad():
+        last_values = model.policy.predict_values(obs_as_tensor(model._last_obs, model.device))
+    buffer.compute_returns_and_advantage(last_values=last_values,
+                                         dones=model._last_episode_starts)
+    buffer.full = True
+    model.train()
+    model.logger.dump(step=int(model.num_timesteps))
+    return steps * int(buffer.n_envs)
 
 
 class EpisodeCsvCallback(BaseCallback):
@@ -70,14 +133,14 @@ class EpisodeCsvCallback(BaseCallback):
 
 
 class CheckpointCallback(BaseCallback):
-    """Checkpoint every ``every`` env steps (at rollout starts); stop when ``flag`` is set.
+    """Checkpoint every ``every`` env steps (at rollout starts).
 
     Args:
         run_dir: the run folder (checkpoints go to ``run_dir/checkpoints``).
         every: env steps between checkpoints.
         keep: checkpoints kept on disk.
         info: returns the metadata stored with each checkpoint (called at save time).
-        flag: stop request, checked every step.
+        flag: the stop request (``interrupted`` is recorded in checkpoints saved after it).
     """
 
     def __init__(
@@ -95,40 +158,23 @@ class CheckpointCallback(BaseCallback):
         self.info = info
         self.flag = flag
         self.last_saved = -1
-        self.rollout_start_timestep = 0
-        self.rollout_start_info: dict[str, Any] = {}
         self.saved: list[Path] = []
 
     def _on_training_start(self) -> None:
         self.last_saved = int(self.model.num_timesteps)
-        self.rollout_start_timestep = int(self.model.num_timesteps)
 
     def _on_rollout_start(self) -> None:
-        self.rollout_start_timestep = int(self.model.num_timesteps)
-        self.rollout_start_info = self.info()
-        if self.rollout_start_timestep - self.last_saved >= self.every:
+        if int(self.model.num_timesteps) - self.last_saved >= self.every:
             self.save()
 
     def _on_step(self) -> bool:
-        return not self.flag.requested
+        return True  # a stop is taken before the next env step (StopBeforeStep)
 
     def save(self) -> Path:
         """Checkpoint now (at the current ``num_timesteps``)."""
-        path = save_checkpoint(self.model, self.run_dir, self.info(), self.keep)
+        info = dict(self.info(), interrupted=True) if self.flag.requested else self.info()
+        path = save_checkpoint(self.model, self.run_dir, info, self.keep)
         self.last_saved = int(self.model.num_timesteps)
-        self.saved.append(path)
-        return path
-
-    def save_interrupted(self) -> Path:
-        """Checkpoint the state of the last rollout start (see the module notes)."""
-        model = self.model
-        counted = int(model.num_timesteps)
-        model.num_timesteps = self.rollout_start_timestep
-        try:
-            info = dict(self.rollout_start_info or self.info(), interrupted=True)
-            path = save_checkpoint(model, self.run_dir, info, self.keep)
-        finally:
-            model.num_timesteps = counted
         self.saved.append(path)
         return path
 
