@@ -283,7 +283,7 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path: Path) -> None:
     assert b"--resume" in err
     latest = json.loads((out / "checkpoints" / "latest.json").read_text())
     assert latest["interrupted"] is True
-    assert latest["timestep"] % 64 == 0 and latest["timestep"] > 0  # a rollout boundary
+    assert latest["timestep"] > 0  # the step it stopped at (tests/test_train_ux.py: exact)
     model = PPO.load(out / "checkpoints" / latest["model"])
     assert model.num_timesteps == latest["timestep"]
 

@@ -45,14 +45,28 @@ def train_command(
         bool, typer.Option("--force", help="replace a run already in --out")
     ] = False,
     progress: Annotated[
-        bool, typer.Option("--progress/--no-progress", help="show a progress bar")
+        bool, typer.Option("--progress/--no-progress",
+                           help="a progress bar on a terminal, else plain progress lines")
     ] = True,
+    progress_every: Annotated[
+        float, typer.Option("--progress-every",
+                            help="seconds between progress lines when stdout is not a terminal")
+    ] = 30.0,
 ) -> None:
-    """Train the PUL-SLAM agent (or an ablation) with PPO; Ctrl-C saves a checkpoint."""
+    """Train the PUL-SLAM agent (or an ablation) with PPO; Ctrl-C trains on the steps taken
+    so far and saves a checkpoint at them.
+
+    PPO trains whole rollouts (train.n_steps × n envs steps): a --timesteps that is not a
+    whole number of them is rounded up, with a note. A world file is copied into the run
+    folder, so --resume works from any directory.
+    """
     from pulslam.train import train
 
     if resume and force:
         raise InvalidArgumentError("--resume and --force exclude each other")
+    if not progress_every > 0:
+        raise InvalidArgumentError(f"--progress-every {progress_every!r}: must be a positive "
+                                   "number of seconds")
     overrides = tuple(set_ or ())
     if variant is not None:
         variant = _variant(variant)
@@ -92,6 +106,8 @@ def train_command(
         resume=resume,
         force=force,
         progress_bar=progress,
+        progress_every=progress_every,
+        notify=lambda message: typer.echo(f"note: {message}", err=True),
     )
     table = Table(title=f"pulslam train → {result.run_dir}")
     table.add_column("quantity")
