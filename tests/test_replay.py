@@ -55,7 +55,7 @@ def test_trial_seeds_are_base_plus_trial_and_pick_the_start(
 @pytest.mark.parametrize("method", ["frontier", "pul"])
 def test_explore_with_a_trials_seed_gives_its_numbers(
         method: str, evaluated: tuple[Path, list[dict[str, object]]], tmp_path: Path) -> None:
-    root, rows = evaluated
+    _, rows = evaluated
     for row in (r for r in rows if r["method"] == method):
         argv = shlex.split(str(row["command"]))
         assert argv[:2] == ["pulslam", "explore"]

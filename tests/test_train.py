@@ -340,10 +340,10 @@ def test_linear_entropy_schedule_sets_ent_coef_before_each_update(tmp_path: Path
     train(out, "full", backend="oracle", timesteps=100, seed=2, n_envs=1,
           overrides=[*TINY, "train.ent_coef=0.01", "train.ent_coef_schedule=linear",
                      "train.ent_coef_final=0.004"])
-    # Two 64-step rollouts (SB3 finishes the one that crosses 100): the updates ran at
-    # num_timesteps 64 (0.01 − 0.006 · 0.64) and 128 (past the budget: the final value).
+    # 100 steps round up to two whole 64-step rollouts (128 steps, the schedule's total): the
+    # updates ran at num_timesteps 64 (0.01 − 0.006 · 64/128) and 128 (the final value).
     logged = [e.value for acc in _tb_accumulators(out) for e in acc.Scalars("train/ent_coef")]
-    assert logged == pytest.approx([0.00616, 0.004])
+    assert logged == pytest.approx([0.007, 0.004])
     assert PPO.load(out / "model.zip").ent_coef == pytest.approx(0.004)
 
     constant = tmp_path / "constant"

@@ -148,7 +148,7 @@ def test_run_with_a_world_file_resumes_from_another_directory(
     # a copy edited behind the run's back is refused, naming it
     copy = elsewhere / "run" / "worlds" / "0-room.yaml"
     copy.write_text(copy.read_text().replace("t_max: 100.0", "t_max: 50.0"))
-    with pytest.raises(CheckpointError, match="0-room.yaml.*other content"):
+    with pytest.raises(CheckpointError, match=r"0-room\.yaml.*other content"):
         train("elsewhere/run", resume=True, timesteps=192)
 
 
@@ -167,7 +167,7 @@ def test_an_older_run_folder_still_resumes(tmp_path: Path, monkeypatch: pytest.M
     del old["world_files"]
     run_json.write_text(json.dumps(old))
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(CheckpointError, match="'room.yaml' is a path relative to the directory"):
+    with pytest.raises(CheckpointError, match=r"'room\.yaml' is a path relative"):
         train("start/run", resume=True, timesteps=128)
     monkeypatch.chdir(start)
     assert train("run", resume=True, timesteps=128).timesteps == 128
