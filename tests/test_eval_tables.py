@@ -54,8 +54,8 @@ def test_compact_numbers_by_hand() -> None:
                       path_mean=7.3449, path_std=0.0, completeness_mean=100.0,
                       completeness_std=0.0, collisions=0, finished=1)
     row = format_table_text([summary], spec).splitlines()[3].split()
-    assert row == ["frontier", "60.0", "±", "0.00*", "7.34", "±", "0.00*", "100", "±",
-                   "0.00*", "1/1", "0/1"]
+    assert row == ["frontier", "60.0", "±", "0.00*", "7.34", "±", "0.00*", "100.0", "±",
+                   "0.0*", "1/1", "0/1"]
 
 
 def test_machine_readable_formats_hold_the_same_numbers() -> None:

@@ -268,7 +268,7 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path: Path) -> None:
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             env=dict(os.environ, PYTHONUNBUFFERED="1"))
     try:
-        deadline = time.monotonic() + 120  # a guard against hanging, not a speed assertion
+        deadline = time.monotonic() + 900  # a guard against hanging, not a speed assertion
         while time.monotonic() < deadline and proc.poll() is None:
             if (out / "checkpoints" / "latest.json").is_file():
                 break

@@ -235,7 +235,8 @@ TEXT_HEADERS = ("method", "time s", "path m", "compl. %", "done", "coll.")
 
 def format_table_text(summaries: Sequence[Summary], spec: EvalSpec) -> str:
     """A plain aligned table for an 80-column terminal: one block per world (its label on a
-    line of its own), a row per method with compact mean ± std, ``*`` on the best value
+    line of its own), a row per method with compact mean ± std (:func:`_compact`; percentages
+    with one decimal), ``*`` on the best value
     (time and path only among methods without collisions), ``done`` = ended by itself."""
     labels = world_labels(spec.worlds)
     blocks: list[tuple[str, list[list[str]]]] = []
@@ -245,7 +246,7 @@ def format_table_text(summaries: Sequence[Summary], spec: EvalSpec) -> str:
                  _compact_cell(s.time_mean, s.time_std, best.get("time") == s.method),
                  _compact_cell(s.path_mean, s.path_std, best.get("path") == s.method),
                  _compact_cell(s.completeness_mean, s.completeness_std,
-                               best.get("completeness") == s.method),
+                               best.get("completeness") == s.method, percent=True),
                  f"{s.finished}/{s.n}", f"{s.collisions}/{s.n}"]
                 for s in summaries if s.world == world]
         if rows:
@@ -276,8 +277,10 @@ def _compact(value: float) -> str:
     return f"{value:.1f}" if magnitude >= 10 else f"{value:.2f}"
 
 
-def _compact_cell(mean: float, std: float, best: bool) -> str:
-    return f"{_compact(mean)} ± {_compact(std)}{'*' if best else ' '}"
+def _compact_cell(mean: float, std: float, best: bool, percent: bool = False) -> str:
+    """``mean ± std`` compactly (a percentage always with one decimal), ``*`` if best."""
+    text = f"{mean:.1f} ± {std:.1f}" if percent else f"{_compact(mean)} ± {_compact(std)}"
+    return f"{text}{'*' if best else ' '}"
 
 
 def format_table_json(summaries: Sequence[Summary]) -> str:
