@@ -16,12 +16,9 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
 import sys
-import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,6 +37,7 @@ from pulslam.training.callbacks import (
     StopBeforeStep,
     StopFlag,
     StopRequested,
+    sigint_requests_stop,
     train_partial_rollout,
 )
 from pulslam.training.checkpoints import (
@@ -266,25 +264,6 @@ def _clear_run_artifacts(run_dir: Path) -> None:
     for name in (RUN_FILE, CONFIG_FILE, EPISODES_FILE, FINAL_MODEL, FINAL_META, "training.png",
                  EVALUATIONS_FILE, BEST_MODEL, BEST_META):
         (run_dir / name).unlink(missing_ok=True)
-
-
-@contextmanager
-def _sigint_requests_stop(flag: StopFlag) -> Iterator[None]:
-    """While active, the first Ctrl-C sets ``flag``; a second one raises KeyboardInterrupt."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum: int, frame: Any) -> None:
-        if flag.requested:
-            raise KeyboardInterrupt
-        flag.requested = True
-
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def learning_rate(value: float, schedule: str) -> Any:
@@ -558,7 +537,7 @@ def train(
             callback_list.append(progress)
         callbacks = CallbackList(callback_list)
         began = time.perf_counter()
-        with _sigint_requests_stop(flag):
+        with sigint_requests_stop(flag):
             try:
                 model.learn(
                     total_timesteps=total - start_timestep,

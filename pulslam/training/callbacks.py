@@ -11,7 +11,10 @@ exactly the steps it counts, at the step training was stopped, not at the last r
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import signal
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +31,25 @@ class StopFlag:
     """Set by the SIGINT handler; checked by :class:`StopBeforeStep` before every env step."""
 
     requested: bool = False
+
+
+@contextmanager
+def sigint_requests_stop(flag: StopFlag) -> Iterator[None]:
+    """While active, the first Ctrl-C sets ``flag``; a second one raises KeyboardInterrupt."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        if flag.requested:
+            raise KeyboardInterrupt
+        flag.requested = True
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 class StopRequested(Exception):
