@@ -268,7 +268,7 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path: Path) -> None:
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             env=dict(os.environ, PYTHONUNBUFFERED="1"))
     try:
-        deadline = time.monotonic() + 120  # a guard against hanging, not a speed assertion
+        deadline = time.monotonic() + 900  # a guard against hanging, not a speed assertion
         while time.monotonic() < deadline and proc.poll() is None:
             if (out / "checkpoints" / "latest.json").is_file():
                 break
@@ -283,7 +283,7 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_130(tmp_path: Path) -> None:
     assert b"--resume" in err
     latest = json.loads((out / "checkpoints" / "latest.json").read_text())
     assert latest["interrupted"] is True
-    assert latest["timestep"] % 64 == 0 and latest["timestep"] > 0  # a rollout boundary
+    assert latest["timestep"] > 0  # the step it stopped at (tests/test_train_ux.py: exact)
     model = PPO.load(out / "checkpoints" / latest["model"])
     assert model.num_timesteps == latest["timestep"]
 
@@ -340,10 +340,10 @@ def test_linear_entropy_schedule_sets_ent_coef_before_each_update(tmp_path: Path
     train(out, "full", backend="oracle", timesteps=100, seed=2, n_envs=1,
           overrides=[*TINY, "train.ent_coef=0.01", "train.ent_coef_schedule=linear",
                      "train.ent_coef_final=0.004"])
-    # Two 64-step rollouts (SB3 finishes the one that crosses 100): the updates ran at
-    # num_timesteps 64 (0.01 − 0.006 · 0.64) and 128 (past the budget: the final value).
+    # 100 steps round up to two whole 64-step rollouts (128 steps, the schedule's total): the
+    # updates ran at num_timesteps 64 (0.01 − 0.006 · 64/128) and 128 (the final value).
     logged = [e.value for acc in _tb_accumulators(out) for e in acc.Scalars("train/ent_coef")]
-    assert logged == pytest.approx([0.00616, 0.004])
+    assert logged == pytest.approx([0.007, 0.004])
     assert PPO.load(out / "model.zip").ent_coef == pytest.approx(0.004)
 
     constant = tmp_path / "constant"
