@@ -8,6 +8,7 @@ updates), the projected wall time of the paper's 350,000-step budget, and the ep
     python benchmarks/bench_train.py [--timesteps 8192] [--n-envs 2] [--variant full]
         [--backend gtsam] [--world env1] [--torch-threads 1] [--json FILE]
     python benchmarks/bench_train.py --preset pul [--backend gtsam]   # a preset's settings
+    python benchmarks/bench_train.py --preset pul --no-warm-start      # PPO throughput only
 
 Goal (issue 6): 350k steps in <= 15 min (>= 389 steps/s), at least <= 30 min (>= 195 steps/s).
 """
@@ -63,6 +64,9 @@ def main() -> None:
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--preset", default="",
                         help="train with a named preset's config and world (--backend wins)")
+    parser.add_argument("--no-warm-start", action="store_true",
+                        help="skip the preset's behaviour-cloning warm start and DAgger (PPO "
+                        "throughput only; the warm start's own time is in the run's log)")
     args = parser.parse_args()
     overrides: tuple[str, ...] = ()
     variant, world = args.variant, args.world
@@ -72,6 +76,8 @@ def main() -> None:
 
         chosen, _ = load_preset(args.preset)
         overrides = tuple(preset_overrides(chosen))
+        if args.no_warm_start:
+            overrides += ("train.pretrain_steps=0", "train.dagger_rounds=0")
         variant = training_variant(chosen.variant)[0]
         world = str(chosen.run.get("world", world))
     row = bench(variant, args.backend, world, args.timesteps, args.n_envs, args.seed,
