@@ -442,13 +442,17 @@ def train(
             raise ResultsError(f"{run_dir}: already holds a training run; resume it or pass "
                                "force=True (--force) to replace it")
 
-    settings = _whole_rollouts(settings, start_timestep, notify)
+    notices: list[str] = []  # said once the world and backend are known to be good
+    settings = _whole_rollouts(settings, start_timestep, notices.append)
     env_world = training_world(read_json(run_dir / RUN_FILE), run_dir) if resume else None
     spec = EnvSpec(world=env_world or settings.world, backend=settings.backend,
                    config=settings.config, factory=env_factory)
     # Build one env here first: a bad world or backend name is then a clear error raised in
     # this process (not a crashed worker), before anything is written to the run folder.
     build_env(spec).close()
+    if notify is not None:
+        for line in notices:
+            notify(line)
     lock = FolderLock(run_dir)
     lock.acquire()  # a second process training into this folder is refused, naming this one
     if not resume:

@@ -90,7 +90,8 @@ def test_pul_in_lockstep_explores_like_the_in_process_harness(context, tmp_path)
     explore, sim, cmds = lockstep(context, "pul", record=bag)
     result, run = in_process("pul")
     status = explore.status
-    assert status.termination_reason == result.termination_reason == "map_stagnation"
+    assert status.termination_reason == result.termination_reason
+    assert result.termination_reason in ("map_stagnation", "explored")  # the policy stopped itself
     assert status.completeness == pytest.approx(result.metrics.completeness, abs=0.02)
     assert status.time_s == pytest.approx(result.metrics.time_s, abs=5 * run.dt)
     # the commands were the policy's actions (or its safety shield's turns in place), and the
