@@ -6,7 +6,10 @@ remapping ``-r /scan:=/base_scan``, ``-p use_sim_time:=true``).
 
 from __future__ import annotations
 
+import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -97,6 +100,21 @@ def explore(
         raise PulslamError(summary["error"])
 
 
+@contextmanager
+def _sigint_as_flag() -> Iterator[list[int]]:
+    """SIGINT appends to the yielded list instead of raising KeyboardInterrupt.
+
+    A KeyboardInterrupt raised while rclpy is inside its C++ layer (taking a message) comes
+    out as an unrelated ``RuntimeError``; the spin loop checks the flag between spins instead.
+    """
+    received: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield received
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def run_explore_node(cfg: Any, slam: Any, method: str, backend: str, policy: str | None,
                      seed: int, world: Any, ros_args: list[str], record: Path | None,
                      force: bool) -> dict[str, Any]:
@@ -119,8 +137,11 @@ def run_explore_node(cfg: Any, slam: Any, method: str, backend: str, policy: str
                 node.fail(err)
             if record is not None and not node.done:
                 node.recorder = BagRecorder(record, RECORDED_TOPICS, force=force)
-            while rclpy.ok() and not node.done:
-                rclpy.spin_once(node, timeout_sec=0.05)
+            with _sigint_as_flag() as interrupted:
+                while rclpy.ok() and not node.done and not interrupted:
+                    rclpy.spin_once(node, timeout_sec=0.05)
+            if interrupted:
+                raise KeyboardInterrupt
             # Linger: the last zero command and the latched map reach late subscribers.
             spin_for(node, float(node.params["exit_linger"]))
             node.stop_robot()

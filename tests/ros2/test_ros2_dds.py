@@ -127,7 +127,7 @@ def test_pul_with_the_shipped_policy_runs_end_to_end_and_stops_by_itself(ros_dom
     log = procs.log(explore)
     assert explore.returncode == 0, log[-2000:]
     final = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert final["termination_reason"] == "map_stagnation"
+    assert final["termination_reason"] in ("map_stagnation", "explored")  # its own stop
     assert final["method"] == "pul" and final["steps"] > 20
     assert any(v != 0.0 for _, v, _ in probe.cmds)
     assert probe.cmds[-1][1:] == (0.0, 0.0)
