@@ -110,8 +110,7 @@ def test_frontier_over_dds_maps_env2_like_the_in_process_harness(ros_domain):
     assert reached[0] <= 1.5 * t_ref, (reached[0], t_ref)
     # the map's free cells lie in the world's free space (5 cm cells straddle wall faces)
     # Free cells of /map inside the world's obstacles (wall smear at the rate-5 scan/odometry
-    # association): 1–2 % in runs here, once 2.18 % (2026-12-17); 3 % still fails a map that
-    # is shifted or rotated by a cell.
+    # association): below 2 % in most runs here, once 2.18 % (2026-12-17).
     assert free_cells_in_obstacles(probe.maps[-1], world) < 0.03
     assert "Traceback" not in log
 
