@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -114,6 +115,15 @@ def config_rows(config: BaseModel, layers: list[tuple[str, set[str]]] = ()) -> l
         rows.append(FieldRow(key, value, defaults.get(key), source, set_by,
                              info.description or ""))
     return rows
+
+
+def file_digest(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (read in 1 MiB blocks)."""
+    h = hashlib.sha256()
+    with Path(path).open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def config_digest(config: BaseModel) -> str:

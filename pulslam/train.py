@@ -30,6 +30,7 @@ from pulslam.atomic import write_json, write_text
 from pulslam.config import PulslamConfig
 from pulslam.errors import CheckpointError, InvalidArgumentError, ResultsError
 from pulslam.outputs import FolderLock, check_output_folder, claim_output_folder
+from pulslam.provenance import file_digest
 from pulslam.training.callbacks import (
     CheckpointCallback,
     EntropyScheduleCallback,
@@ -286,17 +287,6 @@ PRETRAINED_MODEL = "pretrained_model.zip"
 """The behaviour-cloned policy before PPO (``train.pretrain_steps > 0``)."""
 
 
-def file_sha256(path: Path) -> str:
-    """Hex SHA-256 of a file's bytes."""
-    import hashlib
-
-    h = hashlib.sha256()
-    with path.open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def load_initial_weights(model: Any, path: str) -> None:
     """Load the policy (and value) weights of the SB3 zip ``path`` into ``model.policy``.
 
@@ -502,7 +492,7 @@ def train(
                 load_initial_weights(model, settings.config.train.init_policy)
                 run_info["init_policy"] = {
                     "path": settings.config.train.init_policy,
-                    "sha256": file_sha256(Path(settings.config.train.init_policy))}
+                    "sha256": file_digest(settings.config.train.init_policy)}
                 saved = read_json(run_dir / RUN_FILE)
                 write_json(run_dir / RUN_FILE, dict(saved, init_policy=run_info["init_policy"]))
             elif settings.config.train.pretrain_steps > 0:

@@ -55,6 +55,7 @@ from pathlib import Path
 from typing import Any
 
 from pulslam.errors import ConfigError
+from pulslam.provenance import file_digest
 from pulslam.yamlio import load_yaml_file, load_yaml_text
 
 TOP_KEYS: tuple[str, ...] = ("name", "description", "fixed", "axes")
@@ -327,10 +328,6 @@ def _check_axes(source: str, data: Any, base: Path) -> dict[str, list[Any]]:
     return out
 
 
-def _file_digest(path: str) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
 def parse_spec(data: Any, source: str = "<spec>", base: str | os.PathLike[str] = ".") -> SweepSpec:
     """Validate spec ``data`` (parsed YAML) and return a :class:`SweepSpec`.
 
@@ -369,7 +366,7 @@ def parse_spec(data: Any, source: str = "<spec>", base: str | os.PathLike[str] =
     if size > MAX_CELLS:
         raise ConfigError(f"{source}: the grid has {size} cells, more than {MAX_CELLS}")
     configs = sorted({fixed["config"]} if "config" in fixed else set(axes.get("config", [])))
-    config_digests = {path: _file_digest(path) for path in configs}
+    config_digests = {path: file_digest(path) for path in configs}
     canonical = {"name": name, "description": description, "fixed": fixed, "axes": axes,
                  "config_digests": config_digests}
     digest = hashlib.sha256(
