@@ -8,9 +8,11 @@ For every simulator step of a frontier-explorer drive (``--time`` simulated seco
 
 with ``Σ_t`` the backend's reported covariance. A consistent 3-DoF estimator has mean NEES 3
 (χ²₃) and 5 % of its steps beyond 7.81 (the 95 % bound). The bar: mean in [1, 6] for the
-``gtsam`` and ``odometry`` backends in every world. Worlds: env2, env3, env4 and two
-generated ones (``generated:rooms/1``, ``generated:house/2``); seeds 0 and 1 (simulator and
-explorer). Prints a table and writes JSON (``--json``).
+``gtsam`` and ``odometry`` backends in every world. Worlds: env2, env3, env4 and the first
+world of the ``rooms`` and ``house`` test splits (seed 1,000,000); seeds 0 and 1 (simulator
+and explorer). Prints a table and writes JSON (``--json``); ``--factors`` adds, for the
+``gtsam`` backend, the NEES of the graph's factors against the true relative poses and the
+pose NEES after loop closures (the diagnosis in ``docs/slam.md``).
 
 Usage::
 
@@ -31,23 +33,74 @@ from pulslam.atomic import write_json
 from pulslam.config import load_config
 from pulslam.explore.base import make_explorer
 from pulslam.run import ExplorationRun
-from pulslam.types import between
+from pulslam.slam.pose_graph import Edge
+from pulslam.types import FloatArray, between
 
 CHI2_95_3DOF = 7.814727903251178
 """95 % quantile of χ² with 3 degrees of freedom."""
 
-WORLDS = ("env2", "env3", "env4", "generated:rooms/1", "generated:house/2")
+WORLDS = ("env2", "env3", "env4", "generated:rooms/1000000",
+          "generated:house/1000000")
+
+
+def nees_stats(values: FloatArray) -> dict[str, float]:
+    """Mean, median and fraction beyond the 95 % χ²₃ bound of NEES ``values`` (NaN if none)."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.size == 0:
+        return {"n": 0, "mean": float("nan"), "median": float("nan"), "beyond_95": float("nan")}
+    return {"n": int(v.size), "mean": float(v.mean()), "median": float(np.median(v)),
+            "beyond_95": float(np.mean(v > CHI2_95_3DOF))}
+
+
+def factor_nees(edges: list[Edge], rows: FloatArray, truth: FloatArray) -> dict[str, Any]:
+    """NEES of every pose-graph factor against the true relative pose, grouped by kind.
+
+    Args:
+        edges: the graph's between factors (``PoseGraph.edges``: ``x_i⁻¹ ⊕ x_j = delta``).
+        rows: ``(K,)`` trajectory row of each keyframe (``keyframe_rows()``).
+        truth: ``(R, 3)`` true pose of each trajectory row (``ExplorationRun.true_path()``).
+
+    The factor's error is ``ξ = delta⁻¹ ⊕ (true_i⁻¹ ⊕ true_j)`` (its local frame) and its NEES
+    ``ξᵀ Λ ξ`` with the factor's information ``Λ``; per kind: the statistics of
+    :func:`nees_stats` and the mean of each axis' normalised squared error (1 if calibrated).
+    """
+    by_kind: dict[str, list[tuple[float, FloatArray]]] = {}
+    for e in edges:
+        rel = between(truth[rows[e.i]], truth[rows[e.j]])
+        err = between(e.delta, rel)
+        info = np.asarray(e.information)
+        cov = np.linalg.pinv(info)
+        axis = err**2 / np.maximum(np.diag(cov), 1e-300)
+        by_kind.setdefault(e.kind, []).append((float(err @ info @ err), axis))
+    out: dict[str, Any] = {}
+    for kind, items in by_kind.items():
+        stats = nees_stats(np.array([v for v, _ in items]))
+        stats["axis_mean"] = [float(a) for a in np.mean([a for _, a in items], axis=0)]
+        out[kind] = stats
+    return out
 
 
 def nees_of_drive(world: str, backend: str, seed: int, max_time: float,
-                  overrides: tuple[str, ...] = ()) -> dict[str, Any]:
-    """Drive ``world`` with the frontier explorer and return the NEES statistics."""
+                  overrides: tuple[str, ...] = (), *, factors: bool = False,
+                  after_closure_steps: int = 50) -> dict[str, Any]:
+    """Drive ``world`` with the frontier explorer and return the NEES statistics.
+
+    With ``factors`` (backends with a pose graph) the result also holds the NEES of the
+    graph's factors by kind (:func:`factor_nees`), the pose NEES split into the
+    ``after_closure_steps`` steps after each accepted loop closure and the others, and the
+    mean normalised squared error of each pose axis (local x, y, θ) and the NEES split into
+    its heading part ``ξθ² / Σθθ`` (χ²₁) and the position part given the heading (χ²₂).
+    """
     config = load_config(None, overrides)
     run = ExplorationRun(world, backend, config, seed=seed)
     run.reset(seed=seed)
     explorer = make_explorer("frontier", config, seed=seed)
     explorer.reset(run)
     values: list[float] = []
+    axes: list[FloatArray] = []
+    heading: list[float] = []  # the θ part of the NEES; the rest is position given heading
+    since_closure: list[int] = []
+    last_loops, steps_since = 0, 1 << 30
     t0 = time.perf_counter()
     while run.time < max_time - 1e-9:
         cmd = explorer.command(run)
@@ -58,14 +111,45 @@ def nees_of_drive(world: str, backend: str, seed: int, max_time: float,
         err = between(np.asarray(est.pose), np.asarray(report.true_pose))
         cov = np.asarray(est.covariance)
         values.append(float(err @ np.linalg.solve(cov, err)))
+        axes.append(err**2 / np.diag(cov))
+        heading.append(float(err[2] ** 2 / cov[2, 2]))
+        steps_since = 0 if est.loop_closures > last_loops else steps_since + 1
+        last_loops = est.loop_closures
+        since_closure.append(steps_since)
     v = np.asarray(values)
-    return {
+    out = {
         "world": world, "backend": backend, "seed": seed, "steps": int(v.size),
         "sim_time_s": float(run.time), "mean_nees": float(v.mean()) if v.size else float("nan"),
         "median_nees": float(np.median(v)) if v.size else float("nan"),
         "beyond_95": float(np.mean(v > CHI2_95_3DOF)) if v.size else float("nan"),
         "ate_rmse_m": float(run.ate_rmse()), "wall_s": time.perf_counter() - t0,
     }
+    graph = getattr(run.backend, "pose_graph", None)
+    if factors and graph is not None and v.size:
+        after = np.asarray(since_closure) < after_closure_steps
+        out["factors"] = factor_nees(graph.edges, run.backend.keyframe_rows(),
+                                     run.true_path)
+        out["after_closure"] = nees_stats(v[after])
+        out["elsewhere"] = nees_stats(v[~after])
+        out["pose_axis_mean"] = [float(a) for a in np.mean(axes, axis=0)]
+        out["pose_heading_mean"] = float(np.mean(heading))
+        out["pose_position_given_heading_mean"] = float(np.mean(v - np.asarray(heading)))
+    return out
+
+
+def _print_factors(r: dict[str, Any]) -> None:
+    """The ``--factors`` part of one drive, indented under its row."""
+    for kind, f in sorted(r["factors"].items()):
+        axis = " ".join(f"{a:.2f}" for a in f["axis_mean"])
+        print(f"    {kind:<9} factors {f['n']:>5}  mean {f['mean']:7.2f}  median "
+              f"{f['median']:6.2f}  >7.81 {100 * f['beyond_95']:5.1f}%  axes x y θ {axis}")
+    for part in ("after_closure", "elsewhere"):
+        f = r[part]
+        print(f"    pose {part:<13} steps {f['n']:>5}  mean {f['mean']:7.2f}  "
+              f">7.81 {100 * f['beyond_95']:5.1f}%")
+    print("    pose axes x y θ " + " ".join(f"{a:.2f}" for a in r["pose_axis_mean"])
+          + f"  NEES = θ {r['pose_heading_mean']:.2f} + position | θ "
+          f"{r['pose_position_given_heading_mean']:.2f}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -76,6 +160,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
     parser.add_argument("--time", type=float, default=300.0, help="simulated s per drive")
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--factors", action="store_true",
+                        help="also the NEES of the pose graph's factors by kind, and the pose "
+                        "NEES after closures (gtsam)")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         help="config override key=value (repeatable)")
     args = parser.parse_args(argv)
@@ -85,11 +172,14 @@ def main(argv: list[str] | None = None) -> None:
     for world in args.worlds:
         for backend in args.backends:
             for seed in args.seeds:
-                r = nees_of_drive(world, backend, seed, args.time, tuple(args.overrides))
+                r = nees_of_drive(world, backend, seed, args.time, tuple(args.overrides),
+                                  factors=args.factors)
                 rows.append(r)
                 print(f"{world:<20} {backend:<9} {seed:>4} {r['steps']:>6} "
                       f"{r['mean_nees']:>7.2f} {r['median_nees']:>7.2f} "
                       f"{100 * r['beyond_95']:>5.1f}% {r['ate_rmse_m']:>7.3f}", flush=True)
+                if "factors" in r:
+                    _print_factors(r)
     summary: dict[str, Any] = {}
     for world in args.worlds:
         for backend in args.backends:

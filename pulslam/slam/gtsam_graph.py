@@ -22,6 +22,29 @@ from pulslam.types import FloatArray, Pose, Scan, between, compose
 UNKNOWN_AXIS_SIGMA = 1.0
 """Std (m or rad) substituted for an ``inf`` odometry variance when GTSAM needs a value."""
 
+MAX_CLOSURE_INFLATION = 100.0
+"""Largest factor :func:`correlated_closure_inflation` puts on a closure's covariance."""
+
+
+def correlated_closure_inflation(travel: float, length: float) -> float:
+    """Covariance factor of a closure ``travel`` m after the previous accepted one.
+
+    Closure errors correlate along the travel between them, ``ρ = exp(−travel / length)``
+    (an exponential, i.e. first-order Gauss–Markov, model: consecutive closures of one
+    revisit match the same place from nearly the same viewpoint). A sequence of
+    measurements whose neighbours correlate by ρ carries ``(1 − ρ) / (1 + ρ)`` of the
+    information of as many independent ones (the AR(1) effective sample size), so the new
+    closure enters with ``(1 + ρ) / (1 − ρ)`` × its covariance, at most
+    :data:`MAX_CLOSURE_INFLATION` (a closure at the same spot carries no new information).
+    ``length`` ≤ 0 (or no previous closure: ``travel = inf``) gives 1.
+    """
+    if length <= 0.0 or not math.isfinite(travel):
+        return 1.0
+    rho = math.exp(-max(travel, 0.0) / length)
+    if rho >= 1.0:
+        return MAX_CLOSURE_INFLATION
+    return min((1.0 + rho) / (1.0 - rho), MAX_CLOSURE_INFLATION)
+
 
 def _well_constrained(cov: FloatArray, sigma_xy: float, sigma_theta: float) -> bool:
     """Whether a match's ``(3, 3)`` covariance is below ``sigma_xy`` (m, every direction of
