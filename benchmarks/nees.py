@@ -33,51 +33,11 @@ from pulslam.atomic import write_json
 from pulslam.config import load_config
 from pulslam.explore.base import make_explorer
 from pulslam.run import ExplorationRun
-from pulslam.slam.pose_graph import Edge
+from pulslam.slam.consistency import factor_nees, nees_stats, pose_nees
 from pulslam.types import FloatArray, between
-
-CHI2_95_3DOF = 7.814727903251178
-"""95 % quantile of χ² with 3 degrees of freedom."""
 
 WORLDS = ("env2", "env3", "env4", "generated:rooms/1000000",
           "generated:house/1000000")
-
-
-def nees_stats(values: FloatArray) -> dict[str, float]:
-    """Mean, median and fraction beyond the 95 % χ²₃ bound of NEES ``values`` (NaN if none)."""
-    v = np.asarray(values, dtype=np.float64)
-    if v.size == 0:
-        return {"n": 0, "mean": float("nan"), "median": float("nan"), "beyond_95": float("nan")}
-    return {"n": int(v.size), "mean": float(v.mean()), "median": float(np.median(v)),
-            "beyond_95": float(np.mean(v > CHI2_95_3DOF))}
-
-
-def factor_nees(edges: list[Edge], rows: FloatArray, truth: FloatArray) -> dict[str, Any]:
-    """NEES of every pose-graph factor against the true relative pose, grouped by kind.
-
-    Args:
-        edges: the graph's between factors (``PoseGraph.edges``: ``x_i⁻¹ ⊕ x_j = delta``).
-        rows: ``(K,)`` trajectory row of each keyframe (``keyframe_rows()``).
-        truth: ``(R, 3)`` true pose of each trajectory row (``ExplorationRun.true_path()``).
-
-    The factor's error is ``ξ = delta⁻¹ ⊕ (true_i⁻¹ ⊕ true_j)`` (its local frame) and its NEES
-    ``ξᵀ Λ ξ`` with the factor's information ``Λ``; per kind: the statistics of
-    :func:`nees_stats` and the mean of each axis' normalised squared error (1 if calibrated).
-    """
-    by_kind: dict[str, list[tuple[float, FloatArray]]] = {}
-    for e in edges:
-        rel = between(truth[rows[e.i]], truth[rows[e.j]])
-        err = between(e.delta, rel)
-        info = np.asarray(e.information)
-        cov = np.linalg.pinv(info)
-        axis = err**2 / np.maximum(np.diag(cov), 1e-300)
-        by_kind.setdefault(e.kind, []).append((float(err @ info @ err), axis))
-    out: dict[str, Any] = {}
-    for kind, items in by_kind.items():
-        stats = nees_stats(np.array([v for v, _ in items]))
-        stats["axis_mean"] = [float(a) for a in np.mean([a for _, a in items], axis=0)]
-        out[kind] = stats
-    return out
 
 
 def nees_of_drive(world: str, backend: str, seed: int, max_time: float,
@@ -86,10 +46,10 @@ def nees_of_drive(world: str, backend: str, seed: int, max_time: float,
     """Drive ``world`` with the frontier explorer and return the NEES statistics.
 
     With ``factors`` (backends with a pose graph) the result also holds the NEES of the
-    graph's factors by kind (:func:`factor_nees`), the pose NEES split into the
-    ``after_closure_steps`` steps after each accepted loop closure and the others, and the
-    mean normalised squared error of each pose axis (local x, y, θ) and the NEES split into
-    its heading part ``ξθ² / Σθθ`` (χ²₁) and the position part given the heading (χ²₂).
+    graph's factors by kind (:func:`~pulslam.slam.consistency.factor_nees`), the pose NEES
+    of the ``after_closure_steps`` steps after each accepted loop closure and of the others,
+    the mean normalised squared error of each pose axis (local x, y, θ), and the NEES split
+    into its heading part ``ξθ² / Σθθ`` (χ²₁) and the position part given the heading (χ²₂).
     """
     config = load_config(None, overrides)
     run = ExplorationRun(world, backend, config, seed=seed)
@@ -108,20 +68,20 @@ def nees_of_drive(world: str, backend: str, seed: int, max_time: float,
             break
         report = run.step(float(cmd[0]), float(cmd[1]))
         est = report.estimate
-        err = between(np.asarray(est.pose), np.asarray(report.true_pose))
         cov = np.asarray(est.covariance)
-        values.append(float(err @ np.linalg.solve(cov, err)))
+        values.append(pose_nees(est.pose, cov, report.true_pose))
+        err = between(np.asarray(est.pose), np.asarray(report.true_pose))
         axes.append(err**2 / np.diag(cov))
         heading.append(float(err[2] ** 2 / cov[2, 2]))
         steps_since = 0 if est.loop_closures > last_loops else steps_since + 1
         last_loops = est.loop_closures
         since_closure.append(steps_since)
     v = np.asarray(values)
-    out = {
-        "world": world, "backend": backend, "seed": seed, "steps": int(v.size),
-        "sim_time_s": float(run.time), "mean_nees": float(v.mean()) if v.size else float("nan"),
-        "median_nees": float(np.median(v)) if v.size else float("nan"),
-        "beyond_95": float(np.mean(v > CHI2_95_3DOF)) if v.size else float("nan"),
+    stats = nees_stats(v)
+    out: dict[str, Any] = {
+        "world": world, "backend": backend, "seed": seed, "steps": stats["n"],
+        "sim_time_s": float(run.time), "mean_nees": stats["mean"],
+        "median_nees": stats["median"], "beyond_95": stats["beyond_95"],
         "ate_rmse_m": float(run.ate_rmse()), "wall_s": time.perf_counter() - t0,
     }
     graph = getattr(run.backend, "pose_graph", None)
