@@ -20,7 +20,6 @@ from scipy.sparse.csgraph import dijkstra
 
 from pulslam.errors import SlamError
 from pulslam.slam.backends import inverse_pose
-from pulslam.slam.gtsam_graph import correlated_closure_inflation
 from pulslam.slam.gtsam_keyframes import GtsamState
 from pulslam.slam.loop_closure import Verdict
 from pulslam.slam.loop_search import WindowClosure, implied_correction
@@ -87,11 +86,11 @@ class ClosureSearch(GtsamState):
         """
         return self.config.loop_closure.covariance_scale * np.asarray(covariance)
 
-    def _run_length(self, odometer: float) -> float:
-        """Covariance factor of a gated closure at ``odometer`` m (correlated closures)."""
-        last = self._recent_closures[-1] if self._recent_closures else -math.inf
-        return correlated_closure_inflation(odometer - last,
-                                            self.config.loop_closure.closure_spacing)
+    def _run_length(self, odometer: float) -> int:
+        """k of a gated closure at ``odometer`` m: 1 + accepted ones within the spacing."""
+        spacing = self.config.loop_closure.closure_spacing
+        self._recent_closures = [o for o in self._recent_closures if odometer - o < spacing]
+        return 1 + len(self._recent_closures)
 
     def _try_reuse(self, points: FloatArray) -> bool:
         """Re-anchor on an old keyframe where the robot is back instead of adding a node.

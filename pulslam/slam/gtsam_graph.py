@@ -22,36 +22,27 @@ from pulslam.types import FloatArray, Pose, Scan, between, compose
 UNKNOWN_AXIS_SIGMA = 1.0
 """Std (m or rad) substituted for an ``inf`` odometry variance when GTSAM needs a value."""
 
-MAX_CLOSURE_INFLATION = 100.0
-"""Largest factor :func:`correlated_closure_inflation` puts on a closure's covariance."""
-
-
-def correlated_closure_inflation(travel: float, length: float) -> float:
-    """Covariance factor of a closure ``travel`` m after the previous accepted one.
-
-    Closure errors correlate along the travel between them, ``ρ = exp(−travel / length)``
-    (an exponential, i.e. first-order Gauss–Markov, model: consecutive closures of one
-    revisit match the same place from nearly the same viewpoint). A sequence of
-    measurements whose neighbours correlate by ρ carries ``(1 − ρ) / (1 + ρ)`` of the
-    information of as many independent ones (the AR(1) effective sample size), so the new
-    closure enters with ``(1 + ρ) / (1 − ρ)`` × its covariance, at most
-    :data:`MAX_CLOSURE_INFLATION` (a closure at the same spot carries no new information).
-    ``length`` ≤ 0 (or no previous closure: ``travel = inf``) gives 1.
-    """
-    if length <= 0.0 or not math.isfinite(travel):
-        return 1.0
-    rho = math.exp(-max(travel, 0.0) / length)
-    if rho >= 1.0:
-        return MAX_CLOSURE_INFLATION
-    return min((1.0 + rho) / (1.0 - rho), MAX_CLOSURE_INFLATION)
-
-
 def _well_constrained(cov: FloatArray, sigma_xy: float, sigma_theta: float) -> bool:
     """Whether a match's ``(3, 3)`` covariance is below ``sigma_xy`` (m, every direction of
     the plane: a corridor's axis fails) and ``sigma_theta`` (rad)."""
     c = np.asarray(cov, dtype=np.float64)
     xy = 0.5 * (c[:2, :2] + c[:2, :2].T)
     return bool(np.linalg.eigvalsh(xy)[-1] <= sigma_xy**2 and c[2, 2] <= sigma_theta**2)
+
+
+def overruled_match_covariance(cov: FloatArray, disagreement: Pose) -> FloatArray:
+    """A match's covariance when it overrules the odometry: ``Σ + ¼ d dᵀ``.
+
+    ``d`` ``(3,)`` is the match minus the odometry prediction (local frame). Either sensor
+    may be the one that erred (wheel slip, or a match locked onto a look-alike structure:
+    the Hessian of a wrong minimum is as sharp as that of the right one). Treating the truth
+    as one of the two, with unknown odds ``p``, the pose varies by ``p(1 − p) d dᵀ`` ≤
+    ``¼ d dᵀ`` around the mixture's mean; the bound is added so the estimate that follows
+    the match stays consistent when the match was the wrong one.
+    """
+    d = np.asarray(disagreement, dtype=np.float64)
+    out = np.asarray(cov, dtype=np.float64) + 0.25 * np.outer(d, d)
+    return 0.5 * (out + out.T)
 
 
 class GraphKeeping(GtsamState):
@@ -100,7 +91,10 @@ class GraphKeeping(GtsamState):
                     if overrule:
                         # The odometry lied (wheel slip) and the match alone fixes every
                         # axis: the odometry factor is left out instead of pulling against it.
+                        # Which of the two lied is not known (an aliased match is as sharp
+                        # as a right one), so the match keeps the disagreement's variance.
                         odometry_ok = False
+                        match_cov = overruled_match_covariance(match_cov, d)
                         extras["odometry_overruled"] = 1.0
                 else:
                     status, degraded = "matcher_diverged", True

@@ -1,4 +1,4 @@
-"""NEES of poses and pose-graph factors by hand; the correlated-closure covariance factor."""
+"""NEES of poses and pose-graph factors, computed by hand on tiny cases."""
 
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ from scipy.stats import chi2
 
 from pulslam.errors import InvalidArgumentError
 from pulslam.slam.consistency import CHI2_95_3DOF, factor_nees, nees_stats, pose_nees
-from pulslam.slam.gtsam_graph import MAX_CLOSURE_INFLATION, correlated_closure_inflation
 from pulslam.slam.pose_graph import Edge
 
 
@@ -66,18 +65,3 @@ def test_factor_nees_against_true_relative_poses() -> None:
     assert out["match"]["axis_mean"] == pytest.approx([0.0, 0.0, 2.0], abs=1e-9)
     with pytest.raises(InvalidArgumentError, match="without a true pose"):
         factor_nees(edges, rows[:2], truth)
-
-
-def test_correlated_closure_inflation_by_hand() -> None:
-    # ρ = exp(−s/ℓ): at s = ℓ·ln 3, ρ = 1/3 and the factor (1 + ρ)/(1 − ρ) = 2.
-    assert correlated_closure_inflation(math.log(3.0), 1.0) == pytest.approx(2.0, rel=1e-12)
-    assert correlated_closure_inflation(2 * math.log(3.0), 2.0) == pytest.approx(2.0, rel=1e-12)
-    rho = math.exp(-0.5)
-    assert correlated_closure_inflation(0.5, 1.0) == pytest.approx((1 + rho) / (1 - rho))
-    assert correlated_closure_inflation(math.inf, 1.0) == 1.0  # no previous closure
-    assert correlated_closure_inflation(0.3, 0.0) == 1.0  # the model switched off
-    assert correlated_closure_inflation(0.0, 1.0) == MAX_CLOSURE_INFLATION  # same spot
-    # Far apart the closures are independent again; the factor falls with the travel.
-    factors = [correlated_closure_inflation(s, 1.0) for s in (0.1, 0.5, 1.0, 3.0, 10.0)]
-    assert factors == sorted(factors, reverse=True)
-    assert factors[-1] == pytest.approx(1.0, abs=1e-4)

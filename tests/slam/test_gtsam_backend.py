@@ -270,18 +270,18 @@ def _gate_closures(config: SlamConfig, start: SimStep,
     return recs, np.asarray(b.estimate.covariance)
 
 
-def test_closure_factor_follows_the_travel_since_the_last_closure() -> None:
-    b = GtsamBackend()  # closure_spacing (correlation length) 1 m
-    assert b._run_length(0.0) == 1.0  # no closure yet
+def test_run_length_counts_closures_within_the_spacing() -> None:
+    b = GtsamBackend()  # closure_spacing 1 m
+    assert b._run_length(0.0) == 1  # no closure yet
     b._recent_closures = [9.0, 10.2, 10.5]
-    rho = math.exp(-0.5)  # only the latest closure counts: 0.5 m back
-    assert b._run_length(11.0) == pytest.approx((1 + rho) / (1 - rho), rel=1e-12)
-    assert b._run_length(20.5) == pytest.approx(1.0, abs=1e-3)
+    assert b._run_length(11.0) == 3  # 9.0 is 2 m back
+    assert b._run_length(11.4) == 2
+    assert b._run_length(11.5) == 1
 
 
 def test_closures_of_one_revisit_are_down_weighted(
         drive500: tuple[SimStep, list[SimStep]]) -> None:
-    """A closure enters with (1 + ρ)/(1 − ρ) × its covariance, ρ = exp(−travel / 1 m)."""
+    """A closure enters with k × its covariance (k − 1 closures within 2 m before it)."""
     start, steps = drive500
     recs, cov = _gate_closures(SlamConfig(), start, steps)
     base = SlamConfig()
@@ -289,7 +289,7 @@ def test_closures_of_one_revisit_are_down_weighted(
         update={"closure_spacing": 0.0})})
     recs_flat, cov_flat = _gate_closures(flat, start, steps)
     assert [r["keyframe"] for r in recs] == [r["keyframe"] for r in recs_flat]
-    # Each closure's covariance is its flat one × the factor (the first: 1).
+    # Each closure's covariance is its flat one × k (1, 2, 3 …).
     ratios = [np.asarray(r["covariance"])[0, 0] / np.asarray(f["covariance"])[0, 0]
               for r, f in zip(recs, recs_flat, strict=True)]
     assert ratios[0] == pytest.approx(1.0, rel=0.05)
