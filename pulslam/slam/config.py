@@ -179,6 +179,11 @@ class PoseGraphConfig(BaseModel):
         0.01, gt=0, description="... below this in heading, rad (wheel slip: the encoders "
         "report motion the robot did not make)",
     )
+    overrule_keeps_disagreement: bool = Field(
+        False, description="a match that overrules the odometry enters with Σ + ¼ d dᵀ (d = match "
+        "− odometry prediction: either may have erred): a consistent covariance when the match "
+        "was aliased, at some accuracy when the odometry slipped (docs/slam.md, NEES)",
+    )
     degraded_inflation: float = Field(
         4.0, ge=1, description="factor on the odometry covariance when a keyframe has no match"
     )

@@ -92,9 +92,10 @@ class GraphKeeping(GtsamState):
                         # The odometry lied (wheel slip) and the match alone fixes every
                         # axis: the odometry factor is left out instead of pulling against it.
                         # Which of the two lied is not known (an aliased match is as sharp
-                        # as a right one), so the match keeps the disagreement's variance.
+                        # as a right one); optionally the match keeps their disagreement.
                         odometry_ok = False
-                        match_cov = overruled_match_covariance(match_cov, d)
+                        if pg.overrule_keeps_disagreement:
+                            match_cov = overruled_match_covariance(match_cov, d)
                         extras["odometry_overruled"] = 1.0
                 else:
                     status, degraded = "matcher_diverged", True

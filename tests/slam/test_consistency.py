@@ -1,4 +1,4 @@
-"""NEES of poses and pose-graph factors, computed by hand on tiny cases."""
+"""NEES of poses and graph factors by hand on tiny cases; the overruling match's covariance."""
 
 from __future__ import annotations
 
@@ -9,8 +9,14 @@ import pytest
 from scipy.stats import chi2
 
 from pulslam.errors import InvalidArgumentError
+from pulslam.sims import Simulator, load_world
+from pulslam.sims.drive import ReactiveDriver
+from pulslam.slam.config import SlamConfig
 from pulslam.slam.consistency import CHI2_95_3DOF, factor_nees, nees_stats, pose_nees
+from pulslam.slam.gtsam_backend import GtsamBackend
+from pulslam.slam.gtsam_graph import overruled_match_covariance
 from pulslam.slam.pose_graph import Edge
+from pulslam.types import Odometry
 
 
 def test_pose_nees_in_the_estimates_local_frame() -> None:
@@ -65,3 +71,50 @@ def test_factor_nees_against_true_relative_poses() -> None:
     assert out["match"]["axis_mean"] == pytest.approx([0.0, 0.0, 2.0], abs=1e-9)
     with pytest.raises(InvalidArgumentError, match="without a true pose"):
         factor_nees(edges, rows[:2], truth)
+
+
+def test_an_overruling_match_keeps_the_disagreement_in_its_covariance() -> None:
+    cov = np.diag([1e-4, 4e-4, 1e-6])
+    d = np.array([0.06, -0.02, 0.004])  # match − odometry prediction
+    out = overruled_match_covariance(cov, d)
+    assert out == pytest.approx(cov + 0.25 * np.outer(d, d), abs=1e-15)
+    # Along d the variance grows by |d|²/4: a match that was the wrong one, off by d from the
+    # truth (the odometry), has NEES at most 4 in that direction (the mixture bound).
+    assert d @ np.linalg.solve(out, d) < 4.0
+    assert d @ np.linalg.solve(cov, d) > 40.0  # without it: about 7σ
+    # Perpendicular to d nothing changes.
+    perp = np.array([0.02, 0.06, 0.0])
+    assert perp @ out @ perp == pytest.approx(perp @ cov @ perp + 0.25 * (perp @ d) ** 2)
+
+
+def _first_overruled_match_cov(keep: bool) -> np.ndarray:
+    """Covariance of the first match factor that overrules slipping odometry (env4)."""
+    base = SlamConfig()
+    config = base.model_copy(update={"pose_graph": base.pose_graph.model_copy(
+        update={"overrule_keeps_disagreement": keep})})
+    sim = Simulator(load_world("env4"), seed=1)
+    st = sim.reset()
+    b = GtsamBackend(config)
+    b.reset(st.true_pose, scan=st.scan)
+    driver = ReactiveDriver()
+    for k in range(100):
+        st = sim.step(*driver.command(st.scan))
+        odo = st.odometry
+        if k >= 40:  # the encoders count twice the motion
+            odo = Odometry(delta=2.0 * np.asarray(odo.delta), covariance=odo.covariance,
+                           time=odo.time)
+        e = b.update(st.scan, odo)
+        if e.extras.get("odometry_overruled"):
+            j = e.keyframe_id
+            edge = next(x for x in b.pose_graph.edges if x.kind == "match" and x.j == j)
+            return np.linalg.inv(edge.information)
+    raise AssertionError("no match overruled the odometry")
+
+
+def test_the_option_widens_only_the_overruling_match_along_the_disagreement() -> None:
+    off = _first_overruled_match_cov(False)
+    on = _first_overruled_match_cov(True)
+    lam = np.linalg.eigvalsh(on - off)  # ¼ d dᵀ: rank one, positive semi-definite
+    assert lam[:2] == pytest.approx([0.0, 0.0], abs=1e-9)
+    # The encoders claimed twice a keyframe's 0.25 m: d is about 0.1–0.3 m long.
+    assert 0.25 * 0.1**2 <= lam[2] <= 0.25 * 0.35**2
