@@ -24,18 +24,19 @@ from rich.table import Table
 
 from pulslam.atomic import write_json
 from pulslam.train import default_n_envs, train
+from pulslam.training.envs import default_workers
 
 PAPER_BUDGET = 350_000
 
 
 def bench(variant: str, backend: str, world: str, timesteps: int, n_envs: int, seed: int,
           torch_threads: int | None, overrides: tuple[str, ...] = (),
-          preset: str = "") -> dict[str, float | int | str]:
+          preset: str = "", n_workers: int | None = None) -> dict[str, float | int | str]:
     """One short training run; returns the measured numbers."""
     with tempfile.TemporaryDirectory(prefix="bench_train_") as tmp:
         result = train(Path(tmp) / "run", variant, world=world, backend=backend,
                        timesteps=timesteps, seed=seed, n_envs=n_envs,
-                       torch_threads=torch_threads,
+                       n_workers=n_workers, torch_threads=torch_threads,
                        overrides=(*overrides, "train.eval_every=0"))
     sps = result.steps_per_second
     return {
@@ -44,6 +45,7 @@ def bench(variant: str, backend: str, world: str, timesteps: int, n_envs: int, s
         "backend": backend,
         "world": world,
         "n_envs": n_envs,
+        "n_workers": n_workers if n_workers is not None else default_workers(n_envs),
         "timesteps": result.timesteps,
         "episodes": result.episodes,
         "seconds": result.elapsed,
@@ -59,6 +61,10 @@ def main() -> None:
     parser.add_argument("--variant", default="full")
     parser.add_argument("--backend", default="gtsam")
     parser.add_argument("--world", default="env1")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="processes stepping the envs [default: one per env, at most cores]")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="config override after the preset's (e.g. train.n_steps=512)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--torch-threads", type=int, default=1)
     parser.add_argument("--json", type=Path, default=None)
@@ -80,8 +86,9 @@ def main() -> None:
             overrides += ("train.pretrain_steps=0", "train.dagger_rounds=0")
         variant = training_variant(chosen.variant)[0]
         world = str(chosen.run.get("world", world))
+    overrides += tuple(args.set)
     row = bench(variant, args.backend, world, args.timesteps, args.n_envs, args.seed,
-                args.torch_threads, overrides, args.preset)
+                args.torch_threads, overrides, args.preset, args.workers)
     table = Table(title="pulslam train throughput")
     table.add_column("quantity")
     table.add_column("value", justify="right")

@@ -56,10 +56,18 @@ def coarse_state(state: NDArray[np.int8], factor: int) -> NDArray[np.int8]:
     h, w = state.shape
     ph, pw = -h % factor, -w % factor
     padded = np.pad(state, ((0, ph), (0, pw)), constant_values=-1)
-    blocks = padded.reshape(padded.shape[0] // factor, factor, padded.shape[1] // factor, factor)
-    out = np.full((blocks.shape[0], blocks.shape[2]), -1, dtype=np.int8)
-    out[(blocks == 0).any(axis=(1, 3))] = 0
-    out[(blocks >= 50).any(axis=(1, 3))] = 100
+    # One strided view per offset inside a block: elementwise ORs over factor² views are
+    # an order of magnitude faster than numpy's reduction over the block axes.
+    free = np.zeros((padded.shape[0] // factor, padded.shape[1] // factor), dtype=bool)
+    occupied = np.zeros_like(free)
+    for dr in range(factor):
+        for dc in range(factor):
+            view = padded[dr::factor, dc::factor]
+            free |= view == 0
+            occupied |= view >= 50
+    out = np.full(free.shape, -1, dtype=np.int8)
+    out[free] = 0
+    out[occupied] = 100
     return out
 
 

@@ -59,7 +59,15 @@ from pulslam.training.checkpoints import (
     save_final,
     usable_checkpoint,
 )
-from pulslam.training.envs import EnvFactory, EnvSpec, build_env, build_eval_env, make_vec_env
+from pulslam.training.envs import (
+    EnvFactory,
+    EnvSpec,
+    build_env,
+    build_eval_env,
+    check_n_workers,
+    make_vec_env,
+    usable_cores,
+)
 from pulslam.training.episodes import EpisodeWriter
 from pulslam.training.evaluation import (
     BEST_META,
@@ -130,10 +138,7 @@ class TrainResult:
 
 def default_n_envs() -> int:
     """Parallel environments by default: the number of CPU cores usable by this process."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
+    return usable_cores()
 
 
 def resume_seed(seed: int, timestep: int) -> int:
@@ -304,6 +309,19 @@ def load_initial_weights(model: Any, path: str) -> None:
             f"{str(err).splitlines()[0]}") from None
 
 
+def adam_kwargs() -> dict[str, Any]:
+    """Adam's keyword arguments: the fused CPU kernel where PyTorch has one (>= 2.4).
+
+    One kernel call per step instead of a dozen small tensor ops per parameter: the PPO
+    update of the 64×64 network takes about a fifth less time (same algorithm, the sums
+    are only ordered differently).
+    """
+    import torch
+
+    major, minor = (int(part) for part in torch.__version__.split(".")[:2])
+    return {"fused": True} if (major, minor) >= (2, 4) else {}
+
+
 def build_model(settings: TrainSettings, venv: Any, run_dir: Path) -> Any:
     """A fresh SB3 PPO with the paper's network and the config's hyperparameters."""
     from stable_baselines3 import PPO
@@ -324,7 +342,7 @@ def build_model(settings: TrainSettings, venv: Any, run_dir: Path) -> Any:
         ent_coef=t.ent_coef,
         vf_coef=t.vf_coef,
         max_grad_norm=t.max_grad_norm,
-        policy_kwargs=paper_policy_kwargs(t.hidden),
+        policy_kwargs=dict(paper_policy_kwargs(t.hidden), optimizer_kwargs=adam_kwargs()),
         tensorboard_log=str(run_dir / TB_DIR),
         seed=settings.seed,
         device="cpu",
@@ -341,6 +359,7 @@ def train(
     timesteps: int | None = None,
     seed: int | None = None,
     n_envs: int | None = None,
+    n_workers: int | None = None,
     config_path: str | os.PathLike[str] | None = None,
     overrides: list[str] | tuple[str, ...] = (),
     resume: bool = False,
@@ -366,7 +385,10 @@ def train(
             ``train.total_timesteps`` and reported through ``notify``. On resume the total may
             be raised; training continues up to it.
         seed: seeds PyTorch, NumPy and env ``i`` (``seed + i`` at the first reset).
-        n_envs: parallel environments (default: CPU cores). ``SubprocVecEnv`` when > 1.
+        n_envs: parallel environments (default: CPU cores); part of the run's settings.
+        n_workers: processes stepping them (default: one per env, at most the CPU cores).
+            Fewer workers than envs step blocks of envs in turn: same rollouts, less waiting
+            (:mod:`pulslam.training.worker_pool`). Not a run setting: resume may change it.
         config_path, overrides: YAML file and ``key=value`` overrides over the variant preset.
         resume: continue from ``out``'s newest checkpoint. Omitted settings come from the run;
             given ones must equal it.
@@ -432,6 +454,8 @@ def train(
             raise ResultsError(f"{run_dir}: already holds a training run; resume it or pass "
                                "force=True (--force) to replace it")
 
+    if n_workers is not None:
+        check_n_workers(n_workers, settings.n_envs)
     notices: list[str] = []  # said once the world and backend are known to be good
     settings = _whole_rollouts(settings, start_timestep, notices.append)
     env_world = training_world(read_json(run_dir / RUN_FILE), run_dir) if resume else None
@@ -477,7 +501,8 @@ def train(
     writer = EpisodeWriter(run_dir / EPISODES_FILE)
     writer.start(resume_timestep=start_timestep if resume else None)
     flag = StopFlag()
-    venv = StopBeforeStep(make_vec_env(spec, settings.n_envs, start_method=start_method), flag)
+    venv = StopBeforeStep(make_vec_env(spec, settings.n_envs, start_method=start_method,
+                                       n_workers=n_workers), flag)
     stopped = False
     progress: ProgressCallback | None = None
     try:

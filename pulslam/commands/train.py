@@ -33,6 +33,11 @@ def train_command(
     n_envs: Annotated[
         int | None, typer.Option("--n-envs", help="parallel envs [default: CPU cores]")
     ] = None,
+    workers: Annotated[
+        int | None, typer.Option(
+            "--workers", help="processes stepping the envs; fewer than --n-envs steps blocks "
+            "of envs in turn (same rollouts) [default: one per env, at most CPU cores]")
+    ] = None,
     backend: Annotated[str | None, typer.Option(help="SLAM backend [default: gtsam]")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML config file")] = None,
     set_: Annotated[
@@ -92,6 +97,7 @@ def train_command(
         backend = run.get("backend") if backend is None else backend
         seed = run.get("seed") if seed is None else seed
         n_envs = run.get("n_envs") if n_envs is None else n_envs
+        workers = run.get("n_workers") if workers is None else workers
         timesteps = run.get("timesteps") if timesteps is None else timesteps
     result = train(
         out,
@@ -101,6 +107,7 @@ def train_command(
         timesteps=timesteps,
         seed=seed,
         n_envs=n_envs,
+        n_workers=workers,
         config_path=config,
         overrides=overrides,
         resume=resume,

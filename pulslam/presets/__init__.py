@@ -28,7 +28,7 @@ PRESETS_DIR = Path(__file__).resolve().parent
 """The folder of the shipped preset files."""
 
 _KEYS = {"description", "variant", "policy", "aliases", "config", "run"}
-_RUN_KEYS = {"world", "seed", "n_envs", "backend", "timesteps"}
+_RUN_KEYS = {"world", "seed", "n_envs", "n_workers", "backend", "timesteps"}
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ class Preset:
         variant: agent name (``pul``, ``dasl``, ``dasl-lsd``).
         config: partial config applied on top of the variant's.
         run: defaults of ``pulslam train``'s options (``world``, ``seed``, ``n_envs``,
-            ``backend``, ``timesteps``).
+            ``n_workers``, ``backend``, ``timesteps``).
         policy: shipped policy folder it reproduces, or ``None``.
         aliases: other names that select it.
         path: the file.

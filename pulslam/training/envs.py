@@ -13,6 +13,7 @@ next step and writes a checkpoint (the workers would otherwise die mid-step).
 
 from __future__ import annotations
 
+import os
 import signal
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 
 from pulslam.config import PulslamConfig
+from pulslam.errors import InvalidArgumentError
 
 TIME_LIMIT = "time_limit"
 """Termination reason of an episode cut by the ``TimeLimit`` (truncation)."""
@@ -143,18 +145,56 @@ def _worker_entry(spec: EnvSpec) -> gym.Env:
     return build_env(spec)
 
 
-def make_vec_env(spec: EnvSpec, n_envs: int, start_method: str | None = None) -> Any:
-    """``n_envs`` training envs: ``SubprocVecEnv`` if ``n_envs > 1``, else ``DummyVecEnv``.
+def make_vec_env(spec: EnvSpec, n_envs: int, start_method: str | None = None,
+                 n_workers: int | None = None) -> Any:
+    """``n_envs`` training envs stepped by ``n_workers`` processes (default: one per env, at
+    most one per CPU core).
 
-    ``start_method`` is passed to ``SubprocVecEnv`` (SB3 default: ``forkserver`` on Linux).
-    One env runs in-process: a subprocess would only add pickling overhead.
+    One worker: every env in this process (``DummyVecEnv``; a subprocess would only add
+    pickling). More: :class:`~pulslam.training.worker_pool.WorkerPoolVecEnv`, which splits
+    the envs into ``n_workers`` contiguous blocks, each stepped by one subprocess.
+    The envs and their seeds are the same whatever ``n_workers``, so are the rollouts.
+    ``start_method`` is the subprocesses' multiprocessing start method (default
+    ``forkserver``).
     """
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
-    if n_envs == 1:
-        return DummyVecEnv([lambda: build_env(spec)])
-    fns = [_bind(spec) for _ in range(n_envs)]
-    return SubprocVecEnv(fns, start_method=start_method)
+    from pulslam.training.worker_pool import WorkerPoolVecEnv
+
+    workers = default_workers(n_envs) if n_workers is None else check_n_workers(n_workers, n_envs)
+    if workers == 1:
+        return DummyVecEnv([_bind_local(spec) for _ in range(n_envs)])
+    return WorkerPoolVecEnv([_bind(spec) for _ in range(n_envs)], workers,
+                            start_method=start_method)
+
+
+def check_n_workers(n_workers: int, n_envs: int) -> int:
+    """``n_workers`` if it is a whole number from 1 to ``n_envs``, else a clear error."""
+    if isinstance(n_workers, bool) or not isinstance(n_workers, int) or not (
+            1 <= n_workers <= n_envs):
+        raise InvalidArgumentError(
+            f"n_workers must be a whole number from 1 to n_envs ({n_envs}), got {n_workers!r}")
+    return n_workers
+
+
+def default_workers(n_envs: int) -> int:
+    """Worker processes by default: one per env, at most the CPU cores usable here."""
+    return max(1, min(n_envs, usable_cores()))
+
+
+def usable_cores() -> int:
+    """CPU cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _bind_local(spec: EnvSpec) -> Callable[[], gym.Env]:
+    def make() -> gym.Env:
+        return build_env(spec)
+
+    return make
 
 
 def _bind(spec: EnvSpec) -> Callable[[], gym.Env]:
