@@ -208,6 +208,8 @@ class Agent:
         self._shield_margin = float(cfg.env.shield_margin)
         self._horizon = float(cfg.env.shield_horizon)
         self._spin = float(cfg.env.spin_rate)
+        self._sticky = bool(cfg.env.shield_sticky)
+        self._shield_turn: float | None = None  # ω of the current run of refusals
         self._scan: Any = None
         self.shielded = False
 
@@ -224,6 +226,7 @@ class Agent:
         self._progress.reset()
         self._remember_scan(report.scan)
         self.shielded = False
+        self._shield_turn = None
         lidar = self._sampler(report.scan.ranges)
         if self.lsd_enabled and self._lidar_detector:  # the first frame primes it (I = 0)
             self.lsd.lidar.update(self._lsd_vector(report, lidar))
@@ -248,7 +251,10 @@ class Agent:
         self.shielded = False
         if self._shield and v > 0 and self._unsafe(v, w):
             self.shielded = True
-            return (0.0, self._spin if self._turn_left() else -self._spin)
+            if self._shield_turn is None or not self._sticky:
+                self._shield_turn = self._spin if self._turn_left() else -self._spin
+            return (0.0, self._shield_turn)
+        self._shield_turn = None  # a refusal run ended: the next one chooses again
         return v, w
 
     def _unsafe(self, v: float, w: float) -> bool:
@@ -302,7 +308,7 @@ class Agent:
     def step(self, run: Any, report: Any, action: int) -> AgentOutcome:
         """Observation, termination and reward after ``run`` executed ``action`` (as
         :meth:`command` turned it into a command)."""
-        v, w = (0.0, self._spin) if self.shielded else self.commands[int(action)]
+        v, w = (0.0, self._spin) if self.shielded else self.commands[int(action)]  # |ω| only
         shielded = self.shielded
         self._remember_scan(report.scan)
         # ‖v‖ > 0 of eq. 12, "velocity commands are active": the commanded twist, so an

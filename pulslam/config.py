@@ -166,6 +166,11 @@ class EnvConfig(Section):
     shield_horizon: float = project_choice(
         0.4, "s of the commanded motion the shield checks ahead", gt=0,
     )
+    shield_sticky: bool = project_choice(
+        True, "the shield keeps the turn direction it chose while it keeps refusing, "
+        "instead of choosing again each step (false: the guide's bearing sign each step, "
+        "which can flip each step when the path lies straight ahead and the robot dithers)",
+    )
     guide_lookahead: float = project_choice(
         0.6, "observation='frontier': m along the path to the bearing point", gt=0,
     )

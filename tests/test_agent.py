@@ -211,3 +211,30 @@ def test_the_shield_turns_in_place_instead_of_driving_into_a_wall() -> None:
     assert agent.command(3) == (0.0, 0.8)  # turning in place is never vetoed
     with pytest.raises(InvalidArgumentError, match=r"env\.shield needs"):
         Agent(load_config(overrides=["env.shield=true"]), world, 0.2)
+
+
+@pytest.mark.parametrize("sticky", [True, False])
+def test_the_shield_keeps_its_turn_while_it_keeps_refusing(sticky: bool) -> None:
+    """The guide's bearing flips sign each step (path straight ahead, the robot dithering):
+    a sticky shield keeps the direction it chose until a command is not refused."""
+    from pulslam.guide import GuideState
+
+    cfg = load_config(overrides=["env.actions=extended", "env.shield=true",
+                                 "env.observation=frontier",
+                                 f"env.shield_sticky={str(sticky).lower()}"])
+    world = _corridor(length=3.0)
+    run = ExplorationRun(world, "oracle", cfg, seed=0, start=(0.6, 1.4, math.pi / 2))
+    run.reset(seed=0)
+    agent = Agent(cfg, world, run.dt)
+    agent.reset(run)  # the north wall 0.15 m ahead of the centre: forward is refused
+    assert agent.guide is not None
+    turns = []
+    for bearing in (0.05, -0.05, 0.05, -0.05):
+        agent.guide.state = GuideState(bearing, 2.0, True, False, 1)
+        v, w = agent.command(0)
+        assert agent.shielded and v == 0.0
+        turns.append(w)
+    assert turns == ([0.8] * 4 if sticky else [0.8, -0.8, 0.8, -0.8])
+    assert agent.command(4) == (0.0, -0.8) and not agent.shielded  # not refused: run ends
+    agent.guide.state = GuideState(-0.05, 2.0, True, False, 1)
+    assert agent.command(0) == (0.0, -0.8)  # a new run of refusals chooses again
