@@ -4,7 +4,8 @@ Reads the ``episodes.csv`` of one or more ``pulslam evaluate`` folders whose wor
 ``generated:<family>/<seed>`` names and prints, per family and method: worlds, mean and
 minimum completeness, episodes with a collision, episodes that ended by themselves
 (anything but the time cap), mean time and path. Writes the table as Markdown and JSON
-beside the first folder (``generalisation.md`` / ``generalisation.json``).
+beside the first folder (``generalisation.md`` / ``generalisation.json``). When several folders
+hold the same world, method and trial, the first folder listed wins (newer runs first).
 
     python benchmarks/generalisation_table.py results/generalisation [more folders]
 """
@@ -69,9 +70,14 @@ def main() -> None:
     parser.add_argument("folders", nargs="+", type=Path)
     args = parser.parse_args()
     rows: list[dict[str, str]] = []
-    for folder in args.folders:
+    seen: set[tuple[str, str, str]] = set()
+    for folder in args.folders:  # an episode in an earlier folder wins over a later one's
         with open(folder / "episodes.csv", newline="", encoding="utf-8") as fh:
-            rows += list(csv.DictReader(fh))
+            for row in csv.DictReader(fh):
+                key = (row["world"], row["method"], row.get("trial", ""))
+                if key not in seen:
+                    seen.add(key)
+                    rows.append(row)
     summary = summarise(rows)
     text = markdown(summary)
     print(text)
