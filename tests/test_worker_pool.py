@@ -142,3 +142,13 @@ def test_make_vec_env_refuses_more_workers_than_envs() -> None:
     spec = EnvSpec(world="env1", backend="odometry", config=load_config())
     with pytest.raises(InvalidArgumentError, match=r"n_workers .* n_envs \(2\), got 3"):
         make_vec_env(spec, 2, n_workers=3)
+
+
+def test_train_refuses_bad_n_workers_before_writing_anything(tmp_path) -> None:
+    from pulslam.train import train
+
+    out = tmp_path / "run"
+    with pytest.raises(InvalidArgumentError, match=r"n_workers .* n_envs \(2\), got 3"):
+        train(out, "full", world="env1", backend="odometry", timesteps=64, n_envs=2,
+              n_workers=3)
+    assert not out.exists()
