@@ -9,7 +9,9 @@ import pytest
 
 from pulslam.cli import main
 
-TABLE2 = Path(__file__).resolve().parents[1] / "results" / "table2" / "episodes.csv"
+# the pul rows of Table 2 as the README reports them (the current agent: sticky shield)
+TABLE2 = (Path(__file__).resolve().parents[1] / "results" / "table2-agents-6b20b11"
+          / "episodes.csv")
 
 
 def _row(path: Path, world: str, method: str, trial: int) -> dict[str, str]:
@@ -20,7 +22,7 @@ def _row(path: Path, world: str, method: str, trial: int) -> dict[str, str]:
     raise AssertionError(f"{path} has no row {world}/{method}/{trial}")
 
 
-@pytest.mark.skipif(not TABLE2.is_file(), reason="results/table2 not in this checkout")
+@pytest.mark.skipif(not TABLE2.is_file(), reason="the Table 2 results are not in this checkout")
 def test_pul_reproduces_its_env2_table2_episode(tmp_path: Path) -> None:
     main(["evaluate", "--worlds", "env2", "--methods", "pul", "--trials", "1", "--seed", "0",
           "--backend", "gtsam", "--jobs", "1", "--out", str(tmp_path / "e")])
