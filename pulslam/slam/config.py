@@ -311,6 +311,50 @@ class LoopClosureConfig(BaseModel):
     window_confirm_keyframes: int = Field(
         12, ge=1, description="a window match waits this many keyframes for its confirmation"
     )
+    place_recognition: bool = Field(
+        True, description="also search every old keyframe beyond the gate's reach by a place "
+        "descriptor (2-D Scan Context of the local map), whatever the estimate says",
+    )
+    place_radius: float = Field(10.0, gt=0, description="outer radius of the descriptor, m")
+    place_rings: int = Field(20, ge=1, description="rings of the descriptor's polar grid")
+    place_sectors: int = Field(60, ge=4, description="sectors of the descriptor's polar grid")
+    place_map_keyframes: int = Field(
+        10, ge=0, description="the descriptor's local map: the keyframe's scan and this many "
+        "keyframes before it",
+    )
+    place_candidates: int = Field(
+        5, ge=1, description="nearest ring keys compared by the full descriptor"
+    )
+    place_max_distance: float = Field(
+        0.35, gt=0, le=1, description="largest descriptor distance verified (cosine, 0-1)"
+    )
+    place_window: float = Field(
+        2.0, gt=0, description="translation half-width of the correlative search around the "
+        "descriptor's hypothesis (same place, its yaw), m",
+    )
+    place_window_theta: float = Field(
+        0.15, gt=0, description="heading half-width of that search, rad"
+    )
+    place_max_drift: float = Field(
+        0.1, ge=0, description="a place closure may correct the estimate by at most "
+        "window_base + this fraction of the travel between its keyframes, m/m",
+    )
+    consistency_chi2: float = Field(
+        11.34, gt=0, description="two closures are consistent when their cycle with the "
+        "keyframe chain is within this chi-square (99 %, 3 dof)",
+    )
+    consistency_drift: float = Field(
+        0.02, ge=0, description="translation sigma of a chain per metre driven, m/m"
+    )
+    consistency_min_group: int = Field(
+        3, ge=1, description="mutually consistent closures a group needs to enter the graph"
+    )
+    consistency_min_span: float = Field(
+        2.0, ge=0, description="travel the current keyframes of a group must span, m"
+    )
+    consistency_horizon: float = Field(
+        30.0, gt=0, description="closures wait for their group this far of travel, m"
+    )
 
 
 class SlamConfig(BaseModel):

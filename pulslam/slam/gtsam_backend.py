@@ -49,7 +49,7 @@ import numpy as np
 from pulslam.slam.backends import propagate_covariance
 from pulslam.slam.base import Estimate, register_backend
 from pulslam.slam.config import SlamConfig
-from pulslam.slam.gtsam_closures import ClosureSearch
+from pulslam.slam.gtsam_closures import ClosureSearch, place_search_state
 from pulslam.slam.gtsam_graph import UNKNOWN_AXIS_SIGMA, GraphKeeping
 from pulslam.slam.gtsam_keyframes import Keyframe, KeyframeStore
 from pulslam.slam.loop_closure import LoopClosureDetector
@@ -160,6 +160,7 @@ class GtsamBackend(ClosureSearch, GraphKeeping, KeyframeStore):
         self._closure_log: list[dict[str, object]] = []
         self._window_searches = 0
         self._recent_closures: list[float] = []  # odometer (m) of recent accepted gated closures
+        self._places, self._pool = place_search_state(self.config.loop_closure)
 
     @property
     def pose_graph(self) -> PoseGraph:

@@ -7,6 +7,10 @@ Three ways an old keyframe joins the current one (each logged in :meth:`closure_
 * **window**: when the gate finds nothing after a long drive, a correlative search over a
   window grown with the travel (:mod:`pulslam.slam.loop_search`), confirmed by a second
   match; Gaussian factors;
+* **place**: a place descriptor (:mod:`pulslam.slam.place_recognition`) searched over the
+  old keyframes beyond the gate's reach, verified by correlative + ICP matching from the
+  descriptor's yaw; such closures enter the graph only as a group of mutually consistent
+  ones (:mod:`pulslam.slam.closure_consistency`); Gaussian factors;
 * **reuse**: back at an old keyframe, it becomes the anchor instead of a new node.
 """
 
@@ -20,11 +24,24 @@ from scipy.sparse.csgraph import dijkstra
 
 from pulslam.errors import SlamError
 from pulslam.slam.backends import inverse_pose
+from pulslam.slam.closure_consistency import ClosureHypothesis, ConsistencyModel, ConsistencyPool
+from pulslam.slam.config import LoopClosureConfig
+from pulslam.slam.correlative import correlative_match
 from pulslam.slam.gtsam_keyframes import GtsamState
 from pulslam.slam.loop_closure import Verdict
 from pulslam.slam.loop_search import WindowClosure, implied_correction
+from pulslam.slam.place_recognition import PlaceIndex
 from pulslam.slam.uncertainty import se2_adjoint
 from pulslam.types import FloatArray, Pose, between, compose
+
+
+def place_search_state(config: LoopClosureConfig) -> tuple[PlaceIndex, ConsistencyPool]:
+    """A fresh descriptor index and consistency pool for the ``loop_closure`` settings."""
+    model = ConsistencyModel(chi2=config.consistency_chi2,
+                             sigma_drift=config.consistency_drift)
+    return (PlaceIndex(config.place_rings, config.place_sectors, config.place_radius),
+            ConsistencyPool(model, config.consistency_min_group, config.consistency_min_span,
+                            config.consistency_horizon))
 
 
 class ClosureSearch(GtsamState):
@@ -218,6 +235,10 @@ class ClosureSearch(GtsamState):
         elif self._window.due(j):
             largest = self._try_window_closure(j, points)
             accepted = largest > 0.0
+        if cfg.place_recognition:
+            placed = self._try_place_closure(j, points, searching=not accepted)
+            largest = max(largest, placed)
+            accepted = accepted or placed > 0.0
         if not accepted:
             return
         pg = self.config.pose_graph
@@ -337,7 +358,102 @@ class ClosureSearch(GtsamState):
 
     def _mark_window(self, pair: list[WindowClosure], outcome: str, reason: str) -> None:
         """Set the outcome of the logged window matches of ``pair``."""
-        keys = {(cl.keyframe, cl.candidate) for cl in pair}
+        self._mark("window", {(cl.keyframe, cl.candidate) for cl in pair}, outcome, reason)
+
+    def _mark(self, source: str, keys: set[tuple[int, int]], outcome: str, reason: str) -> None:
+        """Set the outcome of the pending logged ``source`` matches ``(keyframe, candidate)``."""
         for rec in self._closure_log:
-            if rec["source"] == "window" and (rec["keyframe"], rec["candidate"]) in keys:
+            if (rec["source"] == source and rec["outcome"] == "pending"
+                    and (rec["keyframe"], rec["candidate"]) in keys):
                 rec["outcome"], rec["reason"] = outcome, reason
+
+    def _try_place_closure(self, j: int, points: FloatArray, searching: bool) -> float:
+        """Describe keyframe ``j``; if ``searching``, look for its place among old keyframes.
+
+        Only keyframes beyond the gate's travel bound (:meth:`_trusted`) are searched: nearer
+        ones are the gate's. The best descriptor match is verified by a correlative search
+        around the descriptor's hypothesis (same place, its yaw), ICP and the usual checks,
+        must correct the estimate by less than ``window_base + place_max_drift · travel``,
+        and then waits in the consistency pool for a group. Returns the largest correction
+        (m) of the closures added, 0 when none was.
+        """
+        cfg = self.config.loop_closure
+        desc = self._places.describe(self._candidate_points(j, cfg.place_map_keyframes))
+        for h in self._pool.expire(float(self._odometer[j])):
+            self._rejected += 1
+            self._mark("place", {(h.keyframe, h.candidate)}, "rejected", "no_group")
+        if not searching:
+            self._places.add(j, desc)
+            return 0.0
+        last = j - cfg.min_separation
+        eligible = np.zeros(j + 1, dtype=bool)
+        if last >= self._base:
+            eligible[self._base : last + 1] = self._has_scan[self._base : last + 1]
+            eligible &= ~self._trusted(j)
+        matches = self._places.query(desc, eligible, cfg.place_candidates,
+                                     cfg.place_max_distance) if np.any(eligible) else []
+        self._places.add(j, desc)
+        if not matches:
+            return 0.0
+        return self._verify_place(j, points, matches[0].keyframe, matches[0].yaw,
+                                  matches[0].distance)
+
+    def _verify_place(self, j: int, points: FloatArray, c: int, yaw: float,
+                      distance: float) -> float:
+        """Geometric check of a descriptor match ``c`` → ``j``; pool it; add a released group."""
+        cfg = self.config.loop_closure
+        hypothesis = np.array([0.0, 0.0, yaw])
+        found = correlative_match(points, self._candidate_points(c, cfg.window_map_keyframes),
+                                  hypothesis, window_xy=cfg.place_window,
+                                  window_theta=cfg.place_window_theta)
+        predicted = between(self._kf_poses[c], self._kf_poses[j])
+        if found.score < cfg.window_min_score:
+            return 0.0  # no overlap worth an ICP: the descriptor was wrong (not logged)
+        result = self._matcher.match(points, self._candidate_map(c, cfg.window_map_keyframes),
+                                     found.pose)
+        verdict = self._detector.verify(result, found.pose)
+        step = between(found.pose, result.delta)
+        shift = between(predicted, result.delta)
+        correction = math.hypot(shift[0], shift[1])
+        travel = float(self._travel_to(j)[c])
+        if verdict.accepted and (math.hypot(step[0], step[1]) > cfg.place_window
+                                 or abs(step[2]) > cfg.place_window_theta):
+            verdict = Verdict(False, "window", verdict.correction)  # ICP left the window
+        elif verdict.accepted and correction > cfg.window_base + cfg.place_max_drift * travel:
+            verdict = Verdict(False, "drift", verdict.correction)
+        if not verdict.accepted:
+            self._rejected += 1
+            self._log_closure(j, c, "place", "rejected", verdict.reason, correction, distance,
+                              ambiguity=found.ambiguity)
+            return 0.0
+        cov = self._closure_cov(result.covariance)
+        self._log_closure(j, c, "place", "pending", "ok", correction, distance,
+                          delta=result.delta, ambiguity=found.ambiguity, covariance=cov)
+        group, rejected = self._pool.add(
+            ClosureHypothesis(j, c, result.delta, cov, float(self._odometer[j]), "place",
+                              distance),
+            self._kf_poses, self._odometer)
+        if rejected:
+            self._rejected += len(rejected)
+            self._mark("place", {(h.keyframe, h.candidate) for h in rejected}, "rejected",
+                       "inconsistent")
+        if not group:
+            return 0.0
+        for h in group:
+            # Gaussian, not robust: after a long drift a true closure's residual is many σ.
+            self._graph.add_between(h.candidate, h.keyframe, h.delta,
+                                    h.covariance + 1e-12 * np.eye(3), kind="loop")
+        keys = {(h.keyframe, h.candidate) for h in group}
+        try:
+            self._graph.update(extra_iterations=2)
+        except SlamError:
+            self._rejected += len(group)
+            self._mark("place", keys, "rejected", "optimizer")
+            if self._graph.broken:
+                self._restart_at(j)
+            return 0.0
+        self._loops += len(group)
+        self._links.extend((h.candidate, h.keyframe, 0.0) for h in group)
+        self._mark("place", keys, "accepted", "ok")
+        self._window.closed()
+        return max(correction, self.config.pose_graph.refresh_threshold * 2)

@@ -15,9 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from pulslam.slam.backends import GridBackend
+from pulslam.slam.closure_consistency import ConsistencyPool
 from pulslam.slam.loop_closure import LoopClosureDetector
 from pulslam.slam.loop_search import WindowSearch
 from pulslam.slam.matching import LineTarget, ScanMatcher, clean_points, combine_targets
+from pulslam.slam.place_recognition import PlaceIndex
 from pulslam.slam.pose_graph import PoseGraph
 from pulslam.types import FloatArray, Pose, Scan, between
 
@@ -73,6 +75,8 @@ class GtsamState(GridBackend):
     _closure_log: list[dict[str, object]]
     _window_searches: int
     _recent_closures: list[float]
+    _places: PlaceIndex
+    _pool: ConsistencyPool
 
     # Implemented by the other parts (declared for the type checker).
     def _full_refresh(self) -> None:

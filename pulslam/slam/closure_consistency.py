@@ -1,0 +1,170 @@
+"""Pairwise consistent measurement sets (PCM) of loop closures (Mangelson et al. 2018).
+
+A closure found without the estimate's help (a place descriptor, a wide window) may be the
+place next door: each such match alone is only a hypothesis. Two closures ``a = (i₁ → j₁,
+z₁)`` and ``b = (i₂ → j₂, z₂)`` are *consistent* when the cycle they close with the chain of
+keyframes between their ends is the identity:
+
+    e = Log( z₁⁻¹ · T(i₁ → i₂) · z₂ · T(j₂ → j₁) ),
+
+``T(a → b)`` the relative pose of the current estimates (accurate over a short chain even
+when both ends are metres off in the world), within ``chi2`` of the covariance
+``Σ_z₁ + Σ_z₂ + diag(σ_t², σ_t², σ_θ²)``, ``σ_t = sigma_base + sigma_drift · s`` and
+``σ_θ = theta_base + theta_drift · s``, ``s`` the distance driven along both chains. Aliased
+closures (one door off) agree with the true ones nowhere, but a run of them can agree with
+each other, so a group is accepted only when it is the largest set of mutually consistent
+closures in the pool (exact maximum clique), has at least ``min_group`` members and its
+current keyframes span at least ``min_span`` m of travel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pulslam.types import FloatArray, Pose, between, compose
+
+
+@dataclass(frozen=True)
+class ClosureHypothesis:
+    """A verified closure awaiting the consistency test.
+
+    Attributes:
+        keyframe: current keyframe ``j``.
+        candidate: old keyframe ``i``.
+        delta: ``(3,)`` measured pose of ``j`` in ``i``'s frame.
+        covariance: ``(3, 3)`` its covariance.
+        odometer: distance driven when ``j`` was made, m.
+        source: how it was found (``place``, ``window``).
+        score: the search's score (descriptor distance or correlative score).
+    """
+
+    keyframe: int
+    candidate: int
+    delta: Pose
+    covariance: FloatArray
+    odometer: float
+    source: str
+    score: float
+
+
+@dataclass(frozen=True)
+class ConsistencyModel:
+    """Thresholds of the pairwise test (see the module doc)."""
+
+    chi2: float = 11.34
+    sigma_base: float = 0.1
+    sigma_drift: float = 0.02
+    theta_base: float = 0.02
+    theta_drift: float = 0.001
+
+
+def cycle_error(a: ClosureHypothesis, b: ClosureHypothesis, poses: FloatArray) -> Pose:
+    """``(3,)`` the cycle ``z_a⁻¹ · T(i_a → i_b) · z_b · T(j_b → j_a)`` (identity = consistent)."""
+    cand = between(poses[a.candidate], poses[b.candidate])
+    cur = between(poses[b.keyframe], poses[a.keyframe])
+    inv_a = between(a.delta, np.zeros(3))
+    e = compose(compose(compose(inv_a, cand), b.delta), cur)
+    e[2] = math.remainder(float(e[2]), 2 * math.pi)
+    return e
+
+
+def pair_chi2(a: ClosureHypothesis, b: ClosureHypothesis, poses: FloatArray,
+              odometer: FloatArray, model: ConsistencyModel) -> float:
+    """Squared Mahalanobis norm of :func:`cycle_error` (see the module doc)."""
+    e = cycle_error(a, b, poses)
+    s = abs(float(odometer[a.candidate] - odometer[b.candidate])) + abs(a.odometer - b.odometer)
+    sig_t = model.sigma_base + model.sigma_drift * s
+    sig_th = model.theta_base + model.theta_drift * s
+    cov = (np.asarray(a.covariance) + np.asarray(b.covariance)
+           + np.diag([sig_t**2, sig_t**2, sig_th**2]))
+    return float(e @ np.linalg.solve(cov, e))
+
+
+def maximum_clique(adjacent: FloatArray) -> list[int]:
+    """Indices of a largest clique of the symmetric boolean matrix ``adjacent`` (exact).
+
+    Bron–Kerbosch with pivoting; the pools it runs on hold a few dozen hypotheses.
+    """
+    adj = np.asarray(adjacent, dtype=bool)
+    n = adj.shape[0]
+    neighbours = [set(np.flatnonzero(adj[v]).tolist()) - {v} for v in range(n)]
+    best: list[int] = []
+
+    def expand(r: list[int], p: set[int], x: set[int]) -> None:
+        nonlocal best
+        if len(r) + len(p) <= len(best):
+            return
+        if not p:
+            if len(r) > len(best):
+                best = list(r)
+            return
+        pivot = max(p | x, key=lambda u: len(neighbours[u] & p))
+        for v in list(p - neighbours[pivot]):
+            expand([*r, v], p & neighbours[v], x & neighbours[v])
+            p = p - {v}
+            x = x | {v}
+
+    expand([], set(range(n)), set())
+    return sorted(best)
+
+
+class ConsistencyPool:
+    """Hypotheses of the last ``horizon`` m of travel; releases a consistent group.
+
+    Args:
+        model: the pairwise test.
+        min_group: members a group needs.
+        min_span: travel its current keyframes must span, m.
+        horizon: hypotheses older (in travel of their current keyframe) are dropped, m.
+    """
+
+    def __init__(self, model: ConsistencyModel, min_group: int, min_span: float,
+                 horizon: float) -> None:
+        self.model, self.min_group, self.min_span, self.horizon = (
+            model, min_group, min_span, horizon)
+        self.pool: list[ClosureHypothesis] = []
+
+    def expire(self, odometer: float) -> list[ClosureHypothesis]:
+        """Drop (and return) hypotheses more than ``horizon`` m of travel old."""
+        old = [h for h in self.pool if odometer - h.odometer > self.horizon]
+        self.pool = [h for h in self.pool if odometer - h.odometer <= self.horizon]
+        return old
+
+    def clear(self) -> list[ClosureHypothesis]:
+        """Empty the pool (after a closure moved the estimate); returns what it held."""
+        out, self.pool = self.pool, []
+        return out
+
+    def add(self, hypothesis: ClosureHypothesis, poses: FloatArray,
+            odometer: FloatArray) -> tuple[list[ClosureHypothesis], list[ClosureHypothesis]]:
+        """Add ``hypothesis``; returns ``(accepted group, rejected)``, both ``[]`` while waiting.
+
+        When a group is released it leaves the pool with every hypothesis inconsistent with
+        one of its members (returned as rejected); the others stay.
+        """
+        self.pool.append(hypothesis)
+        n = len(self.pool)
+        if n < self.min_group:
+            return [], []
+        adj = np.eye(n, dtype=bool)
+        for a in range(n):
+            for b in range(a + 1, n):
+                ok = pair_chi2(self.pool[a], self.pool[b], poses, odometer, self.model) <= (
+                    self.model.chi2)
+                adj[a, b] = adj[b, a] = ok
+        group = maximum_clique(adj)
+        if len(group) < self.min_group:
+            return [], []
+        span = [self.pool[g].odometer for g in group]
+        if max(span) - min(span) < self.min_span:
+            return [], []
+        members = set(group)
+        rejected = [h for k, h in enumerate(self.pool)
+                    if k not in members and not np.all(adj[k, group])]
+        accepted = [self.pool[g] for g in group]
+        self.pool = [h for k, h in enumerate(self.pool)
+                     if k not in members and np.all(adj[k, group])]
+        return accepted, rejected
