@@ -339,6 +339,10 @@ class LoopClosureConfig(BaseModel):
         0.1, ge=0, description="a place closure may correct the estimate by at most "
         "window_base + this fraction of the travel between its keyframes, m/m",
     )
+    consistency_window: bool = Field(
+        True, description="window-search matches too wait for a consistent group (else a "
+        "pair of agreeing matches enters)",
+    )
     consistency_chi2: float = Field(
         11.34, gt=0, description="two closures are consistent when their cycle with the "
         "keyframe chain is within this chi-square (99 %, 3 dof)",

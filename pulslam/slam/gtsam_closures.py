@@ -232,7 +232,7 @@ class ClosureSearch(GtsamState):
             largest = max(largest, verdict.correction)
         if accepted:
             self._window.closed()
-        elif self._window.due(j):
+        elif self._window.due(j) or (cfg.consistency_window and self._window_waiting()):
             largest = self._try_window_closure(j, points)
             accepted = largest > 0.0
         if cfg.place_recognition:
@@ -285,34 +285,28 @@ class ClosureSearch(GtsamState):
             self._log_closure(j, c, "window", "rejected", verdict.reason, correction,
                               found.score, ambiguity=found.ambiguity)
             return 0.0
+        cov = self._closure_cov(result.covariance)
+        self._log_closure(j, c, "window", "pending", "ok", correction, found.score,
+                          delta=result.delta, ambiguity=found.ambiguity, covariance=cov)
+        if cfg.consistency_window:
+            return self._pool_closure(ClosureHypothesis(
+                j, c, result.delta, cov, float(self._odometer[j]), "window", found.score),
+                correction)
         closure = WindowClosure(
-            keyframe=j, candidate=c, delta=result.delta,
-            covariance=self._closure_cov(result.covariance),
+            keyframe=j, candidate=c, delta=result.delta, covariance=cov,
             correction=implied_correction(self._kf_poses[c], self._kf_poses[j], result.delta),
             score=found.score)
-        self._log_closure(j, c, "window", "pending", "ok", correction, found.score,
-                          delta=result.delta, ambiguity=found.ambiguity,
-                          covariance=self._closure_cov(result.covariance))
         pair = self._window.confirm(closure, self._kf_poses[j])
         if not pair:
             return 0.0
-        for cl in pair:
-            # Gaussian, not robust: after a long drift a true closure's residual is many σ.
-            self._graph.add_between(cl.candidate, cl.keyframe, cl.delta,
-                                    cl.covariance + 1e-12 * np.eye(3), kind="loop")
-        try:
-            self._graph.update(extra_iterations=2)
-        except SlamError:
-            self._rejected += 2
-            self._mark_window(pair, "rejected", "optimizer")
-            if self._graph.broken:
-                self._restart_at(j)
-            return 0.0
-        self._loops += 2
-        self._links.extend((cl.candidate, cl.keyframe, 0.0) for cl in pair)
-        self._mark_window(pair, "accepted", "ok")
-        self._window.closed()
-        return max(correction, self.config.pose_graph.refresh_threshold * 2)
+        return self._add_group([ClosureHypothesis(
+            cl.keyframe, cl.candidate, cl.delta, cl.covariance, 0.0, "window", cl.score)
+            for cl in pair], j, correction)
+
+    def _window_waiting(self) -> bool:
+        """Window hypotheses wait in the pool: search at every loop-closure keyframe."""
+        return (self._window.travelled >= self.config.loop_closure.window_min_travel
+                and any(h.source == "window" for h in self._pool.pool))
 
     def _trusted(self, j: int) -> FloatArray:
         """``(j+1,) bool``: keyframes close enough to ``j`` in travel for a local search.
@@ -356,10 +350,6 @@ class ClosureSearch(GtsamState):
         self._travel_cache = (j, travel)
         return travel
 
-    def _mark_window(self, pair: list[WindowClosure], outcome: str, reason: str) -> None:
-        """Set the outcome of the logged window matches of ``pair``."""
-        self._mark("window", {(cl.keyframe, cl.candidate) for cl in pair}, outcome, reason)
-
     def _mark(self, source: str, keys: set[tuple[int, int]], outcome: str, reason: str) -> None:
         """Set the outcome of the pending logged ``source`` matches ``(keyframe, candidate)``."""
         for rec in self._closure_log:
@@ -381,7 +371,7 @@ class ClosureSearch(GtsamState):
         desc = self._places.describe(self._candidate_points(j, cfg.place_map_keyframes))
         for h in self._pool.expire(float(self._odometer[j])):
             self._rejected += 1
-            self._mark("place", {(h.keyframe, h.candidate)}, "rejected", "no_group")
+            self._mark(h.source, {(h.keyframe, h.candidate)}, "rejected", "no_group")
         if not searching:
             self._places.add(j, desc)
             return 0.0
@@ -424,36 +414,43 @@ class ClosureSearch(GtsamState):
         if not verdict.accepted:
             self._rejected += 1
             self._log_closure(j, c, "place", "rejected", verdict.reason, correction, distance,
-                              ambiguity=found.ambiguity)
+                              delta=result.delta, ambiguity=found.ambiguity)
             return 0.0
         cov = self._closure_cov(result.covariance)
         self._log_closure(j, c, "place", "pending", "ok", correction, distance,
                           delta=result.delta, ambiguity=found.ambiguity, covariance=cov)
-        group, rejected = self._pool.add(
+        return self._pool_closure(
             ClosureHypothesis(j, c, result.delta, cov, float(self._odometer[j]), "place",
-                              distance),
-            self._kf_poses, self._odometer)
-        if rejected:
-            self._rejected += len(rejected)
-            self._mark("place", {(h.keyframe, h.candidate) for h in rejected}, "rejected",
-                       "inconsistent")
+                              distance), correction)
+
+    def _pool_closure(self, hypothesis: ClosureHypothesis, correction: float) -> float:
+        """Put a verified closure in the consistency pool; add the group it completes, if any."""
+        group, rejected = self._pool.add(hypothesis, self._kf_poses, self._odometer)
+        for h in rejected:
+            self._rejected += 1
+            self._mark(h.source, {(h.keyframe, h.candidate)}, "rejected", "inconsistent")
         if not group:
             return 0.0
+        return self._add_group(group, hypothesis.keyframe, correction)
+
+    def _add_group(self, group: list[ClosureHypothesis], j: int, correction: float) -> float:
+        """Add mutually confirmed closures (Gaussian factors); returns the correction or 0."""
         for h in group:
             # Gaussian, not robust: after a long drift a true closure's residual is many σ.
             self._graph.add_between(h.candidate, h.keyframe, h.delta,
                                     h.covariance + 1e-12 * np.eye(3), kind="loop")
-        keys = {(h.keyframe, h.candidate) for h in group}
         try:
             self._graph.update(extra_iterations=2)
         except SlamError:
             self._rejected += len(group)
-            self._mark("place", keys, "rejected", "optimizer")
+            for h in group:
+                self._mark(h.source, {(h.keyframe, h.candidate)}, "rejected", "optimizer")
             if self._graph.broken:
                 self._restart_at(j)
             return 0.0
         self._loops += len(group)
         self._links.extend((h.candidate, h.keyframe, 0.0) for h in group)
-        self._mark("place", keys, "accepted", "ok")
+        for h in group:
+            self._mark(h.source, {(h.keyframe, h.candidate)}, "accepted", "ok")
         self._window.closed()
         return max(correction, self.config.pose_graph.refresh_threshold * 2)
