@@ -39,6 +39,8 @@ class ClosureHypothesis:
         odometer: distance driven when ``j`` was made, m.
         source: how it was found (``place``, ``window``).
         score: the search's score (descriptor distance or correlative score).
+        committed: already in the graph (a gated closure): it supports a group, it is not
+            added again.
     """
 
     keyframe: int
@@ -48,6 +50,7 @@ class ClosureHypothesis:
     odometer: float
     source: str
     score: float
+    committed: bool = False
 
 
 @dataclass(frozen=True)
@@ -138,12 +141,17 @@ class ConsistencyPool:
         out, self.pool = self.pool, []
         return out
 
+    def waiting(self) -> bool:
+        """Whether hypotheses not yet in the graph wait for their group."""
+        return any(not h.committed for h in self.pool)
+
     def add(self, hypothesis: ClosureHypothesis, poses: FloatArray,
             odometer: FloatArray) -> tuple[list[ClosureHypothesis], list[ClosureHypothesis]]:
         """Add ``hypothesis``; returns ``(accepted group, rejected)``, both ``[]`` while waiting.
 
         When a group is released it leaves the pool with every hypothesis inconsistent with
-        one of its members (returned as rejected); the others stay.
+        one of its members (returned as rejected, unless committed); the others stay. The
+        accepted group holds only the members not committed yet.
         """
         self.pool.append(hypothesis)
         n = len(self.pool)
@@ -156,15 +164,15 @@ class ConsistencyPool:
                     self.model.chi2)
                 adj[a, b] = adj[b, a] = ok
         group = maximum_clique(adj)
-        if len(group) < self.min_group:
+        if len(group) < self.min_group or all(self.pool[g].committed for g in group):
             return [], []
         span = [self.pool[g].odometer for g in group]
         if max(span) - min(span) < self.min_span:
             return [], []
         members = set(group)
-        rejected = [h for k, h in enumerate(self.pool)
-                    if k not in members and not np.all(adj[k, group])]
-        accepted = [self.pool[g] for g in group]
+        rejected = [h for k, h in enumerate(self.pool) if k not in members
+                    and not h.committed and not np.all(adj[k, group])]
+        accepted = [self.pool[g] for g in group if not self.pool[g].committed]
         self.pool = [h for k, h in enumerate(self.pool)
                      if k not in members and np.all(adj[k, group])]
         return accepted, rejected

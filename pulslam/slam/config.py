@@ -347,6 +347,10 @@ class LoopClosureConfig(BaseModel):
         11.34, gt=0, description="two closures are consistent when their cycle with the "
         "keyframe chain is within this chi-square (99 %, 3 dof)",
     )
+    consistency_sigma: float = Field(
+        0.1, ge=0, description="translation sigma of a cycle of two closures besides the "
+        "chain drift, m (closure matches of other viewpoints err by decimetres)",
+    )
     consistency_drift: float = Field(
         0.02, ge=0, description="translation sigma of a chain per metre driven, m/m"
     )
@@ -357,7 +361,7 @@ class LoopClosureConfig(BaseModel):
         2.0, ge=0, description="travel the current keyframes of a group must span, m"
     )
     consistency_horizon: float = Field(
-        30.0, gt=0, description="closures wait for their group this far of travel, m"
+        100.0, gt=0, description="closures wait for their group this far of travel, m"
     )
 
 

@@ -37,7 +37,7 @@ from pulslam.types import FloatArray, Pose, between, compose
 
 def place_search_state(config: LoopClosureConfig) -> tuple[PlaceIndex, ConsistencyPool]:
     """A fresh descriptor index and consistency pool for the ``loop_closure`` settings."""
-    model = ConsistencyModel(chi2=config.consistency_chi2,
+    model = ConsistencyModel(chi2=config.consistency_chi2, sigma_base=config.consistency_sigma,
                              sigma_drift=config.consistency_drift)
     return (PlaceIndex(config.place_rings, config.place_sectors, config.place_radius),
             ConsistencyPool(model, config.consistency_min_group, config.consistency_min_span,
@@ -230,6 +230,10 @@ class ClosureSearch(GtsamState):
                               delta=result.delta, covariance=cov)
             accepted = True
             largest = max(largest, verdict.correction)
+            if self._pool.waiting():  # a gated closure can complete a waiting group
+                largest = max(largest, self._pool_closure(ClosureHypothesis(
+                    j, cand.index, result.delta, cov, float(self._odometer[j]), "gate",
+                    0.0, committed=True), verdict.correction))
         if accepted:
             self._window.closed()
         elif self._window.due(j) or (cfg.consistency_window and self._window_waiting()):
@@ -431,7 +435,7 @@ class ClosureSearch(GtsamState):
             self._mark(h.source, {(h.keyframe, h.candidate)}, "rejected", "inconsistent")
         if not group:
             return 0.0
-        return self._add_group(group, hypothesis.keyframe, correction)
+        return self._add_group(group, group[-1].keyframe, correction)
 
     def _add_group(self, group: list[ClosureHypothesis], j: int, correction: float) -> float:
         """Add mutually confirmed closures (Gaussian factors); returns the correction or 0."""
