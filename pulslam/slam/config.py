@@ -340,7 +340,7 @@ class LoopClosureConfig(BaseModel):
         "window_base + this fraction of the travel between its keyframes, m/m",
     )
     consistency_window: bool = Field(
-        True, description="window-search matches too wait for a consistent group (else a "
+        False, description="window-search matches too wait for a consistent group (else a "
         "pair of agreeing matches enters)",
     )
     consistency_chi2: float = Field(
