@@ -13,8 +13,10 @@ when both ends are metres off in the world), within ``chi2`` of the covariance
 ``σ_θ = theta_base + theta_drift · s``, ``s`` the distance driven along both chains. Aliased
 closures (one door off) agree with the true ones nowhere, but a run of them can agree with
 each other, so a group is accepted only when it is the largest set of mutually consistent
-closures in the pool (exact maximum clique), has at least ``min_group`` members and its
-current keyframes span at least ``min_span`` m of travel.
+closures in the pool (exact maximum clique), has at least ``min_group`` members, its
+current keyframes span at least ``min_span`` m of travel, and it is at least ``dominance``
+times larger than the largest clique of the hypotheses that contradict it (a symmetric
+corridor can offer two explanations of the same keyframes: then it waits).
 """
 
 from __future__ import annotations
@@ -122,12 +124,15 @@ class ConsistencyPool:
         min_group: members a group needs.
         min_span: travel its current keyframes must span, m.
         horizon: hypotheses older (in travel of their current keyframe) are dropped, m.
+        dominance: the group must be at least this many times larger than the largest
+            clique of the hypotheses inconsistent with it (1: merely the largest).
     """
 
     def __init__(self, model: ConsistencyModel, min_group: int, min_span: float,
-                 horizon: float) -> None:
+                 horizon: float, dominance: float = 1.0) -> None:
         self.model, self.min_group, self.min_span, self.horizon = (
             model, min_group, min_span, horizon)
+        self.dominance = dominance
         self.pool: list[ClosureHypothesis] = []
 
     def expire(self, odometer: float) -> list[ClosureHypothesis]:
@@ -170,8 +175,11 @@ class ConsistencyPool:
         if max(span) - min(span) < self.min_span:
             return [], []
         members = set(group)
-        rejected = [h for k, h in enumerate(self.pool) if k not in members
-                    and not h.committed and not np.all(adj[k, group])]
+        rivals = [k for k in range(n) if k not in members and not np.all(adj[k, group])]
+        if rivals and len(group) < self.dominance * len(
+                maximum_clique(adj[np.ix_(rivals, rivals)])):
+            return [], []  # another explanation has nearly as much support: wait
+        rejected = [self.pool[k] for k in rivals if not self.pool[k].committed]
         accepted = [self.pool[g] for g in group if not self.pool[g].committed]
         self.pool = [h for k, h in enumerate(self.pool)
                      if k not in members and np.all(adj[k, group])]

@@ -360,6 +360,10 @@ class LoopClosureConfig(BaseModel):
     consistency_min_span: float = Field(
         2.0, ge=0, description="travel the current keyframes of a group must span, m"
     )
+    consistency_dominance: float = Field(
+        2.0, ge=1, description="a group must be this many times larger than the largest "
+        "group of the closures that contradict it",
+    )
     consistency_horizon: float = Field(
         100.0, gt=0, description="closures wait for their group this far of travel, m"
     )

@@ -1,0 +1,119 @@
+"""PCM on hand-made closures: consistent ones form a group, an aliased one is left out."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pulslam.slam.closure_consistency import (
+    ClosureHypothesis,
+    ConsistencyModel,
+    ConsistencyPool,
+    cycle_error,
+    maximum_clique,
+    pair_chi2,
+)
+from pulslam.types import between, compose
+
+COV = np.diag([0.02**2, 0.02**2, 0.005**2])
+
+
+def _corridor_revisit() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Truth and a drifted estimate: 40 keyframes east along y = 0, then back west at y = 0.
+
+    Keyframes 0–19 go east 1 m apart; 20–39 come back west over the same places. The
+    estimate of the return leg is shifted 6 m east and turned 0.05 rad (the drift).
+    """
+    truth = np.array([[k, 0.0, 0.0] for k in range(20)]
+                     + [[19 - k, 0.0, np.pi] for k in range(20)], dtype=float)
+    drift = np.array([6.0, 0.0, 0.05])
+    est = truth.copy()
+    for k in range(20, 40):
+        est[k] = compose(drift, truth[k])
+    odometer = np.arange(40, dtype=float)
+    return truth, est, odometer
+
+
+def _closure(truth: np.ndarray, j: int, i: int, odometer: np.ndarray,
+             offset: float = 0.0) -> ClosureHypothesis:
+    """Closure j → i measured from the truth; ``offset`` m along the corridor = aliased."""
+    delta = between(truth[i], truth[j]) + np.array([offset, 0.0, 0.0])
+    return ClosureHypothesis(j, i, delta, COV, float(odometer[j]), "place", 0.1)
+
+
+def test_true_closures_close_the_cycle_whatever_the_drift() -> None:
+    truth, est, odo = _corridor_revisit()
+    a, b = _closure(truth, 25, 14, odo), _closure(truth, 28, 11, odo)
+    np.testing.assert_allclose(cycle_error(a, b, est), 0.0, atol=1e-9)
+    # An aliased closure (the door 3 m along) does not.
+    c = _closure(truth, 28, 11, odo, offset=3.0)
+    e = cycle_error(a, c, est)
+    assert np.hypot(e[0], e[1]) == pytest.approx(3.0, abs=1e-9)
+    model = ConsistencyModel()
+    assert pair_chi2(a, b, est, odo, model) < 1e-12
+    # chain travel 3 + 3 m: σ_t = 0.1 + 0.02·6 = 0.22 m, plus 2 × 2 cm closure σ.
+    expected = 3.0**2 / (0.22**2 + 2 * 0.02**2)
+    assert pair_chi2(a, c, est, odo, model) == pytest.approx(expected, rel=1e-6)
+
+
+def test_maximum_clique_by_hand() -> None:
+    # 0-1-2 a triangle, 2-3-4-5 a 4-clique, 6 alone.
+    adj = np.eye(7, dtype=bool)
+    for a, b in [(0, 1), (1, 2), (0, 2), (2, 3), (2, 4), (2, 5), (3, 4), (3, 5), (4, 5)]:
+        adj[a, b] = adj[b, a] = True
+    assert maximum_clique(adj) == [2, 3, 4, 5]
+    assert maximum_clique(np.eye(3, dtype=bool)) in ([0], [1], [2])
+
+
+def test_pool_releases_the_consistent_group_and_rejects_the_aliased_closure() -> None:
+    truth, est, odo = _corridor_revisit()
+    pool = ConsistencyPool(ConsistencyModel(), min_group=3, min_span=2.0, horizon=30.0)
+    assert pool.add(_closure(truth, 24, 15, odo), est, odo) == ([], [])
+    aliased = _closure(truth, 25, 14, odo, offset=2.5)
+    assert pool.add(aliased, est, odo) == ([], [])
+    assert pool.add(_closure(truth, 26, 13, odo), est, odo) == ([], [])  # 2 true + 1 aliased
+    group, rejected = pool.add(_closure(truth, 27, 12, odo), est, odo)
+    assert sorted(h.keyframe for h in group) == [24, 26, 27]
+    assert rejected == [aliased]
+    assert pool.pool == []
+
+
+def test_pool_waits_for_span_and_expires_old_hypotheses() -> None:
+    truth, est, odo = _corridor_revisit()
+    pool = ConsistencyPool(ConsistencyModel(), min_group=3, min_span=5.0, horizon=10.0)
+    for j, i in [(24, 15), (25, 14), (26, 13)]:  # consistent but spanning only 2 m
+        assert pool.add(_closure(truth, j, i, odo), est, odo) == ([], [])
+    assert pool.waiting()
+    assert [h.keyframe for h in pool.expire(35.0)] == [24]
+    assert len(pool.pool) == 2
+    group, _ = pool.add(_closure(truth, 31, 8, odo), est, odo)  # span 25 → 31 = 6 m
+    assert sorted(h.keyframe for h in group) == [25, 26, 31]
+
+
+def test_a_committed_closure_supports_a_group_but_is_not_returned() -> None:
+    truth, est, odo = _corridor_revisit()
+    pool = ConsistencyPool(ConsistencyModel(), min_group=3, min_span=2.0, horizon=30.0)
+    pool.add(_closure(truth, 24, 15, odo), est, odo)
+    pool.add(_closure(truth, 26, 13, odo), est, odo)
+    gate = ClosureHypothesis(28, 11, between(truth[11], truth[28]), COV, 28.0, "gate", 0.0,
+                             committed=True)
+    group, rejected = pool.add(gate, est, odo)
+    assert sorted(h.keyframe for h in group) == [24, 26] and rejected == []
+
+
+def test_two_explanations_of_equal_support_wait() -> None:
+    # A symmetric corridor: the same keyframes explained by the true places and by places
+    # 2.5 m along; each explanation is self-consistent. Equal support: nothing is released.
+    truth, est, odo = _corridor_revisit()
+    pool = ConsistencyPool(ConsistencyModel(), min_group=3, min_span=2.0, horizon=30.0,
+                           dominance=2.0)
+    for j, i in [(24, 15), (26, 13), (28, 11)]:
+        assert pool.add(_closure(truth, j, i, odo, offset=2.5), est, odo) == ([], [])
+    for j, i in [(25, 14), (27, 12), (29, 10)]:
+        assert pool.add(_closure(truth, j, i, odo), est, odo) == ([], [])
+    # Three more true closures: 6 against 3 is dominant.
+    for j, i in [(30, 9), (31, 8)]:
+        assert pool.add(_closure(truth, j, i, odo), est, odo) == ([], [])
+    group, rejected = pool.add(_closure(truth, 32, 7, odo), est, odo)
+    assert sorted(h.keyframe for h in group) == [25, 27, 29, 30, 31, 32]
+    assert sorted(h.keyframe for h in rejected) == [24, 26, 28]
