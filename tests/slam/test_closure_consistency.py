@@ -107,10 +107,10 @@ def test_two_explanations_of_equal_support_wait() -> None:
     truth, est, odo = _corridor_revisit()
     pool = ConsistencyPool(ConsistencyModel(), min_group=3, min_span=2.0, horizon=30.0,
                            dominance=2.0)
-    for j, i in [(24, 15), (26, 13), (28, 11)]:
-        assert pool.add(_closure(truth, j, i, odo, offset=2.5), est, odo) == ([], [])
-    for j, i in [(25, 14), (27, 12), (29, 10)]:
-        assert pool.add(_closure(truth, j, i, odo), est, odo) == ([], [])
+    for j, i in [(24, 15), (25, 14), (26, 13), (27, 12), (28, 11), (29, 10)]:
+        aliased = j % 2 == 0
+        h = _closure(truth, j, i, odo, offset=2.5 if aliased else 0.0)
+        assert pool.add(h, est, odo) == ([], [])  # 3 aliased against 2 true: not twice
     # Three more true closures: 6 against 3 is dominant.
     for j, i in [(30, 9), (31, 8)]:
         assert pool.add(_closure(truth, j, i, odo), est, odo) == ([], [])
