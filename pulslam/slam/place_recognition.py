@@ -73,12 +73,14 @@ def aligned_distance(query: FloatArray, candidate: FloatArray) -> tuple[float, f
         raise InvalidArgumentError(
             f"descriptors must have the same (rings, sectors) shape, got {q.shape} and {c.shape}")
     sectors = q.shape[1]
-    # shifted[k, :, s] = c[:, (s + k) % sectors]: the candidate turned by k sectors.
+    # idx[k, s] = (s + k) % sectors: column s of the query against the candidate turned by k.
     idx = (np.arange(sectors)[None, :] + np.arange(sectors)[:, None]) % sectors
-    shifted = c[:, idx].transpose(1, 0, 2)  # (shift, rings, sectors)
-    dots = np.einsum("rs,krs->ks", q, shifted)
-    norms = np.linalg.norm(q, axis=0)[None, :] * np.linalg.norm(shifted, axis=1)
-    used = (np.linalg.norm(q, axis=0)[None, :] > 0) | (np.linalg.norm(shifted, axis=1) > 0)
+    cols = np.arange(sectors)[None, :]
+    dots = (q.T @ c)[cols, idx]  # (shift, sector) column dot products
+    nq = np.linalg.norm(q, axis=0)[None, :]
+    nc = np.linalg.norm(c, axis=0)[idx]
+    norms = nq * nc
+    used = (nq > 0) | (nc > 0)
     cos = np.where(norms > 0, dots / np.where(norms > 0, norms, 1.0), 0.0)
     count = used.sum(axis=1)
     dist = np.where(count > 0, (np.where(used, 1.0 - cos, 0.0)).sum(axis=1)
