@@ -5,7 +5,8 @@ the default ``gtsam`` backend runs with the default simulated odometry drift (se
 ``pulslam slam --log FILE --seed 0``). Reported per log: scans, path length, ATE after
 rigid alignment (poses paired with the reference by scan order), the bar
 ``max(0.25 m, 0.1 % of the path)``, odometry-only ATE and the ratio, mean consecutive
-keyframe error, loop closures accepted / rejected (and by kind), wall and CPU time.
+keyframe error, loop closures accepted / rejected (and by kind), the accepted closures' errors
+against the reference (per kind), wall and CPU time.
 
 Usage::
 
@@ -71,6 +72,25 @@ def _read_map(stem: Path) -> tuple[np.ndarray, float, np.ndarray]:
     return state, float(meta["resolution"]), np.asarray(meta["origin"][:2], dtype=np.float64)
 
 
+def closure_errors(records: list[dict[str, Any]], reference: np.ndarray) -> dict[str, Any]:
+    """Per source: accepted closures, median and max error (m), count beyond 1 m.
+
+    The error of a closure is the distance between its measured ``delta`` and the relative
+    pose of the log's reference poses at its two trajectory rows.
+    """
+    from pulslam.types import between
+
+    errors: dict[str, list[float]] = {}
+    for r in records:
+        if r.get("outcome") != "accepted" or "delta" not in r:
+            continue
+        true = between(reference[r["candidate_row"]], reference[r["row"]])
+        err = float(np.hypot(r["delta"][0] - true[0], r["delta"][1] - true[1]))
+        errors.setdefault(str(r["source"]), []).append(err)
+    return {k: {"accepted": len(v), "median_m": float(np.median(v)), "max_m": float(np.max(v)),
+                "beyond_1m": int(np.sum(np.array(v) > 1.0))} for k, v in sorted(errors.items())}
+
+
 def bench_log(name: str, seed: int, figures: Path | None) -> dict[str, Any]:
     """Run one log; returns its row (and draws its map figure if ``figures`` is set)."""
     import warnings
@@ -96,6 +116,7 @@ def bench_log(name: str, seed: int, figures: Path | None) -> dict[str, Any]:
     path = s["path_length_m"]
     bar = max(0.25, 1e-3 * path)
     closures = s.get("closures", {})
+    reference = read_carmen(LOGS[name]).reference_poses()
     return {
         "log": name, "scans": s["scans"], "path_m": path, "ate_m": s["ate_rmse_m"],
         "ate_bar_m": bar, "odometry_ate_m": s["odometry_ate_rmse_m"],
@@ -103,6 +124,7 @@ def bench_log(name: str, seed: int, figures: Path | None) -> dict[str, Any]:
         "consecutive_error_m": s["rel_trans_error_m"],
         "loop_closures": s["loop_closures"], "rejected_loop_closures": s["rejected_loop_closures"],
         "closures_by_kind": closures.get("by_kind", {}),
+        "closure_errors": closure_errors(closures.get("records", []), reference),
         "stamps_synthesised": s["stamps_synthesised"],
         "run_time_s": s["run_time_s"], "cpu_time_s": s["cpu_time_s"],
         "meets_bar": bool(s["ate_rmse_m"] <= bar and s["ate_rmse_m"] <= 0.1 * s[

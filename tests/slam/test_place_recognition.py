@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from _slam_scans import cast, room
 
 from pulslam.errors import InvalidArgumentError
