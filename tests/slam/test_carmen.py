@@ -159,7 +159,7 @@ def test_offline_intel_first_150_scans(tmp_path: Path) -> None:
     assert sum(v for k, v in kinds.items() if k.endswith("_rejected")) == (
         s["rejected_loop_closures"])
     for rec in closures["records"]:
-        assert rec["source"] in ("gate", "window", "reuse")
+        assert rec["source"] in ("gate", "window", "place", "reuse")
         assert 0 <= rec["candidate_row"] < 150 and 0 <= rec["row"] < 150
 
 
