@@ -52,11 +52,16 @@ class ClosureSearch(GtsamState):
 
         Each record: ``keyframe``, ``candidate`` (and their trajectory ``row`` /
         ``candidate_row``), ``source`` (``gate``: the Mahalanobis-gated
-        search; ``window``: the travel-grown window search; ``reuse``: keyframe re-use),
-        ``outcome`` (``accepted``, ``rejected``, ``unconfirmed``: a window match never paired),
+        search; ``window``: the travel-grown window search; ``place``: the place descriptor;
+        ``reuse``: keyframe re-use),
+        ``outcome`` (``accepted``, ``rejected``, ``unconfirmed``: a window match never paired
+        or a place match whose group is still open),
         ``reason`` of a rejection, ``correction_m`` (match vs prediction), for verified
-        matches ``delta`` (the candidate-to-keyframe pose measured) and for window matches
-        ``score``.
+        matches ``delta`` (the candidate-to-keyframe pose measured), for window matches
+        ``score`` (correlative) and for place matches ``score`` (descriptor distance). Place
+        matches are ``rejected`` for ``drift`` (too large a correction), ``window`` (ICP left
+        the search window), ``inconsistent`` (contradicts an accepted group), ``no_group``
+        (none formed within ``consistency_horizon``) or a failed check.
         """
         records = [dict(r) for r in self._closure_log]
         if self._window.pending is not None:
@@ -376,6 +381,7 @@ class ClosureSearch(GtsamState):
         for h in self._pool.expire(float(self._odometer[j])):
             self._rejected += 1
             self._mark(h.source, {(h.keyframe, h.candidate)}, "rejected", "no_group")
+        self._drop_stale()
         if not searching:
             self._places.add(j, desc)
             return 0.0
@@ -427,8 +433,16 @@ class ClosureSearch(GtsamState):
             ClosureHypothesis(j, c, result.delta, cov, float(self._odometer[j]), "place",
                               distance), correction)
 
+    def _drop_stale(self) -> None:
+        """Empty the pool if the graph was restarted under it (its keyframes left the graph)."""
+        if any(min(h.candidate, h.keyframe) < self._base for h in self._pool.pool):
+            for h in self._pool.clear():
+                self._rejected += 0 if h.committed else 1
+                self._mark(h.source, {(h.keyframe, h.candidate)}, "rejected", "restart")
+
     def _pool_closure(self, hypothesis: ClosureHypothesis, correction: float) -> float:
         """Put a verified closure in the consistency pool; add the group it completes, if any."""
+        self._drop_stale()
         group, rejected = self._pool.add(hypothesis, self._kf_poses, self._odometer)
         for h in rejected:
             self._rejected += 1
