@@ -151,21 +151,24 @@ def make_vec_env(spec: EnvSpec, n_envs: int, start_method: str | None = None,
     most one per CPU core).
 
     One worker: every env in this process (``DummyVecEnv``; a subprocess would only add
-    pickling). More: :class:`~pulslam.training.worker_pool.WorkerPoolVecEnv`, which splits
-    the envs into ``n_workers`` contiguous blocks, each stepped by one subprocess.
+    pickling). One env per worker: SB3's ``SubprocVecEnv``. Fewer workers than envs:
+    :class:`~pulslam.training.worker_pool.WorkerPoolVecEnv`, which splits the envs into
+    ``n_workers`` contiguous blocks, each stepped by one subprocess.
     The envs and their seeds are the same whatever ``n_workers``, so are the rollouts.
     ``start_method`` is the subprocesses' multiprocessing start method (default
     ``forkserver``).
     """
-    from stable_baselines3.common.vec_env import DummyVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from pulslam.training.worker_pool import WorkerPoolVecEnv
 
     workers = default_workers(n_envs) if n_workers is None else check_n_workers(n_workers, n_envs)
     if workers == 1:
         return DummyVecEnv([_bind_local(spec) for _ in range(n_envs)])
-    return WorkerPoolVecEnv([_bind(spec) for _ in range(n_envs)], workers,
-                            start_method=start_method)
+    fns = [_bind(spec) for _ in range(n_envs)]
+    if workers == n_envs:  # measured a little faster than blocks of one env each
+        return SubprocVecEnv(fns, start_method=start_method)
+    return WorkerPoolVecEnv(fns, workers, start_method=start_method)
 
 
 def check_n_workers(n_workers: int, n_envs: int) -> int:
