@@ -13,6 +13,8 @@ Usage::
     python benchmarks/bench_slam_logs.py --json benchmarks/results/bench_slam_logs.json \\
         --figures docs/figures/slam_logs
     python benchmarks/bench_slam_logs.py --logs intel seattle     # a subset
+    python benchmarks/bench_slam_logs.py --set slam.matcher.refine_iterations=3  # one setting,
+                                                                   # every log (one table)
 """
 
 from __future__ import annotations
@@ -91,8 +93,10 @@ def closure_errors(records: list[dict[str, Any]], reference: np.ndarray) -> dict
                 "beyond_1m": int(np.sum(np.array(v) > 1.0))} for k, v in sorted(errors.items())}
 
 
-def bench_log(name: str, seed: int, figures: Path | None) -> dict[str, Any]:
-    """Run one log; returns its row (and draws its map figure if ``figures`` is set)."""
+def bench_log(name: str, seed: int, figures: Path | None,
+              config: PulslamConfig | None = None) -> dict[str, Any]:
+    """Run one log with ``config`` (default: the built-in one); returns its row (and draws its
+    map figure if ``figures`` is set)."""
     import warnings
 
     from pulslam.slam.stamps import StampWarning
@@ -100,7 +104,8 @@ def bench_log(name: str, seed: int, figures: Path | None) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore", StampWarning)
         out = Path(tmp)
-        s = run_carmen_log(LOGS[name], out, backend="gtsam", config=PulslamConfig(), seed=seed,
+        s = run_carmen_log(LOGS[name], out, backend="gtsam",
+                           config=config if config is not None else PulslamConfig(), seed=seed,
                            odom_noise=(0.05, 0.01, 0.05, 0.5))
         if figures is not None:
             from pulslam.plots.maps import plot_slam_map
@@ -111,7 +116,8 @@ def bench_log(name: str, seed: int, figures: Path | None) -> dict[str, Any]:
             ref = read_carmen(LOGS[name]).reference_poses()
             plot_slam_map(figures / f"{name}.png", state, resolution, origin,
                           true_path=ref, estimated_path=est,
-                          title=f"{name}: ATE {s['ate_rmse_m']:.3f} m (reference green)",
+                          title=f"{name}: ATE {s['ate_rmse_m']:.3f} m (reference solid, "
+                                f"estimate dashed)",
                           dpi=110)
     path = s["path_length_m"]
     bar = max(0.25, 1e-3 * path)
@@ -139,13 +145,24 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--figures", type=Path, default=None, help="folder of map PNGs")
+    parser.add_argument("--config", type=Path, default=None, help="YAML config file")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE", help="config override, e.g. "
+                        "slam.loop_closure.place_recognition=false (repeatable)")
     args = parser.parse_args(argv)
+    from pulslam.config import load_config
+    from pulslam.errors import PulslamError
+
+    try:
+        config = load_config(args.config, args.overrides)
+    except PulslamError as err:
+        parser.exit(2, f"bench_slam_logs: error: {err}\n")
     print(f"{'log':<18} {'scans':>6} {'path m':>7} {'ATE m':>7} {'bar m':>6} {'odo ATE':>8} "
           f"{'ratio':>6} {'consec cm':>9} {'closures':>9} {'rej':>5} {'wall s':>7} "
           f"{'cpu s':>7} bar")
     rows = []
     for name in args.logs:
-        r = bench_log(name, args.seed, args.figures)
+        r = bench_log(name, args.seed, args.figures, config)
         rows.append(r)
         print(f"{name:<18} {r['scans']:>6} {r['path_m']:>7.0f} {r['ate_m']:>7.3f} "
               f"{r['ate_bar_m']:>6.3f} {r['odometry_ate_m']:>8.2f} {r['ate_ratio']:>6.3f} "
@@ -154,6 +171,8 @@ def main(argv: list[str] | None = None) -> None:
               f"{'yes' if r['meets_bar'] else 'no'}", flush=True)
     if args.json is not None:
         write_json(args.json, {"commit": _commit(), "seed": args.seed, "backend": "gtsam",
+                               "config": None if args.config is None else str(args.config),
+                               "overrides": list(args.overrides),
                                "odom_noise": [0.05, 0.01, 0.05, 0.5], "logs": rows})
 
 
