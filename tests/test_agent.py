@@ -177,6 +177,27 @@ def test_coarse_state_pools_occupied_over_free_over_unknown() -> None:
     assert known_window(np.full((4, 4), -1, dtype=np.int8), 2) == (0, 4, 0, 4)
 
 
+@pytest.mark.parametrize("factor", [2, 3, 4])
+def test_coarse_state_equals_the_block_rule_cell_by_cell(factor: int) -> None:
+    """The strided-view pooling against the rule applied block by block, on random rasters
+    whose sides are not multiples of the factor (values ≥ 50 count as occupied; factor 1
+    returns the raster itself)."""
+    from pulslam.guide import coarse_state
+
+    rng = np.random.default_rng(factor)
+    values = np.array([-1, 0, 49, 50, 100], dtype=np.int8)
+    for shape in [(7, 5), (1, 1), (13, 29), (40, 33)]:
+        s = rng.choice(values, size=shape, p=[0.5, 0.3, 0.05, 0.05, 0.1])
+        out = coarse_state(s, factor)
+        rows, cols = -(-shape[0] // factor), -(-shape[1] // factor)
+        assert out.shape == (rows, cols)
+        for r in range(rows):
+            for c in range(cols):
+                block = s[r * factor:(r + 1) * factor, c * factor:(c + 1) * factor]
+                want = 100 if (block >= 50).any() else 0 if (block == 0).any() else -1
+                assert out[r, c] == want, (shape, r, c)
+
+
 def test_a_robot_that_only_turns_in_place_is_stagnant_not_explored() -> None:
     cfg = load_config(overrides=[*FRONTIER, "lsd.window=4"])
     env = ExplorationEnv(_corridor(), backend="oracle", config=cfg)
