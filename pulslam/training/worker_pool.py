@@ -37,14 +37,12 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvStepReturn,
 )
 
-from pulslam.errors import InvalidArgumentError
+from pulslam.training.envs import check_n_workers
 
 
 def worker_blocks(n_envs: int, n_workers: int) -> list[range]:
     """Contiguous env-index blocks, one per worker, sizes differing by at most one."""
-    if not 1 <= n_workers <= n_envs:
-        raise InvalidArgumentError(
-            f"n_workers must be a whole number from 1 to n_envs ({n_envs}), got {n_workers}")
+    check_n_workers(n_workers, n_envs)
     base, extra = divmod(n_envs, n_workers)
     blocks, start = [], 0
     for w in range(n_workers):
