@@ -265,6 +265,11 @@ class LoopClosureConfig(BaseModel):
     max_correction: float = Field(
         1.0, gt=0, description="largest translation between prediction and match accepted, m"
     )
+    innovation_gate: float = Field(
+        0.0, ge=0, description="reject a gated or re-use closure whose match disagrees with "
+        "the graph's relative pose beyond this chi-square (3 dof) with covariance Σ_relative "
+        "+ Σ_closure; 0 = off (11.34 = 99 %)",
+    )
     robust_kernel: Literal["cauchy", "huber", "none"] = Field(
         "cauchy", description="robust noise model of closure factors"
     )

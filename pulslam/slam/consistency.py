@@ -20,6 +20,7 @@ import numpy as np
 
 from pulslam.errors import InvalidArgumentError
 from pulslam.slam.pose_graph import Edge
+from pulslam.slam.uncertainty import se2_adjoint
 from pulslam.types import FloatArray, Pose, between
 
 CHI2_95_3DOF = 7.814727903251178
@@ -85,3 +86,40 @@ def factor_nees(edges: Sequence[Edge], rows: FloatArray, truth: FloatArray) -> d
         stats["axis_mean"] = [float(a) for a in np.mean([a for _, a in items], axis=0)]
         out[kind] = stats
     return out
+
+
+def relative_covariance(pose_i: Pose, pose_j: Pose, joint: FloatArray) -> FloatArray:
+    """``(3, 3)`` covariance of ``x_i⁻¹ ⊕ x_j`` (its local frame) from their joint marginal.
+
+    ``joint`` is the ``(6, 6)`` joint marginal covariance of ``(x_i, x_j)``, each in its own
+    local frame (right perturbation, GTSAM's convention). With ``r = x_i⁻¹ x_j``, perturbing
+    ``x_i ⊕ ξ_i`` and ``x_j ⊕ ξ_j`` moves ``r`` by ``ξ_j − Ad(r⁻¹) ξ_i`` to first order, so
+    ``Σ_r = J Σ Jᵀ`` with ``J = [−Ad(r⁻¹), I]``. Poses joined by one between factor and
+    nothing else give that factor's covariance back.
+    """
+    cov = np.asarray(joint, dtype=np.float64)
+    if cov.shape != (6, 6) or not np.all(np.isfinite(cov)):
+        raise InvalidArgumentError(f"joint covariance must be a finite 6×6 matrix, got {cov!r}")
+    rel = between(np.asarray(pose_i, dtype=np.float64), np.asarray(pose_j, dtype=np.float64))
+    inv = between(rel, np.zeros(3))
+    jac = np.hstack((-se2_adjoint(inv), np.eye(3)))
+    out = jac @ cov @ jac.T
+    return 0.5 * (out + out.T)
+
+
+def innovation_nis(predicted: Pose, measured: Pose, predicted_cov: FloatArray,
+                   measured_cov: FloatArray) -> float:
+    """χ² of a measured relative pose against the one the estimate predicts.
+
+    ``ν = predicted⁻¹ ⊕ measured`` with covariance ``S = Σ_predicted + Σ_measured`` (both in
+    the relative pose's local frame, independent): ``NIS = νᵀ S⁻¹ ν``, χ²₃ when both
+    covariances are right and the measurement is of the same place.
+    """
+    nu = between(np.asarray(predicted, dtype=np.float64), np.asarray(measured, dtype=np.float64))
+    s = np.asarray(predicted_cov, dtype=np.float64) + np.asarray(measured_cov, dtype=np.float64)
+    if s.shape != (3, 3) or not np.all(np.isfinite(s)):
+        raise InvalidArgumentError(f"innovation covariance must be a finite 3×3 matrix, got {s!r}")
+    try:
+        return float(nu @ np.linalg.solve(s, nu))
+    except np.linalg.LinAlgError as exc:
+        raise InvalidArgumentError(f"innovation covariance is singular: {s!r}") from exc

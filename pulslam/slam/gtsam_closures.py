@@ -26,6 +26,7 @@ from pulslam.errors import SlamError
 from pulslam.slam.backends import inverse_pose
 from pulslam.slam.closure_consistency import ClosureHypothesis, ConsistencyModel, ConsistencyPool
 from pulslam.slam.config import LoopClosureConfig
+from pulslam.slam.consistency import innovation_nis, relative_covariance
 from pulslam.slam.correlative import correlative_match
 from pulslam.slam.gtsam_keyframes import GtsamState
 from pulslam.slam.loop_closure import Verdict
@@ -83,7 +84,8 @@ class ClosureSearch(GtsamState):
     def _log_closure(self, j: int, c: int, source: str, outcome: str, reason: str,
                      correction: float, score: float | None = None,
                      delta: Pose | None = None, ambiguity: float | None = None,
-                     covariance: FloatArray | None = None, row: int | None = None) -> None:
+                     covariance: FloatArray | None = None, row: int | None = None,
+                     fitness: float | None = None, nis: float | None = None) -> None:
         rec: dict[str, object] = {"keyframe": j, "candidate": c,
                                   "row": self._keyframes[j].row if row is None else row,
                                   "candidate_row": self._keyframes[c].row, "source": source,
@@ -97,6 +99,10 @@ class ClosureSearch(GtsamState):
             rec["score"] = round(float(score), 4)
         if ambiguity is not None:
             rec["ambiguity"] = round(float(ambiguity), 4)
+        if fitness is not None:
+            rec["fitness"] = round(float(fitness), 4)
+        if nis is not None:
+            rec["nis"] = round(float(nis), 4)
         self._closure_log.append(rec)
 
     def _closure_cov(self, covariance: FloatArray) -> FloatArray:
@@ -107,6 +113,26 @@ class ClosureSearch(GtsamState):
         over-confident for them (``benchmarks/nees.py``).
         """
         return self.config.loop_closure.covariance_scale * np.asarray(covariance)
+
+    def _innovation(self, c: int, j: int, predicted: Pose, measured: Pose,
+                    covariance: FloatArray) -> float | None:
+        """χ² of a closure match ``c`` → ``j`` against the graph, or None when not gated.
+
+        The graph's own marginal of the relative pose (:func:`relative_covariance` of the
+        joint marginal of ``x_c``, ``x_j``) plus the closure's covariance is what the
+        disagreement between prediction and match should follow (χ²₃). A match beyond
+        ``loop_closure.innovation_gate`` contradicts what the graph already knows: more
+        likely a wrong or biased match than news, and at its own weight it would pull the
+        estimate and shrink the covariance. Computed only when the gate is on (> 0).
+        """
+        if self.config.loop_closure.innovation_gate <= 0.0:
+            return None
+        try:
+            joint = self._graph.pair_marginal_covariance(c, j)
+        except SlamError:
+            return None
+        rel_cov = relative_covariance(self._kf_poses[c], self._kf_poses[j], joint)
+        return innovation_nis(predicted, measured, rel_cov, covariance)
 
     def _run_length(self, odometer: float) -> int:
         """k of a gated closure at ``odometer`` m: 1 + accepted ones within the spacing."""
@@ -208,13 +234,18 @@ class ClosureSearch(GtsamState):
             predicted = between(self._kf_poses[cand.index], self._kf_poses[j])
             result = self._matcher.match(points, target, predicted)
             verdict = self._detector.verify(result, predicted)
+            run = self._run_length(float(self._odometer[j]))
+            cov = run * self._closure_cov(result.covariance)
+            nis = (self._innovation(cand.index, j, predicted, result.delta, cov)
+                   if verdict.accepted else None)
+            if nis is not None and nis > cfg.innovation_gate:
+                verdict = Verdict(False, "innovation", verdict.correction)
             if not verdict.accepted:
                 self._rejected += 1
                 self._log_closure(j, cand.index, "gate", "rejected", verdict.reason,
-                                  verdict.correction)
+                                  verdict.correction, delta=result.delta, covariance=cov,
+                                  fitness=result.fitness, nis=nis)
                 continue
-            run = self._run_length(float(self._odometer[j]))
-            cov = run * self._closure_cov(result.covariance)
             self._graph.add_between(cand.index, j, result.delta, cov, kind="loop",
                                     robust=cfg.robust_kernel, kernel_width=cfg.kernel_width)
             try:
@@ -232,7 +263,8 @@ class ClosureSearch(GtsamState):
             self._recent_closures.append(float(self._odometer[j]))
             self._links.append((cand.index, j, 0.0))
             self._log_closure(j, cand.index, "gate", "accepted", "ok", verdict.correction,
-                              delta=result.delta, covariance=cov)
+                              delta=result.delta, covariance=cov, fitness=result.fitness,
+                              nis=nis)
             accepted = True
             largest = max(largest, verdict.correction)
             if self._pool.waiting():  # a gated closure can complete a waiting group

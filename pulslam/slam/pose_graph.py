@@ -525,6 +525,19 @@ class PoseGraph:
         keys = gtsam.KeyVector([key(i) for i in indices])
         return np.asarray(marginals.jointMarginalCovariance(keys).fullMatrix(), dtype=np.float64)
 
+    def pair_marginal_covariance(self, i: int, j: int) -> FloatArray:
+        """``(6, 6)`` joint marginal covariance of ``(x_i, x_j)`` from iSAM2's Bayes tree.
+
+        The incremental counterpart of :meth:`joint_marginal_covariance` (no batch solve).
+        """
+        self._check_key(i)
+        self._check_key(j)
+        try:
+            joint = self._isam.jointMarginalCovariance(gtsam.KeyVector([key(i), key(j)]))
+        except RuntimeError as err:
+            raise SlamError(f"joint marginal of x{i}, x{j} failed: {err}") from err
+        return np.asarray(joint.fullMatrix(), dtype=np.float64)
+
     def log_det_information(self) -> float:
         """``log det Λ`` of the whole graph's information matrix at the current estimate.
 
