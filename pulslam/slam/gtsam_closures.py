@@ -188,6 +188,10 @@ class ClosureSearch(GtsamState):
             cov = ad @ (self._rel_cov + self._closure_cov(result.covariance)) @ ad.T
             cov = 0.5 * (cov + cov.T) + 1e-12 * np.eye(3)
             lc = self.config.loop_closure
+            nis = self._innovation(i, c, between(self._kf_poses[i], self._kf_poses[c]), meas,
+                                   cov)
+            if nis is not None and nis > lc.innovation_gate:
+                return False
             self._graph.add_between(i, c, meas, cov, kind="loop", robust=lc.robust_kernel,
                                     kernel_width=lc.kernel_width)
             try:
