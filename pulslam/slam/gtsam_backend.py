@@ -160,6 +160,7 @@ class GtsamBackend(ClosureSearch, GraphKeeping, KeyframeStore):
         self._closure_log: list[dict[str, object]] = []
         self._window_searches = 0
         self._recent_closures: list[float] = []  # odometer (m) of recent accepted gated closures
+        self._contradicted: list[float] = []  # odometer (m) of closures the innovation gate refused
         self._places, self._pool = place_search_state(self.config.loop_closure)
 
     @property

@@ -134,6 +134,19 @@ class ClosureSearch(GtsamState):
         rel_cov = relative_covariance(self._kf_poses[c], self._kf_poses[j], joint)
         return innovation_nis(predicted, measured, rel_cov, covariance)
 
+    def _in_contradicted_run(self, odometer: float) -> bool:
+        """Whether a closure at ``odometer`` m follows a refused one by < ``closure_spacing``.
+
+        Closures of one revisit a few decimetres apart share their error (``docs/slam.md``,
+        NEES: correlation 0.65–0.9): when the gate refuses one, the next ones of the run
+        carry the same error, and as the graph's own uncertainty allows each of them a little
+        they would add up to what the first was refused for. The run is judged by its
+        refused member; it ends after ``closure_spacing`` m of travel without a refusal.
+        """
+        spacing = self.config.loop_closure.closure_spacing
+        self._contradicted = [o for o in self._contradicted if odometer - o < spacing]
+        return bool(self._contradicted)
+
     def _run_length(self, odometer: float) -> int:
         """k of a gated closure at ``odometer`` m: 1 + accepted ones within the spacing."""
         spacing = self.config.loop_closure.closure_spacing
@@ -244,6 +257,9 @@ class ClosureSearch(GtsamState):
                    if verdict.accepted else None)
             if nis is not None and nis > cfg.innovation_gate:
                 verdict = Verdict(False, "innovation", verdict.correction)
+                self._contradicted.append(float(self._odometer[j]))
+            elif nis is not None and self._in_contradicted_run(float(self._odometer[j])):
+                verdict = Verdict(False, "innovation_run", verdict.correction)
             if not verdict.accepted:
                 self._rejected += 1
                 self._log_closure(j, cand.index, "gate", "rejected", verdict.reason,

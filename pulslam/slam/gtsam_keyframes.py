@@ -75,6 +75,7 @@ class GtsamState(GridBackend):
     _closure_log: list[dict[str, object]]
     _window_searches: int
     _recent_closures: list[float]
+    _contradicted: list[float]
     _places: PlaceIndex
     _pool: ConsistencyPool
 
