@@ -8,8 +8,12 @@ import numpy as np
 import pytest
 
 from pulslam.errors import InvalidArgumentError
+from pulslam.sims.drive import scripted_drive
+from pulslam.slam.config import SlamConfig
 from pulslam.slam.consistency import innovation_nis, relative_covariance
+from pulslam.slam.gtsam_backend import GtsamBackend
 from pulslam.slam.pose_graph import PoseGraph
+from pulslam.slam.uncertainty import se2_adjoint
 
 
 def _chain(factor_cov: np.ndarray, delta: np.ndarray, parallel: int = 1) -> PoseGraph:
@@ -40,23 +44,43 @@ def test_two_parallel_factors_halve_the_relative_covariance() -> None:
     np.testing.assert_allclose(rel, cov / 2, atol=1e-9)
 
 
-def test_relative_covariance_by_hand_for_a_pure_rotation_of_x0() -> None:
-    # x0 uncertain in heading only (σ²), x1 = x0 ⊕ (1, 0, 0) rigidly (no own noise): turning x0
-    # by ξθ moves r = x0⁻¹ x1 by −Ad(r⁻¹)(0, 0, ξθ) = −(y_r⁻¹ stuff): r⁻¹ = (−1, 0, 0), so
-    # Ad(r⁻¹) = [[1, 0, 0], [0, 1, 1], [0, 0, 1]] and the relative error is (0, −ξθ, −ξθ) + ξ1.
-    # With ξ1 = Ad(r⁻¹) ξ0 (rigid), the relative covariance is zero.
+def test_relative_covariance_by_hand_for_a_heading_error_of_x0() -> None:
+    # x0 uncertain in heading only (variance s2); r = x0⁻¹ x1 = (1, 0, 0), r⁻¹ = (−1, 0, 0),
+    # Ad(r⁻¹) = [[1, 0, 0], [0, 1, 1], [0, 0, 1]]: turning x0 by ξθ moves r by (0, −ξθ, −ξθ).
     s2 = 0.01
     ad = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]])
     c0 = np.diag([0.0, 0.0, s2])
-    joint = np.block([[c0, c0 @ ad.T], [ad @ c0, ad @ c0 @ ad.T]])
-    rel = relative_covariance(np.zeros(3), np.array([1.0, 0.0, 0.0]), joint)
-    np.testing.assert_allclose(rel, np.zeros((3, 3)), atol=1e-15)
-    # Independent instead (x1 certain): the relative error is −Ad(r⁻¹) ξ0 = (0, −ξθ, −ξθ).
-    joint_ind = np.zeros((6, 6))
-    joint_ind[:3, :3] = c0
-    rel_ind = relative_covariance(np.zeros(3), np.array([1.0, 0.0, 0.0]), joint_ind)
-    np.testing.assert_allclose(rel_ind, s2 * np.array([[0, 0, 0], [0, 1, 1], [0, 1, 1.0]]),
+    one = np.array([1.0, 0.0, 0.0])
+    # x1 rigidly attached to x0 (ξ1 = Ad(r⁻¹) ξ0): the relative pose is certain.
+    rigid = np.block([[c0, c0 @ ad.T], [ad @ c0, ad @ c0 @ ad.T]])
+    np.testing.assert_allclose(relative_covariance(np.zeros(3), one, rigid), np.zeros((3, 3)),
                                atol=1e-15)
+    # x1 certain instead: the relative error is (0, −ξθ, −ξθ).
+    free = np.zeros((6, 6))
+    free[:3, :3] = c0
+    np.testing.assert_allclose(relative_covariance(np.zeros(3), one, free),
+                               s2 * np.array([[0, 0, 0], [0, 1, 1], [0, 1, 1.0]]), atol=1e-15)
+
+
+def test_pair_marginal_follows_the_order_asked() -> None:
+    cov = np.diag([0.04, 0.01, 0.0025])
+    g = _chain(cov, np.array([1.0, 0.0, 0.5]))
+    forward, backward = g.pair_marginal_covariance(0, 1), g.pair_marginal_covariance(1, 0)
+    np.testing.assert_allclose(backward[:3, :3], forward[3:, 3:], atol=1e-12)
+    np.testing.assert_allclose(backward[:3, 3:], forward[3:, :3], atol=1e-12)
+    # x1⁻¹ x0's covariance is the factor's seen from x1: Ad(δ) Σ Ad(δ)ᵀ.
+    rel = relative_covariance(g.estimate(1), g.estimate(0), backward)
+    ad = se2_adjoint(np.array([1.0, 0.0, 0.5]))
+    np.testing.assert_allclose(rel, ad @ cov @ ad.T, atol=1e-9)
+
+
+def test_a_refused_closure_refuses_its_run() -> None:
+    b = GtsamBackend()  # closure_spacing 1 m
+    assert not b._in_contradicted_run(5.0)  # nothing refused yet
+    b._contradicted = [9.0, 10.2]
+    assert b._in_contradicted_run(10.9)  # 10.2 is 0.7 m back
+    assert not b._in_contradicted_run(11.3)  # both > 1 m back: the run has ended
+    assert b._contradicted == []
 
 
 def test_innovation_nis_by_hand() -> None:
@@ -77,3 +101,30 @@ def test_bad_covariances_are_named() -> None:
         relative_covariance(np.zeros(3), np.ones(3), np.eye(3))
     with pytest.raises(InvalidArgumentError, match="singular"):
         innovation_nis(np.zeros(3), np.ones(3), np.zeros((3, 3)), np.zeros((3, 3)))
+
+
+def test_gated_drive_keeps_its_closures_and_logs_their_chi_square() -> None:
+    """Scripted env4 drive: every accepted gated closure passed the gate; accuracy holds."""
+    start, steps = scripted_drive("env4", 500, 0)
+    base = SlamConfig()
+    gated = base.model_copy(update={"loop_closure": base.loop_closure.model_copy(
+        update={"innovation_gate": 7.81})})
+    b = GtsamBackend(gated)
+    b.reset(start.true_pose)
+    for st in steps:
+        b.update(st.scan, st.odometry)
+    recs = [r for r in b.closure_records()["records"]  # type: ignore[union-attr]
+            if r["source"] == "gate" and "nis" in r]
+    accepted = [r for r in recs if r["outcome"] == "accepted"]
+    assert accepted and all(0.0 <= float(r["nis"]) <= 7.81 for r in accepted)
+    assert all(r["reason"] == "innovation" for r in recs
+               if r["outcome"] == "rejected" and float(r["nis"]) > 7.81)
+    truth = np.array([start.true_pose] + [st.true_pose for st in steps])
+    err = b.trajectory()[:, :2] - truth[:, :2]
+    assert float(np.sqrt(np.mean(np.sum(err**2, axis=1)))) <= 0.012  # as without the gate
+    # Off (the default), nothing is computed or logged.
+    off = GtsamBackend(base)
+    off.reset(start.true_pose)
+    for st in steps[:200]:
+        off.update(st.scan, st.odometry)
+    assert all("nis" not in r for r in off.closure_records()["records"])  # type: ignore[union-attr]
