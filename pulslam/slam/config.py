@@ -270,10 +270,6 @@ class LoopClosureConfig(BaseModel):
         "the graph's relative pose beyond this chi-square (3 dof) with covariance Σ_relative "
         "+ Σ_closure; 0 = off (11.34 = 99 %)",
     )
-    innovation_widen: bool = Field(
-        False, description="a closure beyond innovation_gate enters with Σ + ¼ννᵀ (ν its "
-        "disagreement with the graph) instead of being refused with its run",
-    )
     robust_kernel: Literal["cauchy", "huber", "none"] = Field(
         "cauchy", description="robust noise model of closure factors"
     )

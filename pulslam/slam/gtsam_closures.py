@@ -28,7 +28,6 @@ from pulslam.slam.closure_consistency import ClosureHypothesis, ConsistencyModel
 from pulslam.slam.config import LoopClosureConfig
 from pulslam.slam.consistency import innovation_nis, relative_covariance
 from pulslam.slam.correlative import correlative_match
-from pulslam.slam.gtsam_graph import overruled_match_covariance
 from pulslam.slam.gtsam_keyframes import GtsamState
 from pulslam.slam.loop_closure import Verdict
 from pulslam.slam.loop_search import WindowClosure, implied_correction
@@ -202,11 +201,9 @@ class ClosureSearch(GtsamState):
             cov = ad @ (self._rel_cov + self._closure_cov(result.covariance)) @ ad.T
             cov = 0.5 * (cov + cov.T) + 1e-12 * np.eye(3)
             lc = self.config.loop_closure
-            predicted = between(self._kf_poses[i], self._kf_poses[c])
-            nis = self._innovation(i, c, predicted, meas, cov)
-            if nis is not None and nis > lc.innovation_gate and lc.innovation_widen:
-                cov = overruled_match_covariance(cov, between(predicted, meas))
-            elif nis is not None and nis > lc.innovation_gate:
+            nis = self._innovation(i, c, between(self._kf_poses[i], self._kf_poses[c]), meas,
+                                   cov)
+            if nis is not None and nis > lc.innovation_gate:
                 return False
             self._graph.add_between(i, c, meas, cov, kind="loop", robust=lc.robust_kernel,
                                     kernel_width=lc.kernel_width)
@@ -258,9 +255,7 @@ class ClosureSearch(GtsamState):
             cov = run * self._closure_cov(result.covariance)
             nis = (self._innovation(cand.index, j, predicted, result.delta, cov)
                    if verdict.accepted else None)
-            if nis is not None and nis > cfg.innovation_gate and cfg.innovation_widen:
-                cov = overruled_match_covariance(cov, between(predicted, result.delta))
-            elif nis is not None and nis > cfg.innovation_gate:
+            if nis is not None and nis > cfg.innovation_gate:
                 verdict = Verdict(False, "innovation", verdict.correction)
                 self._contradicted.append(float(self._odometer[j]))
             elif nis is not None and self._in_contradicted_run(float(self._odometer[j])):
