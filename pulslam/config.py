@@ -239,6 +239,13 @@ class TrainConfig(Section):
         "down to 0 at total_timesteps (the RL Zoo's 'lin_' schedules; steadier late policies)",
     )
     n_steps: int = _sb3_default(2048, ge=1)
+    rollout: Literal["lockstep", "async"] = sourced(
+        "async", "project choice (SB3 collects in lock-step)",
+        "how a rollout steps the envs: 'lockstep' (SB3: all envs take step t, then t + 1; "
+        "actions from torch's global random stream) or 'async' (each env steps as soon as "
+        "its previous step is back, actions from the env's own seeded stream; same PPO, "
+        "faster when steps vary in cost: pulslam.training.async_rollout)",
+    )
     n_epochs: int = _sb3_default(10, ge=1)
     clip_range: float = _sb3_default(0.2, gt=0)
     ent_coef: float = _sb3_default(0.0, ge=0)

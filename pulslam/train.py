@@ -327,9 +327,11 @@ def build_model(settings: TrainSettings, venv: Any, run_dir: Path) -> Any:
     from stable_baselines3 import PPO
 
     from pulslam.policy_net import paper_policy_kwargs
+    from pulslam.training.async_rollout import AsyncRolloutPPO
 
     t = settings.config.train
-    return PPO(
+    algorithm = AsyncRolloutPPO if t.rollout == "async" else PPO
+    return algorithm(
         "MultiInputPolicy",
         venv,
         learning_rate=learning_rate(t.learning_rate, t.learning_rate_schedule),
@@ -502,7 +504,8 @@ def train(
     writer.start(resume_timestep=start_timestep if resume else None)
     flag = StopFlag()
     venv = StopBeforeStep(make_vec_env(spec, settings.n_envs, start_method=start_method,
-                                       n_workers=n_workers), flag)
+                                       n_workers=n_workers,
+                                       rollout=settings.config.train.rollout), flag)
     stopped = False
     progress: ProgressCallback | None = None
     try:

@@ -158,7 +158,7 @@ def test_config_show_preset_changed(tmp_path: Path) -> None:
     assert done.stderr.strip() == "note: preset 'full' is now called 'pul-env1'"
     lines = [line.split() for line in done.stdout.splitlines()]
     assert [line[0] for line in lines] == ["lsd.alpha", "lsd.window_unit", "lsd.increment_floor",
-                                           "train.ent_coef", "train.eval_every",
+                                           "train.rollout", "train.ent_coef", "train.eval_every",
                                            "train.eval_episodes"]
     assert lines[0][:5] == ["lsd.alpha", "0.9995", "variant", "pul", "paper"]
     assert lines[1][:4] == ["lsd.window_unit", "steps", "preset", "pul-env1"]

@@ -175,7 +175,9 @@ def test_weights_only_resume_continues_exactly_like_sb3s_loader(run128: Path,
                "optimizer": load_torch_member(path, "policy.optimizer.pth")}
     ours = build_model(settings, _venv(settings), tmp_path / "a")
     restore_checkpoint(ours, weights, meta)
-    theirs = PPO.load(path, env=_venv(settings), device="cpu")
+    # SB3's loader of the run's own algorithm class (AsyncRolloutPPO for train.rollout async)
+    theirs = type(ours).load(path, env=_venv(settings), device="cpu")
+    assert isinstance(theirs, PPO)
     assert ours.num_timesteps == theirs.num_timesteps == 64
     assert ours._n_updates == theirs._n_updates
     for a, b in zip(_params(ours), _params(theirs), strict=True):

@@ -7,6 +7,7 @@ variant: dasl
 policy: baseline
 aliases: [baseline]
 config:
+  train: {rollout: lockstep}
   slam:
     matcher: {max_iterations: 30, refine_iterations: 2, max_rmse: 0.08,
               range_sigma_fraction: 0.025}

@@ -4,5 +4,6 @@ description: "the shipped DA-SLAM + LSD ablation policy"
 variant: dasl-lsd
 policy: lsd
 aliases: [lsd]
-config: {}
+config:
+  train: {rollout: lockstep}
 run: {world: env1, seed: 0, n_envs: 2, backend: gtsam}

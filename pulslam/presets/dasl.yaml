@@ -24,6 +24,7 @@ config:
     planner:
       replan_period: 2.0        # the guide's replanning period (s)
   train:
+    rollout: lockstep        # how the shipped policy was trained
     total_timesteps: 600000
     pretrain_teacher: guide     # imitate a rule on the agent's own observation (imitable)
     pretrain_steps: 60000       # behaviour-cloning warm start

@@ -5,5 +5,6 @@
 description: "PUR + LSD with every Table 1 value literal (alpha 0.98, T = 20 s)"
 variant: pul
 config:
+  train: {rollout: lockstep}
   lsd: {alpha: 0.98}
 run: {world: env1, seed: 0, backend: gtsam}

@@ -7,5 +7,5 @@ variant: pul
 policy: full-700k
 aliases: [full-700k]
 config:
-  train: {total_timesteps: 700000}
+  train: {rollout: lockstep, total_timesteps: 700000}
 run: {world: env1, seed: 0, n_envs: 2, backend: gtsam}

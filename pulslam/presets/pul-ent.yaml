@@ -5,5 +5,5 @@ variant: pul
 policy: full-ent
 aliases: [full-ent]
 config:
-  train: {ent_coef: 0.01, eval_every: 5000}
+  train: {rollout: lockstep, ent_coef: 0.01, eval_every: 5000}
 run: {world: env1, seed: 1, n_envs: 2, backend: gtsam}

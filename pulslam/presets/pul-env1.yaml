@@ -8,5 +8,5 @@ policy: full
 aliases: [full]
 config:
   lsd: {window_unit: steps, increment_floor: 0.05}
-  train: {ent_coef: 0.01, eval_every: 8192, eval_episodes: 6}
+  train: {rollout: lockstep, ent_coef: 0.01, eval_every: 8192, eval_episodes: 6}
 run: {world: env1, seed: 1, n_envs: 2, backend: gtsam}

@@ -5,5 +5,5 @@ variant: pul
 policy: full-literal
 aliases: [full-literal]
 config:
-  train: {eval_every: 5000}
+  train: {rollout: lockstep, eval_every: 5000}
 run: {world: env1, seed: 0, n_envs: 2, backend: gtsam}

@@ -146,7 +146,7 @@ def _worker_entry(spec: EnvSpec) -> gym.Env:
 
 
 def make_vec_env(spec: EnvSpec, n_envs: int, start_method: str | None = None,
-                 n_workers: int | None = None) -> Any:
+                 n_workers: int | None = None, rollout: str = "lockstep") -> Any:
     """``n_envs`` training envs stepped by ``n_workers`` processes (default: one per env, at
     most one per CPU core).
 
@@ -156,7 +156,8 @@ def make_vec_env(spec: EnvSpec, n_envs: int, start_method: str | None = None,
     ``n_workers`` contiguous blocks, each stepped by one subprocess.
     The envs and their seeds are the same whatever ``n_workers``, so are the rollouts.
     ``start_method`` is the subprocesses' multiprocessing start method (default
-    ``forkserver``).
+    ``forkserver``). ``rollout="async"`` (``train.rollout``) needs envs that can be stepped
+    one at a time, so it uses the pool even with one env per worker.
     """
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -166,7 +167,7 @@ def make_vec_env(spec: EnvSpec, n_envs: int, start_method: str | None = None,
     if workers == 1:
         return DummyVecEnv([_bind_local(spec) for _ in range(n_envs)])
     fns = [_bind(spec) for _ in range(n_envs)]
-    if workers == n_envs:  # measured a little faster than blocks of one env each
+    if workers == n_envs and rollout != "async":  # a little faster than blocks of one env
         return SubprocVecEnv(fns, start_method=start_method)
     return WorkerPoolVecEnv(fns, workers, start_method=start_method)
 

@@ -22,6 +22,7 @@ workers (``tests/test_worker_pool.py``).
 from __future__ import annotations
 
 import multiprocessing as mp
+import multiprocessing.connection as mp_connection
 import signal
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -52,6 +53,24 @@ def worker_blocks(n_envs: int, n_workers: int) -> list[range]:
     return blocks
 
 
+def step_single(envs: DummyVecEnv, index: int, action: Any) -> tuple[Any, float, bool, dict]:
+    """Step env ``index`` of ``envs`` alone, with ``DummyVecEnv``'s semantics for that env.
+
+    ``(obs, reward, done, info)``: ``done`` is terminated or truncated, ``info`` carries
+    ``TimeLimit.truncated`` and, when done, ``terminal_observation``; a finished episode is
+    reset at once (without a seed, as ``DummyVecEnv`` does) and ``obs`` is the reset's.
+    Used by the per-env (``async``) rollout collection, which steps each env on its own.
+    """
+    env = envs.envs[index]
+    obs, reward, terminated, truncated, info = env.step(action)
+    done = bool(terminated or truncated)
+    info["TimeLimit.truncated"] = bool(truncated and not terminated)
+    if done:
+        info["terminal_observation"] = obs
+        obs, envs.reset_infos[index] = env.reset()
+    return obs, float(reward), done, info
+
+
 def _serve(remote: Any, parent_remote: Any, fns: CloudpickleWrapper) -> None:
     """A worker's loop: a ``DummyVecEnv`` of its block, driven by (command, data) messages."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
@@ -60,7 +79,10 @@ def _serve(remote: Any, parent_remote: Any, fns: CloudpickleWrapper) -> None:
     try:
         while True:
             command, data = remote.recv()
-            if command == "step":
+            if command == "step_one":  # one env on its own: (local index, action)
+                local, action = data
+                remote.send((local, *step_single(envs, local, action)))
+            elif command == "step":
                 obs, rewards, dones, infos = envs.step(data)
                 remote.send((obs, rewards, dones, infos, list(envs.reset_infos)))
             elif command == "reset":
@@ -122,6 +144,7 @@ class WorkerPoolVecEnv(VecEnv):
             self.remotes.append(remote)
             self.processes.append(process)
         self.waiting = False
+        self.in_flight = 0  # single-env steps sent and not yet received
         self.closed = False
         self.remotes[0].send(("get_spaces", None))
         observation_space, action_space = self.remotes[0].recv()
@@ -145,6 +168,32 @@ class WorkerPoolVecEnv(VecEnv):
         return (self._concat_obs([r[0] for r in results]),
                 np.concatenate([r[1] for r in results]),
                 np.concatenate([r[2] for r in results]), infos)
+
+    def send_one(self, index: int, action: Any) -> None:
+        """Start a step of env ``index`` alone; its result comes from :meth:`receive_ready`."""
+        worker = self._worker_of(index)
+        self.remotes[worker].send(("step_one", (index - self.blocks[worker].start, action)))
+        self.in_flight += 1
+
+    def receive_ready(self) -> list[tuple[int, Any, float, bool, dict]]:
+        """Every single-env result that has arrived (waiting for at least one):
+        ``(env index, obs, reward, done, info)`` in the order the workers sent them."""
+        if self.in_flight == 0:
+            raise RuntimeError("receive_ready: no single-env step is in flight")
+        results = []
+        for remote in mp_connection.wait(self.remotes):
+            worker = self.remotes.index(remote)
+            while remote.poll():
+                local, obs, reward, done, info = remote.recv()
+                results.append((self.blocks[worker].start + local, obs, reward, done, info))
+        self.in_flight -= len(results)
+        return results
+
+    def _worker_of(self, index: int) -> int:
+        for worker, block in enumerate(self.blocks):
+            if index in block:
+                return worker
+        raise IndexError(f"env index {index} is not in 0..{self.num_envs - 1}")
 
     def reset(self) -> VecEnvObs:
         """Reset every env with the seeds and options set by ``seed`` / ``set_options``."""
@@ -171,6 +220,8 @@ class WorkerPoolVecEnv(VecEnv):
         if self.waiting:
             for remote in self.remotes:
                 remote.recv()
+        while self.in_flight > 0:
+            self.receive_ready()
         for remote in self.remotes:
             remote.send(("close", None))
         for process in self.processes:

@@ -165,6 +165,7 @@ train:
   gamma: 0.99
   learning_rate: 0.0003
   n_steps: 2048
+  rollout: lockstep
   n_epochs: 10
   clip_range: 0.2
   ent_coef: 0.0

@@ -191,6 +191,7 @@ train:
   learning_rate: 0.0003
   learning_rate_schedule: constant
   n_steps: 2048
+  rollout: lockstep
   n_epochs: 10
   clip_range: 0.2
   ent_coef: 0.01

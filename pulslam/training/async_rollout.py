@@ -1,0 +1,255 @@
+"""PPO whose rollouts step every env on its own (``train.rollout: async``).
+
+SB3's PPO collects a rollout in lock-step: all envs take step ``t``, then all take ``t + 1``.
+Every vector step waits for the slowest env of that step (a SLAM keyframe with its scan match,
+a guide replan, a world drawn at reset cost 10–50× a plain step), and the workers sit idle
+while the main process computes the next actions. :class:`AsyncRolloutPPO` keeps one step of
+every env in flight instead: as soon as an env's step comes back, its transition goes into
+that env's column of the rollout buffer and its next action is sent, so a worker always has
+queued work and an expensive step only delays its own env.
+
+Still PPO, still on-policy: the policy is fixed during a rollout, every env contributes
+exactly ``n_steps`` consecutive transitions, the buffer, the returns, the advantages and the
+update are SB3's. What changes is only how each action is *sampled*: from the env's own
+random stream (seeded by the run's seed, the rollout's first timestep and the env's index)
+instead of torch's global one, and from a forward pass over a fixed ``(n_envs, …)`` batch in
+which only that env's row is read. Row ``i`` of that batch depends on env ``i``'s observation
+alone, so the rollout is the same whatever order the envs' steps come back in and whatever
+the number of workers (``tests/test_async_rollout.py``) — but it is not the lock-step rollout
+of the same seed, whose actions come from another random stream.
+
+Only discrete action spaces (the agent's); envs come from
+:class:`~pulslam.training.worker_pool.WorkerPoolVecEnv` (``send_one`` / ``receive_ready``)
+or, with one worker, a ``DummyVecEnv`` stepped in this process.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3 import PPO
+from stable_baselines3.common.buffers import DictRolloutBuffer, RolloutBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.utils import obs_as_tensor
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
+
+from pulslam.errors import ConfigError
+from pulslam.training.callbacks import StopBeforeStep, StopFlag, StopRequested
+from pulslam.training.numpy_policy import numpy_actor_critic
+from pulslam.training.worker_pool import WorkerPoolVecEnv, step_single
+
+Result = tuple[int, Any, float, bool, dict]
+"""One env's step: ``(env index, obs, reward, done, info)``."""
+
+
+class SingleEnvStepper(Protocol):
+    """Steps one env at a time: start with :meth:`send_one`, collect with :meth:`receive_ready`."""
+
+    def send_one(self, index: int, action: Any) -> None:
+        """Start a step of env ``index``."""
+
+    def receive_ready(self) -> list[Result]:
+        """The results that have arrived, at least one."""
+
+
+class LocalStepper:
+    """A ``DummyVecEnv``'s envs stepped one at a time in this process (one worker)."""
+
+    def __init__(self, envs: DummyVecEnv) -> None:
+        self.envs = envs
+        self.queue: list[Result] = []
+
+    def send_one(self, index: int, action: Any) -> None:
+        """Step env ``index`` now; the result waits for :meth:`receive_ready`."""
+        self.queue.append((index, *step_single(self.envs, index, action)))
+
+    def receive_ready(self) -> list[Result]:
+        """Every result stepped since the last call."""
+        ready, self.queue = self.queue, []
+        return ready
+
+
+def single_env_stepper(env: VecEnv) -> tuple[SingleEnvStepper, StopFlag | None]:
+    """The per-env stepper under ``env`` and the stop flag of its :class:`StopBeforeStep`.
+
+    Raises:
+        ConfigError: ``env`` cannot step one env alone (another wrapper, or SB3's
+            ``SubprocVecEnv``: build the envs with ``make_vec_env(..., rollout="async")``).
+    """
+    flag: StopFlag | None = None
+    inner: Any = env
+    while isinstance(inner, VecEnvWrapper):
+        if not isinstance(inner, StopBeforeStep):
+            raise ConfigError(
+                f"train.rollout 'async' cannot step through {type(inner).__name__} "
+                "(it changes the envs' steps as a whole); use train.rollout 'lockstep'")
+        flag = inner.flag
+        inner = inner.venv
+    if isinstance(inner, WorkerPoolVecEnv):
+        return inner, flag
+    if isinstance(inner, DummyVecEnv):
+        return LocalStepper(inner), flag
+    raise ConfigError(
+        f"train.rollout 'async' needs envs from make_vec_env(..., rollout='async') "
+        f"(a worker pool or one process), got {type(inner).__name__}")
+
+
+def sample_category(probabilities: np.ndarray, uniform: float) -> int:
+    """Inverse-CDF draw from a categorical distribution with one uniform number in [0, 1)."""
+    cdf = np.cumsum(probabilities, dtype=np.float64)
+    return int(min(np.searchsorted(cdf, uniform * cdf[-1], side="right"),
+                   len(probabilities) - 1))
+
+
+def env_streams(seed: int | None, first_timestep: int, n_envs: int) -> list[np.random.Generator]:
+    """Each env's action-sampling stream for the rollout that starts at ``first_timestep``."""
+    base = 0 if seed is None else int(seed)
+    return [np.random.default_rng([base, int(first_timestep), i]) for i in range(n_envs)]
+
+
+class AsyncRolloutPPO(PPO):
+    """SB3 PPO whose rollouts step each env on its own (see the module notes)."""
+
+    def _policy_outputs(self, latest: Any) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
+        """Action probabilities, values and normalised logits of the whole ``(n_envs, …)``
+        batch of latest observations; each row depends on its own observation only."""
+        policy = self.policy
+        with torch.no_grad():
+            features = policy.extract_features(obs_as_tensor(latest, self.device))
+            if policy.share_features_extractor:
+                latent_pi, latent_vf = policy.mlp_extractor(features)
+            else:
+                latent_pi = policy.mlp_extractor.forward_actor(features[0])
+                latent_vf = policy.mlp_extractor.forward_critic(features[1])
+            logits = policy.action_net(latent_pi)
+            log_probs = logits - logits.logsumexp(dim=-1, keepdim=True)  # as torch's Categorical
+            values = policy.value_net(latent_vf).flatten()
+        return log_probs.exp().numpy(), values.numpy(), log_probs
+
+    def _terminal_value(self, terminal_obs: Any) -> float:
+        with torch.no_grad():
+            obs = self.policy.obs_to_tensor(terminal_obs)[0]
+            return float(self.policy.predict_values(obs)[0, 0])
+
+    def collect_rollouts(self, env: VecEnv, callback: BaseCallback,
+                         rollout_buffer: RolloutBuffer, n_rollout_steps: int) -> bool:
+        """Fill ``rollout_buffer`` with ``n_rollout_steps`` transitions of every env, each env
+        stepped as soon as its previous step is back.
+
+        A stop request (Ctrl-C, :class:`StopBeforeStep`'s flag) brings every env to the same
+        number of steps, then raises :class:`StopRequested` with the buffer's ``pos`` at it.
+        """
+        if not isinstance(self.action_space, spaces.Discrete):
+            raise ConfigError("train.rollout 'async' needs a discrete action space, got "
+                              f"{self.action_space}; use train.rollout 'lockstep'")
+        assert self._last_obs is not None, "No previous observation was provided"
+        stepper, flag = single_env_stepper(env)
+        if flag is not None and flag.requested:
+            raise StopRequested
+        self.policy.set_training_mode(False)
+        rollout_buffer.reset()
+        callback.on_rollout_start()
+
+        n_envs = env.num_envs
+        latest = _copy_obs(self._last_obs)
+        starts = np.array(self._last_episode_starts, dtype=bool).copy()
+        streams = env_streams(self.seed, self.num_timesteps, n_envs)
+        steps = np.zeros(n_envs, dtype=np.int64)
+        target = n_rollout_steps
+        pending: dict[int, tuple[int, float, float]] = {}  # env -> (action, value, log-prob)
+
+        fast = numpy_actor_critic(self.policy) if isinstance(latest, dict) else None
+
+        def decide(indices: list[int]) -> None:
+            if not indices:
+                return
+            if fast is None:
+                probabilities, values, log_probs = self._policy_outputs(latest)
+            for i in indices:
+                if fast is not None:
+                    row_log_probs, value = fast({key: latest[key][i] for key in latest})
+                    action = sample_category(np.exp(row_log_probs), float(streams[i].random()))
+                    pending[i] = (action, value, float(row_log_probs[action]))
+                else:
+                    action = sample_category(probabilities[i], float(streams[i].random()))
+                    pending[i] = (action, float(values[i]), float(log_probs[i, action]))
+                stepper.send_one(i, action)
+
+        decide(list(range(n_envs)))
+        while pending:
+            ready = stepper.receive_ready()
+            dones = np.zeros(n_envs, dtype=bool)
+            infos: list[dict] = [{} for _ in range(n_envs)]
+            for i, obs, reward, done, info in ready:
+                action, value, log_prob = pending.pop(i)
+                if done and info.get("TimeLimit.truncated", False) and (
+                        info.get("terminal_observation") is not None):
+                    reward += self.gamma * self._terminal_value(info["terminal_observation"])
+                _store(rollout_buffer, int(steps[i]), i, latest, action, reward, starts[i],
+                       value, log_prob)
+                steps[i] += 1
+                starts[i] = done
+                _set_row(latest, i, obs)
+                dones[i], infos[i] = done, info
+            self.num_timesteps += len(ready)
+            callback.update_locals({"dones": dones, "infos": infos, "ready": ready})
+            if not callback.on_step():
+                _drain(stepper, pending)
+                return False
+            self._update_info_buffer([infos[i] for i, *_ in ready],
+                                     np.array([dones[i] for i, *_ in ready]))
+            if flag is not None and flag.requested and target == n_rollout_steps:
+                target = int(max(steps.max(), max((steps[i] + 1 for i in pending), default=0)))
+            decide([i for i, *_ in ready if steps[i] < target])
+
+        self._last_obs = latest
+        self._last_episode_starts = starts
+        rollout_buffer.pos = target
+        if target < n_rollout_steps:  # stopped: train_partial_rollout finishes this rollout
+            raise StopRequested
+        rollout_buffer.full = True
+        with torch.no_grad():
+            last_values = self.policy.predict_values(obs_as_tensor(latest, self.device))
+        rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=starts)
+        callback.update_locals({"dones": starts, "infos": []})
+        callback.on_rollout_end()
+        return True
+
+
+def _copy_obs(obs: Any) -> Any:
+    if isinstance(obs, dict):
+        return {key: np.array(value, copy=True) for key, value in obs.items()}
+    return np.array(obs, copy=True)
+
+
+def _set_row(latest: Any, i: int, obs: Any) -> None:
+    if isinstance(latest, dict):
+        for key in latest:
+            latest[key][i] = obs[key]
+    else:
+        latest[i] = obs
+
+
+def _store(buffer: RolloutBuffer, t: int, i: int, latest: Any, action: int, reward: float,
+           episode_start: bool, value: float, log_prob: float) -> None:
+    """Env ``i``'s transition at step ``t`` of the rollout, as ``RolloutBuffer.add`` stores it."""
+    if isinstance(buffer, DictRolloutBuffer):
+        for key in buffer.observations:
+            buffer.observations[key][t, i] = latest[key][i]
+    else:
+        buffer.observations[t, i] = latest[i]
+    buffer.actions[t, i] = action
+    buffer.rewards[t, i] = reward
+    buffer.episode_starts[t, i] = float(episode_start)
+    buffer.values[t, i] = value
+    buffer.log_probs[t, i] = log_prob
+
+
+def _drain(stepper: SingleEnvStepper, pending: dict[int, Any]) -> None:
+    """Receive the steps still in flight (their transitions are dropped)."""
+    while pending:
+        for i, *_ in stepper.receive_ready():
+            pending.pop(i, None)

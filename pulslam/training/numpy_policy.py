@@ -1,0 +1,88 @@
+"""The policy network's forward pass for one observation, in NumPy.
+
+During a rollout the policy is fixed, and the per-env (``async``) collection asks it for one
+observation at a time. Through torch every such call costs about half a millisecond of module
+and tensor overhead, which on a 2-core machine is taken from the env workers; the same tanh
+MLP in NumPy costs a few tens of microseconds. The weights are copied once per rollout.
+
+Only the paper's network (:class:`~pulslam.policy_net.SharedBackbone` + linear/tanh/ReLU
+heads over Box observations) is translated; :func:`numpy_actor_critic` returns ``None`` for
+anything else, and the caller uses torch. Float32 throughout, as torch; the outputs agree
+with torch's to rounding (``tests/test_async_rollout.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from torch import nn
+
+from pulslam.policy_net import SharedBackbone
+
+Layer = Callable[[np.ndarray], np.ndarray]
+
+
+def _layers(modules: Sequence[nn.Module]) -> list[Layer] | None:
+    """NumPy versions of a sequence of Linear / Tanh / ReLU modules, or None."""
+    out: list[Layer] = []
+    for module in modules:
+        if isinstance(module, nn.Linear):
+            weight = module.weight.detach().cpu().numpy().astype(np.float32).T.copy()
+            bias = (module.bias.detach().cpu().numpy().astype(np.float32)
+                    if module.bias is not None else np.zeros(weight.shape[1], np.float32))
+            out.append(lambda x, w=weight, b=bias: x @ w + b)
+        elif isinstance(module, nn.Tanh):
+            out.append(np.tanh)
+        elif isinstance(module, nn.ReLU):
+            out.append(lambda x: np.maximum(x, np.float32(0)))
+        elif isinstance(module, nn.Identity):
+            continue
+        else:
+            return None
+    return out
+
+
+def _run(layers: list[Layer], x: np.ndarray) -> np.ndarray:
+    for layer in layers:
+        x = layer(x)
+    return x
+
+
+class NumpyActorCritic:
+    """Log-probabilities of the actions and the value of one observation."""
+
+    def __init__(self, keys: list[str], trunk: list[Layer], actor: list[Layer],
+                 critic: list[Layer]) -> None:
+        self.keys = keys
+        self.trunk, self.actor, self.critic = trunk, actor, critic
+
+    def __call__(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, float]:
+        """``(log-probabilities (n_actions,), value)`` of one Dict observation."""
+        x = np.concatenate([np.asarray(obs[k], np.float32).ravel() for k in self.keys])
+        features = _run(self.trunk, x)
+        logits = _run(self.actor, features)
+        top = logits.max()
+        log_probs = logits - (top + np.log(np.exp(logits - top).sum()))
+        return log_probs, float(_run(self.critic, features)[0])
+
+
+def numpy_actor_critic(policy: Any) -> NumpyActorCritic | None:
+    """The NumPy forward pass of an SB3 ``MultiInputActorCriticPolicy`` built on the paper's
+    shared backbone with a discrete action head, or ``None`` if it is another network."""
+    extractor = getattr(policy, "features_extractor", None)
+    space = getattr(policy, "observation_space", None)
+    if not (isinstance(extractor, SharedBackbone) and policy.share_features_extractor
+            and isinstance(space, spaces.Dict)
+            and all(isinstance(s, spaces.Box) for s in space.spaces.values())
+            and isinstance(policy.action_space, spaces.Discrete)):
+        return None
+    mlp = policy.mlp_extractor
+    trunk = _layers(list(extractor.backbone))
+    actor = _layers([*mlp.policy_net, policy.action_net])
+    critic = _layers([*mlp.value_net, policy.value_net])
+    if trunk is None or actor is None or critic is None:
+        return None
+    return NumpyActorCritic(list(extractor.keys), trunk, actor, critic)
