@@ -268,7 +268,7 @@ class LoopClosureConfig(BaseModel):
     innovation_gate: float = Field(
         0.0, ge=0, description="reject a gated or re-use closure whose match disagrees with "
         "the graph's relative pose beyond this chi-square (3 dof) with covariance Σ_relative "
-        "+ Σ_closure; 0 = off (11.34 = 99 %)",
+        "+ Σ_closure, and the closures of its run; 0 = off (7.81 = 95 %: docs/slam.md, NEES)",
     )
     robust_kernel: Literal["cauchy", "huber", "none"] = Field(
         "cauchy", description="robust noise model of closure factors"

@@ -57,8 +57,11 @@ class ClosureSearch(GtsamState):
         ``reuse``: keyframe re-use),
         ``outcome`` (``accepted``, ``rejected``, ``unconfirmed``: a window match never paired
         or a place match whose group is still open),
-        ``reason`` of a rejection, ``correction_m`` (match vs prediction), for verified
-        matches ``delta`` (the candidate-to-keyframe pose measured), for window matches
+        ``reason`` of a rejection (for gated matches also ``innovation`` and
+        ``innovation_run``: see ``loop_closure.innovation_gate``), ``correction_m`` (match vs
+        prediction), for verified matches ``delta`` (the candidate-to-keyframe pose
+        measured), for gated ones also ``fitness`` and, with the innovation gate on, ``nis``
+        (the match's χ² against the graph), for window matches
         ``score`` (correlative) and for place matches ``score`` (descriptor distance). Place
         matches are ``rejected`` for ``drift`` (too large a correction), ``window`` (ICP left
         the search window), ``inconsistent`` (contradicts an accepted group), ``no_group``
@@ -161,8 +164,9 @@ class ClosureSearch(GtsamState):
         matches (loop-closure verification, and a correction of the prediction below
         ``reuse_max_correction`` and ``reuse_max_rotation``) becomes the anchor: ``rel``
         restarts from the match. The first time two keyframes are joined this way a robust
-        factor links them (the anchor's odometry composed with the inverse match). The graph
-        then grows with the explored area, not with time.
+        factor links them (the anchor's odometry composed with the inverse match), unless
+        ``loop_closure.innovation_gate`` finds that link contradicts the graph (then no
+        re-use). The graph then grows with the explored area, not with time.
         """
         pg = self.config.pose_graph
         if not pg.reuse_keyframes:
