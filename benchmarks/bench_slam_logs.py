@@ -34,6 +34,8 @@ from pulslam.interop.tum import read_tum
 from pulslam.slam.carmen import read_carmen
 
 DATA = Path(__file__).resolve().parents[1] / "pulslam" / "data"
+ODOM_NOISE = (0.05, 0.01, 0.05, 0.5)
+"""Simulated odometry drift of every log: ``(trans_frac, trans_abs_m, rot_frac, rot_abs_deg)``."""
 LOGS = {
     "intel": DATA / "intel-corrected.log.gz",
     "freiburg-079": DATA / "carmen" / "freiburg-079-corrected.log.gz",
@@ -106,7 +108,7 @@ def bench_log(name: str, seed: int, figures: Path | None,
         out = Path(tmp)
         s = run_carmen_log(LOGS[name], out, backend="gtsam",
                            config=config if config is not None else PulslamConfig(), seed=seed,
-                           odom_noise=(0.05, 0.01, 0.05, 0.5))
+                           odom_noise=ODOM_NOISE)
         if figures is not None:
             from pulslam.plots.maps import plot_slam_map
 
@@ -173,7 +175,7 @@ def main(argv: list[str] | None = None) -> None:
         write_json(args.json, {"commit": _commit(), "seed": args.seed, "backend": "gtsam",
                                "config": None if args.config is None else str(args.config),
                                "overrides": list(args.overrides),
-                               "odom_noise": [0.05, 0.01, 0.05, 0.5], "logs": rows})
+                               "odom_noise": list(ODOM_NOISE), "logs": rows})
 
 
 if __name__ == "__main__":

@@ -18,6 +18,8 @@ Usage::
 
     python benchmarks/nees.py --json benchmarks/results/nees.json   # docs/slam.md
     python benchmarks/nees.py --worlds env2 --seeds 0 --time 60     # quick look
+    python benchmarks/nees.py --logs seattle intel    # factor NEES on real logs (reference:
+                                                      # the logs' corrected poses)
 """
 
 from __future__ import annotations
@@ -97,12 +99,39 @@ def nees_of_drive(world: str, backend: str, seed: int, max_time: float,
     return out
 
 
+def factor_nees_of_log(name: str, overrides: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Factor NEES of the ``gtsam`` graph on a bundled CARMEN log against its corrected poses.
+
+    The run is ``benchmarks/bench_slam_logs.py``'s (seed 0, its simulated odometry drift).
+    The reference is the log's own corrected trajectory, itself a SLAM result: its errors of
+    a centimetre or so count as factor error here, so this bounds the over-confidence from
+    above.
+    """
+    import warnings
+
+    from bench_slam_logs import LOGS, ODOM_NOISE
+
+    from pulslam.slam.carmen import read_carmen
+    from pulslam.slam.offline import run_offline
+
+    data = read_carmen(LOGS[name])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # synthesised time stamps
+        run = run_offline(data.lasers, backend="gtsam", config=load_config(None, overrides).slam,
+                          seed=0, odom_noise=ODOM_NOISE)
+    graph = run.backend.pose_graph  # type: ignore[attr-defined]
+    return {"log": name, "factors": factor_nees(graph.edges, run.backend.keyframe_rows(),
+                                                data.reference_poses())}
+
+
 def _print_factors(r: dict[str, Any]) -> None:
     """The ``--factors`` part of one drive, indented under its row."""
-    for kind, f in sorted(r["factors"].items()):
+    for kind, f in sorted(r["factors"].items()):  # factor NEES by kind
         axis = " ".join(f"{a:.2f}" for a in f["axis_mean"])
         print(f"    {kind:<9} factors {f['n']:>5}  mean {f['mean']:7.2f}  median "
               f"{f['median']:6.2f}  >7.81 {100 * f['beyond_95']:5.1f}%  axes x y θ {axis}")
+    if "after_closure" not in r:  # a log: factors only
+        return
     for part in ("after_closure", "elsewhere"):
         f = r[part]
         print(f"    pose {part:<13} steps {f['n']:>5}  mean {f['mean']:7.2f}  "
@@ -125,7 +154,18 @@ def main(argv: list[str] | None = None) -> None:
                         "NEES after closures (gtsam)")
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         help="config override key=value (repeatable)")
+    parser.add_argument("--logs", nargs="+", default=None,
+                        help="instead: the factor NEES of the gtsam graph on these bundled "
+                        "CARMEN logs against their corrected poses")
     args = parser.parse_args(argv)
+    if args.logs is not None:
+        logs = [factor_nees_of_log(name, tuple(args.overrides)) for name in args.logs]
+        for r in logs:
+            print(r["log"])
+            _print_factors(r)
+        if args.json is not None:
+            write_json(args.json, {"overrides": args.overrides, "logs": logs})
+        return
     rows = []
     print(f"{'world':<20} {'backend':<9} {'seed':>4} {'steps':>6} {'mean':>7} {'median':>7} "
           f"{'>7.81':>6} {'ATE m':>7}")
