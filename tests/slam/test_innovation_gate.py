@@ -128,3 +128,22 @@ def test_gated_drive_keeps_its_closures_and_logs_their_chi_square() -> None:
     for st in steps[:200]:
         off.update(st.scan, st.odometry)
     assert all("nis" not in r for r in off.closure_records()["records"])  # type: ignore[union-attr]
+
+
+def test_a_gate_nothing_passes_refuses_every_gated_closure_and_its_run() -> None:
+    start, steps = scripted_drive("env4", 500, 0)
+    base = SlamConfig()
+    shut = base.model_copy(update={
+        "loop_closure": base.loop_closure.model_copy(update={"innovation_gate": 1e-9}),
+        "pose_graph": base.pose_graph.model_copy(update={"reuse_keyframes": False})})
+    b = GtsamBackend(shut)
+    b.reset(start.true_pose)
+    for st in steps:
+        b.update(st.scan, st.odometry)
+    gated = [r for r in b.closure_records()["records"]  # type: ignore[union-attr]
+             if r["source"] == "gate" and "nis" in r]
+    # Every verified match is over the gate (none inside a run: the gate itself refuses it).
+    assert gated and all(r["outcome"] == "rejected" and r["reason"] == "innovation"
+                         and float(r["nis"]) > 0.0 for r in gated)
+    assert not [r for r in b.closure_records()["records"]  # type: ignore[union-attr]
+                if r["source"] == "gate" and r["outcome"] == "accepted"]
