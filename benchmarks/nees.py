@@ -25,6 +25,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import itertools
 import time
 from pathlib import Path
 from typing import Any
@@ -96,6 +97,36 @@ def nees_of_drive(world: str, backend: str, seed: int, max_time: float,
         out["pose_axis_mean"] = [float(a) for a in np.mean(axes, axis=0)]
         out["pose_heading_mean"] = float(np.mean(heading))
         out["pose_position_given_heading_mean"] = float(np.mean(v - np.asarray(heading)))
+        records = run.backend.closure_records()["records"]  # type: ignore[attr-defined]
+        out["closures_by_nis"] = closures_by_nis(records, np.asarray(run.true_path))
+    return out
+
+
+NIS_BANDS = (0.0, 3.0, 7.81, 11.34, float("inf"))
+"""Bands of a gated closure's χ² against the graph (``nis`` in its record) for ``--factors``."""
+
+
+def closures_by_nis(records: list[dict[str, Any]], truth: FloatArray) -> list[dict[str, Any]]:
+    """Gated closures with a ``nis`` (innovation gate on), by NIS band: count, mean true NEES.
+
+    A closure's true NEES is its ``delta`` against the true relative pose of its two rows,
+    with its ``covariance``; ``--set slam.loop_closure.innovation_gate=1e9`` measures the NIS
+    without refusing anything.
+    """
+    rows = []
+    for r in records:
+        if r["source"] != "gate" or "nis" not in r:
+            continue
+        err = between(np.asarray(r["delta"]),
+                      between(truth[int(r["candidate_row"])], truth[int(r["row"])]))
+        rows.append((float(r["nis"]), float(err @ np.linalg.solve(np.asarray(r["covariance"]),
+                                                                  err)), r["outcome"]))
+    out = []
+    for lo, hi in itertools.pairwise(NIS_BANDS):
+        band = [(t, o) for n, t, o in rows if lo <= n < hi]
+        out.append({"nis_from": lo, "nis_to": hi, "n": len(band),
+                    "accepted": sum(o == "accepted" for _, o in band),
+                    "true_nees_mean": float(np.mean([t for t, _ in band])) if band else None})
     return out
 
 
@@ -132,6 +163,10 @@ def _print_factors(r: dict[str, Any]) -> None:
               f"{f['median']:6.2f}  >7.81 {100 * f['beyond_95']:5.1f}%  axes x y θ {axis}")
     if "after_closure" not in r:  # a log: factors only
         return
+    for b in r["closures_by_nis"]:
+        if b["n"]:
+            print(f"    gated closures NIS {b['nis_from']:g}–{b['nis_to']:g}: {b['n']:>4} "
+                  f"({b['accepted']} accepted), true NEES {b['true_nees_mean']:.2f}")
     for part in ("after_closure", "elsewhere"):
         f = r[part]
         print(f"    pose {part:<13} steps {f['n']:>5}  mean {f['mean']:7.2f}  "
