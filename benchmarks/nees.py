@@ -151,8 +151,11 @@ def factor_nees_of_log(name: str, overrides: tuple[str, ...] = ()) -> dict[str, 
         run = run_offline(data.lasers, backend="gtsam", config=load_config(None, overrides).slam,
                           seed=0, odom_noise=ODOM_NOISE)
     graph = run.backend.pose_graph  # type: ignore[attr-defined]
-    return {"log": name, "factors": factor_nees(graph.edges, run.backend.keyframe_rows(),
-                                                data.reference_poses())}
+    reference = data.reference_poses()
+    records = run.backend.closure_records()["records"]  # type: ignore[attr-defined]
+    return {"log": name,
+            "factors": factor_nees(graph.edges, run.backend.keyframe_rows(), reference),
+            "closures_by_nis": closures_by_nis(records, reference)}
 
 
 def _print_factors(r: dict[str, Any]) -> None:
@@ -161,12 +164,12 @@ def _print_factors(r: dict[str, Any]) -> None:
         axis = " ".join(f"{a:.2f}" for a in f["axis_mean"])
         print(f"    {kind:<9} factors {f['n']:>5}  mean {f['mean']:7.2f}  median "
               f"{f['median']:6.2f}  >7.81 {100 * f['beyond_95']:5.1f}%  axes x y θ {axis}")
-    if "after_closure" not in r:  # a log: factors only
-        return
     for b in r["closures_by_nis"]:
         if b["n"]:
             print(f"    gated closures NIS {b['nis_from']:g}–{b['nis_to']:g}: {b['n']:>4} "
                   f"({b['accepted']} accepted), true NEES {b['true_nees_mean']:.2f}")
+    if "after_closure" not in r:  # a log: no pose NEES
+        return
     for part in ("after_closure", "elsewhere"):
         f = r[part]
         print(f"    pose {part:<13} steps {f['n']:>5}  mean {f['mean']:7.2f}  "
@@ -191,7 +194,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="config override key=value (repeatable)")
     parser.add_argument("--logs", nargs="+", default=None,
                         help="instead: the factor NEES of the gtsam graph on these bundled "
-                        "CARMEN logs against their corrected poses")
+                        "CARMEN logs against their corrected poses (and the gated closures "
+                        "by NIS band with the innovation gate on)")
     args = parser.parse_args(argv)
     if args.logs is not None:
         logs = [factor_nees_of_log(name, tuple(args.overrides)) for name in args.logs]
