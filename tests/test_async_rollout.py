@@ -203,3 +203,41 @@ def test_async_refuses_envs_it_cannot_step_one_at_a_time() -> None:
 
     with pytest.raises(ConfigError, match="cannot step through VecNormalize"):
         single_env_stepper(VecNormalize(DummyVecEnv(_fns(2))))
+
+
+class BanditEnv(gym.Env):
+    """One-step episodes: action 2 pays 1, the others 0 (the observation is noise)."""
+
+    observation_space = gym.spaces.Dict({"noise": gym.spaces.Box(-1, 1, (2,), np.float32)})
+    action_space = gym.spaces.Discrete(3)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
+        super().reset(seed=seed)
+        return {"noise": self.np_random.uniform(-1, 1, 2).astype(np.float32)}, {}
+
+    def step(self, action: int) -> tuple[Any, float, bool, bool, dict]:
+        obs = {"noise": self.np_random.uniform(-1, 1, 2).astype(np.float32)}
+        return obs, float(int(action) == 2), True, False, {}
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ppo_learns_a_bandit_through_async_rollouts(workers: int) -> None:
+    envs = [BanditEnv for _ in range(2)]
+    venv = (DummyVecEnv(envs) if workers == 1
+            else WorkerPoolVecEnv(envs, workers, start_method="fork"))
+    model = AsyncRolloutPPO("MultiInputPolicy", venv, n_steps=64, batch_size=32, seed=0,
+                            learning_rate=3e-3, device="cpu",
+                            policy_kwargs=paper_policy_kwargs([16, 16]))
+    try:
+        before = _probability_of_best(model)
+        model.learn(total_timesteps=1536)
+        after = _probability_of_best(model)
+    finally:
+        venv.close()
+    assert before < 0.5 < 0.95 < after
+
+
+def _probability_of_best(model: AsyncRolloutPPO) -> float:
+    obs = {"noise": torch.zeros((1, 2))}
+    with torch.no_grad():
+        return float(model.policy.get_distribution(obs).distribution.probs[0, 2])
