@@ -241,3 +241,23 @@ def _probability_of_best(model: AsyncRolloutPPO) -> float:
     obs = {"noise": torch.zeros((1, 2))}
     with torch.no_grad():
         return float(model.policy.get_distribution(obs).distribution.probs[0, 2])
+
+
+class BrokenEnv(ClockEnv):
+    """Raises on its fourth step."""
+
+    def step(self, action: int) -> tuple[Any, float, bool, bool, dict]:
+        if getattr(self, "calls", 0) >= 3:
+            raise RuntimeError("broken env")
+        self.calls = getattr(self, "calls", 0) + 1
+        return super().step(action)
+
+
+def test_a_worker_that_dies_mid_rollout_stops_collection_and_the_pool_closes() -> None:
+    pool = WorkerPoolVecEnv([BrokenEnv, ClockEnv], 2, start_method="fork")
+    model = _model(pool)
+    _, cb = model._setup_learn(N_STEPS * 2, None)
+    with pytest.raises((EOFError, ConnectionError)):
+        model.collect_rollouts(model.env, cb, model.rollout_buffer, N_STEPS)
+    pool.close()  # does not hang nor raise
+    assert all(not p.is_alive() for p in pool.processes)

@@ -21,6 +21,7 @@ workers (``tests/test_worker_pool.py``).
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import multiprocessing.connection as mp_connection
 import signal
@@ -214,21 +215,30 @@ class WorkerPoolVecEnv(VecEnv):
         return np.concatenate(parts)
 
     def close(self) -> None:
-        """Stop the workers (waiting for a step in flight first) and close the pipes."""
+        """Stop the workers (waiting for a step in flight first) and close the pipes.
+
+        A worker that died (an env raised; its traceback is on stderr) is not waited for, so
+        the error that stopped training is the one the caller sees, not a second one here.
+        """
         if self.closed:
             return
-        if self.waiting:
-            for remote in self.remotes:
-                remote.recv()
-        while self.in_flight > 0:
-            self.receive_ready()
+        self.closed = True
+        with contextlib.suppress(EOFError, OSError):
+            if self.waiting:
+                for remote in self.remotes:
+                    remote.recv()
+            while self.in_flight > 0:
+                self.receive_ready()
         for remote in self.remotes:
-            remote.send(("close", None))
+            with contextlib.suppress(OSError):
+                remote.send(("close", None))
         for process in self.processes:
-            process.join()
+            process.join(timeout=10)
+            if process.is_alive():
+                process.terminate()
+                process.join()
         for remote in self.remotes:
             remote.close()
-        self.closed = True
 
     # --- attributes and methods of single envs ----------------------------------------------
 
