@@ -154,7 +154,9 @@ def factor_nees_of_log(name: str, overrides: tuple[str, ...] = ()) -> dict[str, 
     reference = data.reference_poses()
     records = run.backend.closure_records()["records"]  # type: ignore[attr-defined]
     return {"log": name,
-            "factors": factor_nees(graph.edges, run.backend.keyframe_rows(), reference),
+            "factors": factor_nees(graph.edges,
+                                   run.backend.keyframe_rows(),  # type: ignore[attr-defined]
+                                   reference),
             "closures_by_nis": closures_by_nis(records, reference)}
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any, cast
 
 import numpy as np
 import pytest
@@ -103,47 +104,46 @@ def test_bad_covariances_are_named() -> None:
         innovation_nis(np.zeros(3), np.ones(3), np.zeros((3, 3)), np.zeros((3, 3)))
 
 
+def _records(b: GtsamBackend) -> list[dict[str, Any]]:
+    return cast(list[dict[str, Any]], b.closure_records()["records"])
+
+
+def _gated_drive(gate: float, steps: int = 500, **pose_graph: object) -> tuple[
+        GtsamBackend, list[dict[str, Any]], float]:
+    """The scripted env4 drive with ``innovation_gate`` = ``gate``: backend, gated records
+    that carry a NIS, and the ATE (m)."""
+    start, sim_steps = scripted_drive("env4", 500, 0)
+    base = SlamConfig()
+    config = base.model_copy(update={
+        "loop_closure": base.loop_closure.model_copy(update={"innovation_gate": gate}),
+        "pose_graph": base.pose_graph.model_copy(update=pose_graph)})
+    b = GtsamBackend(config)
+    b.reset(start.true_pose)
+    for st in sim_steps[:steps]:
+        b.update(st.scan, st.odometry)
+    recs = [r for r in _records(b) if r["source"] == "gate" and "nis" in r]
+    truth = np.array([start.true_pose] + [st.true_pose for st in sim_steps[:steps]])
+    err = b.trajectory()[:, :2] - truth[:, :2]
+    return b, recs, float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+
+
 def test_gated_drive_keeps_its_closures_and_logs_their_chi_square() -> None:
     """Scripted env4 drive: every accepted gated closure passed the gate; accuracy holds."""
-    start, steps = scripted_drive("env4", 500, 0)
-    base = SlamConfig()
-    gated = base.model_copy(update={"loop_closure": base.loop_closure.model_copy(
-        update={"innovation_gate": 7.81})})
-    b = GtsamBackend(gated)
-    b.reset(start.true_pose)
-    for st in steps:
-        b.update(st.scan, st.odometry)
-    recs = [r for r in b.closure_records()["records"]  # type: ignore[union-attr]
-            if r["source"] == "gate" and "nis" in r]
+    _, recs, ate = _gated_drive(7.81)
     accepted = [r for r in recs if r["outcome"] == "accepted"]
     assert accepted and all(0.0 <= float(r["nis"]) <= 7.81 for r in accepted)
     assert all(r["reason"] == "innovation" for r in recs
                if r["outcome"] == "rejected" and float(r["nis"]) > 7.81)
-    truth = np.array([start.true_pose] + [st.true_pose for st in steps])
-    err = b.trajectory()[:, :2] - truth[:, :2]
-    assert float(np.sqrt(np.mean(np.sum(err**2, axis=1)))) <= 0.012  # as without the gate
+    assert ate <= 0.012  # as without the gate (0.0109 m)
     # Off (the default), nothing is computed or logged.
-    off = GtsamBackend(base)
-    off.reset(start.true_pose)
-    for st in steps[:200]:
-        off.update(st.scan, st.odometry)
-    assert all("nis" not in r for r in off.closure_records()["records"])  # type: ignore[union-attr]
+    off, recs_off, _ = _gated_drive(0.0, steps=200)
+    assert recs_off == []
+    assert all("nis" not in r for r in _records(off))
 
 
-def test_a_gate_nothing_passes_refuses_every_gated_closure_and_its_run() -> None:
-    start, steps = scripted_drive("env4", 500, 0)
-    base = SlamConfig()
-    shut = base.model_copy(update={
-        "loop_closure": base.loop_closure.model_copy(update={"innovation_gate": 1e-9}),
-        "pose_graph": base.pose_graph.model_copy(update={"reuse_keyframes": False})})
-    b = GtsamBackend(shut)
-    b.reset(start.true_pose)
-    for st in steps:
-        b.update(st.scan, st.odometry)
-    gated = [r for r in b.closure_records()["records"]  # type: ignore[union-attr]
-             if r["source"] == "gate" and "nis" in r]
+def test_a_gate_nothing_passes_refuses_every_gated_closure() -> None:
+    b, gated, _ = _gated_drive(1e-9, reuse_keyframes=False)
     # Every verified match is over the gate (none inside a run: the gate itself refuses it).
     assert gated and all(r["outcome"] == "rejected" and r["reason"] == "innovation"
                          and float(r["nis"]) > 0.0 for r in gated)
-    assert not [r for r in b.closure_records()["records"]  # type: ignore[union-attr]
-                if r["source"] == "gate" and r["outcome"] == "accepted"]
+    assert not [r for r in _records(b) if r["source"] == "gate" and r["outcome"] == "accepted"]
