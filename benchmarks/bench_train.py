@@ -33,6 +33,9 @@ def bench(variant: str, backend: str, world: str, timesteps: int, n_envs: int, s
           torch_threads: int | None, overrides: tuple[str, ...] = (),
           preset: str = "", n_workers: int | None = None) -> dict[str, float | int | str]:
     """One short training run; returns the measured numbers."""
+    from pulslam.training.variants import variant_config
+
+    rollout = variant_config(variant, None, list(overrides)).train.rollout
     with tempfile.TemporaryDirectory(prefix="bench_train_") as tmp:
         result = train(Path(tmp) / "run", variant, world=world, backend=backend,
                        timesteps=timesteps, seed=seed, n_envs=n_envs,
@@ -46,6 +49,7 @@ def bench(variant: str, backend: str, world: str, timesteps: int, n_envs: int, s
         "world": world,
         "n_envs": n_envs,
         "n_workers": n_workers if n_workers is not None else default_workers(n_envs),
+        "rollout": rollout,
         "timesteps": result.timesteps,
         "episodes": result.episodes,
         "seconds": result.elapsed,
