@@ -39,6 +39,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 from pulslam.errors import ConfigError
 from pulslam.training.callbacks import StopBeforeStep, StopFlag, StopRequested
 from pulslam.training.numpy_policy import numpy_actor_critic
+from pulslam.training.ppo_update import ppo_update
 from pulslam.training.worker_pool import WorkerPoolVecEnv, step_single
 
 Result = tuple[int, Any, float, bool, dict]
@@ -111,7 +112,12 @@ def env_streams(seed: int | None, first_timestep: int, n_envs: int) -> list[np.r
 
 
 class AsyncRolloutPPO(PPO):
-    """SB3 PPO whose rollouts step each env on its own (see the module notes)."""
+    """SB3 PPO whose rollouts step each env on its own (see the module notes), updated by
+    :func:`~pulslam.training.ppo_update.ppo_update` (SB3's update, less overhead)."""
+
+    def train(self) -> None:
+        """PPO's update on the collected rollout (SB3's algorithm and loss)."""
+        ppo_update(self)
 
     def _policy_outputs(self, latest: Any) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
         """Action probabilities, values and normalised logits of the whole ``(n_envs, …)``
