@@ -99,10 +99,17 @@ def single_env_stepper(env: VecEnv) -> tuple[SingleEnvStepper, StopFlag | None]:
 
 
 def sample_category(probabilities: np.ndarray, uniform: float) -> int:
-    """Inverse-CDF draw from a categorical distribution with one uniform number in [0, 1)."""
-    cdf = np.cumsum(probabilities, dtype=np.float64)
-    return int(min(np.searchsorted(cdf, uniform * cdf[-1], side="right"),
-                   len(probabilities) - 1))
+    """Inverse-CDF draw from a categorical distribution with one uniform number in [0, 1):
+    the first category whose running sum (in float64, left to right) exceeds
+    ``uniform × total``."""
+    values = probabilities.tolist()
+    threshold = uniform * sum(values)
+    running = 0.0
+    for category, value in enumerate(values):
+        running += value
+        if running > threshold:
+            return category
+    return len(values) - 1
 
 
 def env_streams(seed: int | None, first_timestep: int, n_envs: int) -> list[np.random.Generator]:
