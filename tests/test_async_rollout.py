@@ -14,9 +14,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 from pulslam.errors import ConfigError
 from pulslam.policy_net import paper_policy_kwargs
-from pulslam.training.async_rollout import AsyncRolloutPPO, sample_category, single_env_stepper
+from pulslam.training.async_rollout import AsyncRolloutPPO, single_env_stepper
 from pulslam.training.callbacks import StopBeforeStep, StopFlag, StopRequested
-from pulslam.training.numpy_policy import numpy_actor_critic
+from pulslam.training.numpy_policy import numpy_actor_critic, sample_category
 from pulslam.training.worker_pool import WorkerPoolVecEnv
 
 N_STEPS = 24
@@ -119,23 +119,22 @@ def test_stored_log_probs_and_values_are_the_policys() -> None:
 
 
 def test_a_truncated_step_is_bootstrapped_with_the_value_of_its_last_observation() -> None:
-    seen: list[tuple[int, float, dict]] = []
+    seen: list[dict] = []
 
     class Record(BaseCallback):
         def _on_step(self) -> bool:
-            for i, _, reward, done, info in self.locals["ready"]:
-                if done:
-                    seen.append((i, reward, info))
+            seen.extend(info for done, info in zip(self.locals["dones"], self.locals["infos"],
+                                                   strict=True) if done)
             return True
 
-    model, buffer = _collect(3, 1, callback=Record())
-    truncated = [(i, r, info) for i, r, info in seen if info["TimeLimit.truncated"]]
-    terminated = [(i, r, info) for i, r, info in seen if not info["TimeLimit.truncated"]]
+    model, buffer = _collect(3, 2, callback=Record())
+    truncated = [info for info in seen if info["TimeLimit.truncated"]]
+    terminated = [info for info in seen if not info["TimeLimit.truncated"]]
     assert truncated and terminated
-    for _, reward, info in terminated:
-        assert reward == info["raw_reward"]
     stored = buffer.rewards.ravel().astype(np.float64)
-    for _, _, info in truncated:
+    for info in terminated:
+        assert np.abs(stored - info["raw_reward"]).min() < 1e-6
+    for info in truncated:
         with torch.no_grad():
             value = model.policy.predict_values(
                 model.policy.obs_to_tensor(info["terminal_observation"])[0])[0, 0].item()

@@ -38,7 +38,12 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 
 from pulslam.errors import ConfigError
 from pulslam.training.callbacks import StopBeforeStep, StopFlag, StopRequested
-from pulslam.training.numpy_policy import numpy_actor_critic
+from pulslam.training.numpy_policy import (
+    NumpyActorCritic,
+    env_stream,
+    numpy_actor_critic,
+    sample_category,
+)
 from pulslam.training.ppo_update import ppo_update
 from pulslam.training.worker_pool import WorkerPoolVecEnv, step_single
 
@@ -98,26 +103,6 @@ def single_env_stepper(env: VecEnv) -> tuple[SingleEnvStepper, StopFlag | None]:
         f"(a worker pool or one process), got {type(inner).__name__}")
 
 
-def sample_category(probabilities: np.ndarray, uniform: float) -> int:
-    """Inverse-CDF draw from a categorical distribution with one uniform number in [0, 1):
-    the first category whose running sum (in float64, left to right) exceeds
-    ``uniform × total``."""
-    values = probabilities.tolist()
-    threshold = uniform * sum(values)
-    running = 0.0
-    for category, value in enumerate(values):
-        running += value
-        if running > threshold:
-            return category
-    return len(values) - 1
-
-
-def env_streams(seed: int | None, first_timestep: int, n_envs: int) -> list[np.random.Generator]:
-    """Each env's action-sampling stream for the rollout that starts at ``first_timestep``."""
-    base = 0 if seed is None else int(seed)
-    return [np.random.default_rng([base, int(first_timestep), i]) for i in range(n_envs)]
-
-
 class AsyncRolloutPPO(PPO):
     """SB3 PPO whose rollouts step each env on its own (see the module notes), updated by
     :func:`~pulslam.training.ppo_update.ppo_update` (SB3's update, less overhead)."""
@@ -142,7 +127,9 @@ class AsyncRolloutPPO(PPO):
             values = policy.value_net(latent_vf).flatten()
         return log_probs.exp().numpy(), values.numpy(), log_probs
 
-    def _terminal_value(self, terminal_obs: Any) -> float:
+    def _terminal_value(self, terminal_obs: Any, fast: NumpyActorCritic | None) -> float:
+        if fast is not None:  # the same numbers as a worker's (actor_rollout)
+            return fast(terminal_obs)[1]
         with torch.no_grad():
             obs = self.policy.obs_to_tensor(terminal_obs)[0]
             return float(self.policy.predict_values(obs)[0, 0])
@@ -150,10 +137,14 @@ class AsyncRolloutPPO(PPO):
     def collect_rollouts(self, env: VecEnv, callback: BaseCallback,
                          rollout_buffer: RolloutBuffer, n_rollout_steps: int) -> bool:
         """Fill ``rollout_buffer`` with ``n_rollout_steps`` transitions of every env, each env
-        stepped as soon as its previous step is back.
+        stepped on its own.
 
-        A stop request (Ctrl-C, :class:`StopBeforeStep`'s flag) brings every env to the same
-        number of steps, then raises :class:`StopRequested` with the buffer's ``pos`` at it.
+        With a worker pool and the paper's network, each worker chooses its envs' actions
+        itself with the policy's NumPy copy (:func:`~pulslam.training.worker_pool.
+        actor_rollout`) and streams the transitions back; otherwise the main process answers
+        each returned step. Both give the same rollout. A stop request (Ctrl-C,
+        :class:`StopBeforeStep`'s flag) brings every env to the same number of steps, then
+        raises :class:`StopRequested` with the buffer's ``pos`` at it.
         """
         if not isinstance(self.action_space, spaces.Discrete):
             raise ConfigError("train.rollout 'async' needs a discrete action space, got "
@@ -165,16 +156,101 @@ class AsyncRolloutPPO(PPO):
         self.policy.set_training_mode(False)
         rollout_buffer.reset()
         callback.on_rollout_start()
-
-        n_envs = env.num_envs
         latest = _copy_obs(self._last_obs)
         starts = np.array(self._last_episode_starts, dtype=bool).copy()
-        streams = env_streams(self.seed, self.num_timesteps, n_envs)
-        steps = np.zeros(n_envs, dtype=np.int64)
-        target = n_rollout_steps
-        pending: dict[int, tuple[int, float, float]] = {}  # env -> (action, value, log-prob)
-
         fast = numpy_actor_critic(self.policy) if isinstance(latest, dict) else None
+        if isinstance(stepper, WorkerPoolVecEnv) and fast is not None:
+            ok, target = self._collect_by_actors(stepper, fast, flag, callback, rollout_buffer,
+                                                 n_rollout_steps, latest, starts)
+        else:
+            ok, target = self._collect_from_main(stepper, fast, flag, callback, rollout_buffer,
+                                                 n_rollout_steps, latest, starts)
+        if not ok:
+            return False
+        self._last_obs = latest
+        self._last_episode_starts = starts
+        rollout_buffer.pos = target
+        if target < n_rollout_steps:  # stopped: train_partial_rollout finishes this rollout
+            raise StopRequested
+        rollout_buffer.full = True
+        with torch.no_grad():
+            last_values = self.policy.predict_values(obs_as_tensor(latest, self.device))
+        rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=starts)
+        callback.update_locals({"dones": starts, "infos": []})
+        callback.on_rollout_end()
+        return True
+
+    def _after_steps(self, callback: BaseCallback, n_envs: int,
+                     done_infos: list[tuple[int, bool, dict]]) -> bool:
+        """Count the steps, run the callbacks (SB3's ``dones`` / ``infos`` locals, one entry
+        per env), feed SB3's episode-info buffer; ``False`` if a callback stops training."""
+        dones = np.zeros(n_envs, dtype=bool)
+        infos: list[dict] = [{} for _ in range(n_envs)]
+        for i, done, info in done_infos:
+            dones[i], infos[i] = done, info
+        self.num_timesteps += len(done_infos)
+        callback.update_locals({"dones": dones, "infos": infos, "ready": done_infos})
+        if not callback.on_step():
+            return False
+        self._update_info_buffer([info for _, _, info in done_infos],
+                                 np.array([done for _, done, _ in done_infos]))
+        return True
+
+    def _collect_by_actors(self, pool: WorkerPoolVecEnv, fast: NumpyActorCritic,
+                           flag: StopFlag | None, callback: BaseCallback,
+                           buffer: RolloutBuffer, n_steps: int, latest: dict[str, np.ndarray],
+                           starts: np.ndarray) -> tuple[bool, int]:
+        """Each worker runs its envs' rollout; the transitions are stored as they arrive."""
+        n_envs = len(starts)
+        pool.start_rollouts([
+            {"policy": fast, "gamma": self.gamma, "n_steps": n_steps, "seed": self.seed,
+             "first_timestep": self.num_timesteps,
+             "obs": [{k: v[i] for k, v in latest.items()} for i in block],
+             "starts": [bool(starts[i]) for i in block]} for block in pool.blocks])
+        steps = np.zeros(n_envs, dtype=np.int64)
+        ended: dict[int, int] = {}  # worker -> rounds at which it stopped or finished
+        finished: set[int] = set()
+        stopping, continued, ok = False, False, True
+        while len(finished) < len(pool.blocks):
+            for worker, (kind, data) in pool.receive_messages():
+                if kind == "round":
+                    for i, obs, action, reward, start, value, log_prob, _, _ in data:
+                        _store(buffer, int(steps[i]), i, obs, action, reward, start, value,
+                               log_prob)
+                        steps[i] += 1
+                    ok = self._after_steps(callback, n_envs,
+                                           [(r[0], r[7], r[8]) for r in data]) and ok
+                elif kind == "stopped":
+                    ended[worker] = int(data)
+                else:  # "done": the envs' latest observations and episode starts
+                    finished.add(worker)
+                    ended.setdefault(worker, int(steps[pool.blocks[worker].start]))
+                    for i, obs, start in zip(pool.blocks[worker], *data, strict=True):
+                        _set_row(latest, i, obs)
+                        starts[i] = start
+            if not stopping and (not ok or (flag is not None and flag.requested)):
+                stopping = True
+                for worker in range(len(pool.blocks)):
+                    if worker not in finished:
+                        pool.send_to(worker, ("stop", None))
+            if stopping and not continued and len(ended) == len(pool.blocks):
+                continued = True
+                target = max(ended.values())
+                for worker in range(len(pool.blocks)):
+                    if worker not in finished:
+                        pool.send_to(worker, ("continue_to", target))
+        return ok, int(steps.min())
+
+    def _collect_from_main(self, stepper: SingleEnvStepper, fast: NumpyActorCritic | None,
+                           flag: StopFlag | None, callback: BaseCallback,
+                           buffer: RolloutBuffer, n_steps: int, latest: Any,
+                           starts: np.ndarray) -> tuple[bool, int]:
+        """The main process chooses each env's next action as soon as its step is back."""
+        n_envs = len(starts)
+        streams = [env_stream(self.seed, self.num_timesteps, i) for i in range(n_envs)]
+        steps = np.zeros(n_envs, dtype=np.int64)
+        target = n_steps
+        pending: dict[int, tuple[int, float, float]] = {}  # env -> (action, value, log-prob)
 
         def decide(indices: list[int]) -> None:
             if not indices:
@@ -194,42 +270,24 @@ class AsyncRolloutPPO(PPO):
         decide(list(range(n_envs)))
         while pending:
             ready = stepper.receive_ready()
-            dones = np.zeros(n_envs, dtype=bool)
-            infos: list[dict] = [{} for _ in range(n_envs)]
             for i, obs, reward, done, info in ready:
                 action, value, log_prob = pending.pop(i)
                 if done and info.get("TimeLimit.truncated", False) and (
                         info.get("terminal_observation") is not None):
-                    reward += self.gamma * self._terminal_value(info["terminal_observation"])
-                _store(rollout_buffer, int(steps[i]), i, latest, action, reward, starts[i],
+                    reward += self.gamma * self._terminal_value(info["terminal_observation"],
+                                                                fast)
+                _store(buffer, int(steps[i]), i, _row(latest, i), action, reward, starts[i],
                        value, log_prob)
                 steps[i] += 1
                 starts[i] = done
                 _set_row(latest, i, obs)
-                dones[i], infos[i] = done, info
-            self.num_timesteps += len(ready)
-            callback.update_locals({"dones": dones, "infos": infos, "ready": ready})
-            if not callback.on_step():
+            if not self._after_steps(callback, n_envs, [(r[0], r[3], r[4]) for r in ready]):
                 _drain(stepper, pending)
-                return False
-            self._update_info_buffer([infos[i] for i, *_ in ready],
-                                     np.array([dones[i] for i, *_ in ready]))
-            if flag is not None and flag.requested and target == n_rollout_steps:
+                return False, int(steps.min())
+            if flag is not None and flag.requested and target == n_steps:
                 target = int(max(steps.max(), max((steps[i] + 1 for i in pending), default=0)))
             decide([i for i, *_ in ready if steps[i] < target])
-
-        self._last_obs = latest
-        self._last_episode_starts = starts
-        rollout_buffer.pos = target
-        if target < n_rollout_steps:  # stopped: train_partial_rollout finishes this rollout
-            raise StopRequested
-        rollout_buffer.full = True
-        with torch.no_grad():
-            last_values = self.policy.predict_values(obs_as_tensor(latest, self.device))
-        rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=starts)
-        callback.update_locals({"dones": starts, "infos": []})
-        callback.on_rollout_end()
-        return True
+        return True, target
 
 
 def _copy_obs(obs: Any) -> Any:
@@ -246,14 +304,20 @@ def _set_row(latest: Any, i: int, obs: Any) -> None:
         latest[i] = obs
 
 
-def _store(buffer: RolloutBuffer, t: int, i: int, latest: Any, action: int, reward: float,
+def _row(latest: Any, i: int) -> Any:
+    return {key: value[i] for key, value in latest.items()} if isinstance(latest, dict) else (
+        latest[i])
+
+
+def _store(buffer: RolloutBuffer, t: int, i: int, obs: Any, action: int, reward: float,
            episode_start: bool, value: float, log_prob: float) -> None:
-    """Env ``i``'s transition at step ``t`` of the rollout, as ``RolloutBuffer.add`` stores it."""
+    """Env ``i``'s transition at step ``t`` of the rollout, as ``RolloutBuffer.add`` stores it;
+    ``obs`` is the observation the action was chosen on."""
     if isinstance(buffer, DictRolloutBuffer):
         for key in buffer.observations:
-            buffer.observations[key][t, i] = latest[key][i]
+            buffer.observations[key][t, i] = obs[key]
     else:
-        buffer.observations[t, i] = latest[i]
+        buffer.observations[t, i] = obs
     buffer.actions[t, i] = action
     buffer.rewards[t, i] = reward
     buffer.episode_starts[t, i] = float(episode_start)

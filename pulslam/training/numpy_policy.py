@@ -13,7 +13,7 @@ with torch's to rounding (``tests/test_async_rollout.py``).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -22,7 +22,9 @@ from torch import nn
 
 from pulslam.policy_net import SharedBackbone
 
-Layer = Callable[[np.ndarray], np.ndarray]
+Layer = tuple[str, np.ndarray, np.ndarray] | tuple[str]
+"""``("linear", weightᵀ, bias)``, ``("tanh",)`` or ``("relu",)``: plain data, so the network
+can be sent to a worker process (``pickle``) and run there."""
 
 
 def _layers(modules: Sequence[nn.Module]) -> list[Layer] | None:
@@ -33,11 +35,11 @@ def _layers(modules: Sequence[nn.Module]) -> list[Layer] | None:
             weight = module.weight.detach().cpu().numpy().astype(np.float32).T.copy()
             bias = (module.bias.detach().cpu().numpy().astype(np.float32)
                     if module.bias is not None else np.zeros(weight.shape[1], np.float32))
-            out.append(lambda x, w=weight, b=bias: x @ w + b)
+            out.append(("linear", weight, bias))
         elif isinstance(module, nn.Tanh):
-            out.append(np.tanh)
+            out.append(("tanh",))
         elif isinstance(module, nn.ReLU):
-            out.append(lambda x: np.maximum(x, np.float32(0)))
+            out.append(("relu",))
         elif isinstance(module, nn.Identity):
             continue
         else:
@@ -47,8 +49,33 @@ def _layers(modules: Sequence[nn.Module]) -> list[Layer] | None:
 
 def _run(layers: list[Layer], x: np.ndarray) -> np.ndarray:
     for layer in layers:
-        x = layer(x)
+        if layer[0] == "linear":
+            x = x @ layer[1] + layer[2]  # type: ignore[misc]
+        elif layer[0] == "tanh":
+            x = np.tanh(x)
+        else:
+            x = np.maximum(x, np.float32(0))
     return x
+
+
+def sample_category(probabilities: np.ndarray, uniform: float) -> int:
+    """Inverse-CDF draw from a categorical distribution with one uniform number in [0, 1):
+    the first category whose running sum (in float64, left to right) exceeds
+    ``uniform × total``."""
+    values = probabilities.tolist()
+    threshold = uniform * sum(values)
+    running = 0.0
+    for category, value in enumerate(values):
+        running += value
+        if running > threshold:
+            return category
+    return len(values) - 1
+
+
+def env_stream(seed: int | None, first_timestep: int, index: int) -> np.random.Generator:
+    """Env ``index``'s action-sampling stream for the rollout that starts at ``first_timestep``."""
+    return np.random.default_rng([0 if seed is None else int(seed), int(first_timestep),
+                                  int(index)])
 
 
 class NumpyActorCritic:

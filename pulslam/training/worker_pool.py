@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing as mp
-import multiprocessing.connection as mp_connection
+import selectors
 import signal
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -40,6 +40,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 )
 
 from pulslam.training.envs import check_n_workers
+from pulslam.training.numpy_policy import env_stream, sample_category
 
 
 def worker_blocks(n_envs: int, n_workers: int) -> list[range]:
@@ -72,6 +73,46 @@ def step_single(envs: DummyVecEnv, index: int, action: Any) -> tuple[Any, float,
     return obs, float(reward), done, info
 
 
+def actor_rollout(envs: DummyVecEnv, remote: Any, first_index: int, job: dict[str, Any]) -> None:
+    """Collect a rollout of ``envs`` in this worker with the policy's NumPy copy.
+
+    ``job``: ``policy`` (a :class:`~pulslam.training.numpy_policy.NumpyActorCritic`),
+    ``gamma``, ``n_steps``, ``seed``, ``first_timestep`` and each env's current ``obs`` and
+    ``starts`` (episode-start flag). Each round steps every env of the block once, drawing its
+    action from its own stream (:func:`~pulslam.training.numpy_policy.env_stream`, env index
+    ``first_index + i``), and sends ``("round", records)``; a truncated step's reward is
+    bootstrapped with ``gamma × V(terminal observation)``. A ``("stop", None)`` from the main
+    process is answered with ``("stopped", rounds done)``, then the worker steps on to the
+    ``("continue_to", T)`` it is sent. Ends with ``("done", (obs, starts))``.
+    """
+    policy, gamma = job["policy"], float(job["gamma"])
+    obs, starts = list(job["obs"]), list(job["starts"])
+    streams = [env_stream(job["seed"], job["first_timestep"], first_index + i)
+               for i in range(len(obs))]
+    target, rounds, stopping = int(job["n_steps"]), 0, False
+    while rounds < target:
+        records = []
+        for i, stream in enumerate(streams):
+            log_probs, value = policy(obs[i])
+            action = sample_category(np.exp(log_probs), float(stream.random()))
+            new_obs, reward, done, info = step_single(envs, i, action)
+            if done and info["TimeLimit.truncated"] and (
+                    info.get("terminal_observation") is not None):
+                reward += gamma * policy(info["terminal_observation"])[1]
+            records.append((first_index + i, obs[i], action, reward, starts[i], value,
+                            float(log_probs[action]), done, info))
+            obs[i], starts[i] = new_obs, done
+        rounds += 1
+        remote.send(("round", records))
+        if not stopping and remote.poll():
+            command, _ = remote.recv()
+            if command == "stop":
+                remote.send(("stopped", rounds))
+                target = int(remote.recv()[1])  # ("continue_to", T)
+                stopping = True
+    remote.send(("done", (obs, starts)))
+
+
 def _serve(remote: Any, parent_remote: Any, fns: CloudpickleWrapper) -> None:
     """A worker's loop: a ``DummyVecEnv`` of its block, driven by (command, data) messages."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
@@ -80,7 +121,11 @@ def _serve(remote: Any, parent_remote: Any, fns: CloudpickleWrapper) -> None:
     try:
         while True:
             command, data = remote.recv()
-            if command == "step_one":  # one env on its own: (local index, action)
+            if command == "rollout":  # a whole rollout, actions chosen here
+                actor_rollout(envs, remote, data["first_index"], data)
+            elif command == "stop":  # came after this worker's rollout had ended
+                continue
+            elif command == "step_one":  # one env on its own: (local index, action)
                 local, action = data
                 remote.send((local, *step_single(envs, local, action)))
             elif command == "step":
@@ -146,6 +191,9 @@ class WorkerPoolVecEnv(VecEnv):
             self.processes.append(process)
         self.waiting = False
         self.in_flight = 0  # single-env steps sent and not yet received
+        self._selector = selectors.DefaultSelector()  # built once: receive_ready runs per step
+        for worker, remote in enumerate(self.remotes):
+            self._selector.register(remote, selectors.EVENT_READ, worker)
         self.closed = False
         self.remotes[0].send(("get_spaces", None))
         observation_space, action_space = self.remotes[0].recv()
@@ -182,13 +230,25 @@ class WorkerPoolVecEnv(VecEnv):
         if self.in_flight == 0:
             raise RuntimeError("receive_ready: no single-env step is in flight")
         results = []
-        for remote in mp_connection.wait(self.remotes):
-            worker = self.remotes.index(remote)
-            while remote.poll():
-                local, obs, reward, done, info = remote.recv()
-                results.append((self.blocks[worker].start + local, obs, reward, done, info))
+        for key, _ in self._selector.select():  # one message from each worker that has one
+            local, obs, reward, done, info = self.remotes[key.data].recv()
+            results.append((self.blocks[key.data].start + local, obs, reward, done, info))
         self.in_flight -= len(results)
         return results
+
+    def start_rollouts(self, jobs: list[dict[str, Any]]) -> None:
+        """Send each worker its rollout job (see :func:`actor_rollout`)."""
+        for worker, (remote, job) in enumerate(zip(self.remotes, jobs, strict=True)):
+            remote.send(("rollout", dict(job, first_index=self.blocks[worker].start)))
+
+    def send_to(self, worker: int, message: tuple[str, Any]) -> None:
+        """Send ``message`` to one worker during a rollout (``stop``, ``continue_to``)."""
+        self.remotes[worker].send(message)
+
+    def receive_messages(self) -> list[tuple[int, Any]]:
+        """``(worker, message)`` for one message of every worker that has one (waiting for
+        at least one)."""
+        return [(key.data, self.remotes[key.data].recv()) for key, _ in self._selector.select()]
 
     def _worker_of(self, index: int) -> int:
         for worker, block in enumerate(self.blocks):
@@ -237,6 +297,7 @@ class WorkerPoolVecEnv(VecEnv):
             if process.is_alive():
                 process.terminate()
                 process.join()
+        self._selector.close()
         for remote in self.remotes:
             remote.close()
 
