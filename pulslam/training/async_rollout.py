@@ -3,24 +3,26 @@
 SB3's PPO collects a rollout in lock-step: all envs take step ``t``, then all take ``t + 1``.
 Every vector step waits for the slowest env of that step (a SLAM keyframe with its scan match,
 a guide replan, a world drawn at reset cost 10–50× a plain step), and the workers sit idle
-while the main process computes the next actions. :class:`AsyncRolloutPPO` keeps one step of
-every env in flight instead: as soon as an env's step comes back, its transition goes into
-that env's column of the rollout buffer and its next action is sent, so a worker always has
-queued work and an expensive step only delays its own env.
+while the main process computes the next actions. :class:`AsyncRolloutPPO` lets every env run
+on its own instead. With a worker pool and the paper's network, each worker chooses its envs'
+actions itself with a NumPy copy of the policy (:mod:`pulslam.training.numpy_policy`) and
+streams the transitions back, so workers never wait for the main process
+(:func:`~pulslam.training.worker_pool.actor_rollout`). Otherwise (one worker, or another
+network) the main process answers each env as soon as its step is back.
 
 Still PPO, still on-policy: the policy is fixed during a rollout, every env contributes
-exactly ``n_steps`` consecutive transitions, the buffer, the returns, the advantages and the
-update are SB3's. What changes is only how each action is *sampled*: from the env's own
-random stream (seeded by the run's seed, the rollout's first timestep and the env's index)
-instead of torch's global one, and from a forward pass over a fixed ``(n_envs, …)`` batch in
-which only that env's row is read. Row ``i`` of that batch depends on env ``i``'s observation
-alone, so the rollout is the same whatever order the envs' steps come back in and whatever
-the number of workers (``tests/test_async_rollout.py``) — but it is not the lock-step rollout
-of the same seed, whose actions come from another random stream.
+exactly ``n_steps`` consecutive transitions, and the buffer, returns and advantages are SB3's;
+the update is SB3's algorithm and loss (:func:`~pulslam.training.ppo_update.ppo_update`).
+What changes is how each action is *sampled*: from the env's own random stream (seeded by the
+run's seed, the rollout's first timestep and the env's index) instead of torch's global one.
+An env's actions depend on its own observations alone, so the rollout is the same whatever
+order the envs' steps come back in and whatever the number of workers
+(``tests/test_async_rollout.py``) — but it is not the lock-step rollout of the same seed,
+whose actions come from another random stream.
 
 Only discrete action spaces (the agent's); envs come from
-:class:`~pulslam.training.worker_pool.WorkerPoolVecEnv` (``send_one`` / ``receive_ready``)
-or, with one worker, a ``DummyVecEnv`` stepped in this process.
+:class:`~pulslam.training.worker_pool.WorkerPoolVecEnv` or, with one worker, a
+``DummyVecEnv`` stepped in this process.
 """
 
 from __future__ import annotations

@@ -1,9 +1,10 @@
 """The policy network's forward pass for one observation, in NumPy.
 
 During a rollout the policy is fixed, and the per-env (``async``) collection asks it for one
-observation at a time. Through torch every such call costs about half a millisecond of module
-and tensor overhead, which on a 2-core machine is taken from the env workers; the same tanh
-MLP in NumPy costs a few tens of microseconds. The weights are copied once per rollout.
+observation at a time, in the env workers or in the main process. Through torch every such
+call costs about half a millisecond of module and tensor overhead, which on a 2-core machine is
+taken from the env steps; the same tanh MLP in NumPy costs a few tens of microseconds. The
+weights are copied once per rollout, as plain arrays that can be sent to a worker.
 
 Only the paper's network (:class:`~pulslam.policy_net.SharedBackbone` + linear/tanh/ReLU
 heads over Box observations) is translated; :func:`numpy_actor_critic` returns ``None`` for
