@@ -192,6 +192,15 @@ def _fresh_settings(
     )
 
 
+def _recorded_rollout(config: Any) -> Any:
+    """A saved run config as it ran: runs recorded before ``train.rollout`` existed were
+    collected in SB3's lock-step, so they resume in it (not in today's default)."""
+    if isinstance(config, dict) and isinstance(config.get("train"), dict) and (
+            "rollout" not in config["train"]):
+        return {**config, "train": {**config["train"], "rollout": "lockstep"}}
+    return config
+
+
 def _resume_settings(
     run_dir: Path,
     given: dict[str, Any],
@@ -215,7 +224,7 @@ def _resume_settings(
             )
     variant = str(saved["variant"])
     try:
-        saved_cfg = PulslamConfig.model_validate(saved.get("config", {}))
+        saved_cfg = PulslamConfig.model_validate(_recorded_rollout(saved.get("config", {})))
     except ValueError as err:
         raise CheckpointError(
             f"{run_dir / RUN_FILE}: config does not fit this pulslam version: "

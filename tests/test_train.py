@@ -138,6 +138,19 @@ def test_resume_continues_from_the_saved_timestep(tmp_path: Path, trained_run: P
     assert [p.name for p in (out / "tb").iterdir()] == ["PPO_1"]
 
 
+def test_a_run_recorded_before_train_rollout_existed_resumes_in_lockstep(
+        tmp_path: Path, trained_run: Path) -> None:
+    out = tmp_path / "run"
+    shutil.copytree(trained_run, out)
+    run = json.loads((out / "run.json").read_text())
+    assert run["config"]["train"].pop("rollout") == "async"  # today's default
+    (out / "run.json").write_text(json.dumps(run))
+    train(out, resume=True, timesteps=256)
+    resumed = json.loads((out / "run.json").read_text())
+    assert resumed["config"]["train"]["rollout"] == "lockstep"
+    assert "rollout: lockstep" in (out / "config.yaml").read_text()
+
+
 def test_resume_drops_episode_rows_after_the_checkpoint(tmp_path: Path, trained_run: Path) -> None:
     out = tmp_path / "run"
     shutil.copytree(trained_run, out)
