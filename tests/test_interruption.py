@@ -47,6 +47,16 @@ def _wait_for(predicate, proc: subprocess.Popen[bytes], what: str) -> None:  # t
 
 
 # --------------------------------------------------------------------------------- training
+def _has_episode_rows(out: Path) -> bool:
+    from pulslam.errors import DataFormatError
+    from pulslam.training.episodes import read_episodes
+
+    try:
+        return bool(read_episodes(out / "episodes.csv", strict=False))
+    except DataFormatError:  # not written yet
+        return False
+
+
 def _latest_timestep(out: Path) -> int:
     try:
         return int(json.loads((out / "checkpoints" / "latest.json").read_text())["timestep"])
@@ -70,7 +80,9 @@ def test_train_sigkill_loses_at_most_one_interval_and_resumes(tmp_path: Path) ->
            "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
-        _wait_for(lambda: _latest_timestep(out) >= every, proc, "the first checkpoint")
+        # a checkpoint and a finished episode, so there is something to lose and to keep
+        _wait_for(lambda: _latest_timestep(out) >= every and _has_episode_rows(out), proc,
+                  "the first checkpoint and episode")
         seen = _latest_timestep(out)
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=60)
