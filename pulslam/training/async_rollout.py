@@ -42,12 +42,13 @@ from pulslam.errors import ConfigError
 from pulslam.training.callbacks import StopBeforeStep, StopFlag, StopRequested
 from pulslam.training.numpy_policy import (
     NumpyActorCritic,
+    act,
     env_stream,
     numpy_actor_critic,
     sample_category,
 )
 from pulslam.training.ppo_update import ppo_update
-from pulslam.training.worker_pool import WorkerPoolVecEnv, step_single
+from pulslam.training.worker_pool import WorkerPoolVecEnv, bootstrapped_reward, step_single
 
 Result = tuple[int, Any, float, bool, dict]
 """One env's step: ``(env index, obs, reward, done, info)``."""
@@ -191,7 +192,7 @@ class AsyncRolloutPPO(PPO):
         for i, done, info in done_infos:
             dones[i], infos[i] = done, info
         self.num_timesteps += len(done_infos)
-        callback.update_locals({"dones": dones, "infos": infos, "ready": done_infos})
+        callback.update_locals({"dones": dones, "infos": infos})
         if not callback.on_step():
             return False
         self._update_info_buffer([info for _, _, info in done_infos],
@@ -261,9 +262,8 @@ class AsyncRolloutPPO(PPO):
                 probabilities, values, log_probs = self._policy_outputs(latest)
             for i in indices:
                 if fast is not None:
-                    row_log_probs, value = fast({key: latest[key][i] for key in latest})
-                    action = sample_category(np.exp(row_log_probs), float(streams[i].random()))
-                    pending[i] = (action, value, float(row_log_probs[action]))
+                    pending[i] = act(fast, _row(latest, i), streams[i])
+                    action = pending[i][0]
                 else:
                     action = sample_category(probabilities[i], float(streams[i].random()))
                     pending[i] = (action, float(values[i]), float(log_probs[i, action]))
@@ -274,10 +274,8 @@ class AsyncRolloutPPO(PPO):
             ready = stepper.receive_ready()
             for i, obs, reward, done, info in ready:
                 action, value, log_prob = pending.pop(i)
-                if done and info.get("TimeLimit.truncated", False) and (
-                        info.get("terminal_observation") is not None):
-                    reward += self.gamma * self._terminal_value(info["terminal_observation"],
-                                                                fast)
+                reward = bootstrapped_reward(reward, done, info,
+                                             lambda o: self._terminal_value(o, fast), self.gamma)
                 _store(buffer, int(steps[i]), i, _row(latest, i), action, reward, starts[i],
                        value, log_prob)
                 steps[i] += 1

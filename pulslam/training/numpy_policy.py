@@ -114,3 +114,12 @@ def numpy_actor_critic(policy: Any) -> NumpyActorCritic | None:
     if trunk is None or actor is None or critic is None:
         return None
     return NumpyActorCritic(list(extractor.keys), trunk, actor, critic)
+
+
+def act(policy: NumpyActorCritic, obs: dict[str, np.ndarray],
+        stream: np.random.Generator) -> tuple[int, float, float]:
+    """``(action, value, log-probability)`` for one observation, the action drawn from the
+    env's ``stream``: the one rule by which both the workers and the main process act."""
+    log_probs, value = policy(obs)
+    action = sample_category(np.exp(log_probs), float(stream.random()))
+    return action, value, float(log_probs[action])

@@ -40,7 +40,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 )
 
 from pulslam.training.envs import check_n_workers
-from pulslam.training.numpy_policy import env_stream, sample_category
+from pulslam.training.numpy_policy import act, env_stream
 
 
 def worker_blocks(n_envs: int, n_workers: int) -> list[range]:
@@ -73,6 +73,16 @@ def step_single(envs: DummyVecEnv, index: int, action: Any) -> tuple[Any, float,
     return obs, float(reward), done, info
 
 
+def bootstrapped_reward(reward: float, done: bool, info: dict,
+                        value_of: Callable[[Any], float], gamma: float) -> float:
+    """``reward``, plus ``gamma × V(terminal observation)`` when a time limit cut the
+    episode (SB3's handling of truncation in ``collect_rollouts``)."""
+    if done and info.get("TimeLimit.truncated", False) and (
+            info.get("terminal_observation") is not None):
+        return reward + gamma * value_of(info["terminal_observation"])
+    return reward
+
+
 def actor_rollout(envs: DummyVecEnv, remote: Any, first_index: int, job: dict[str, Any]) -> None:
     """Collect a rollout of ``envs`` in this worker with the policy's NumPy copy.
 
@@ -93,14 +103,11 @@ def actor_rollout(envs: DummyVecEnv, remote: Any, first_index: int, job: dict[st
     while rounds < target:
         records = []
         for i, stream in enumerate(streams):
-            log_probs, value = policy(obs[i])
-            action = sample_category(np.exp(log_probs), float(stream.random()))
+            action, value, log_prob = act(policy, obs[i], stream)
             new_obs, reward, done, info = step_single(envs, i, action)
-            if done and info["TimeLimit.truncated"] and (
-                    info.get("terminal_observation") is not None):
-                reward += gamma * policy(info["terminal_observation"])[1]
+            reward = bootstrapped_reward(reward, done, info, lambda o: policy(o)[1], gamma)
             records.append((first_index + i, obs[i], action, reward, starts[i], value,
-                            float(log_probs[action]), done, info))
+                            log_prob, done, info))
             obs[i], starts[i] = new_obs, done
         rounds += 1
         remote.send(("round", records))
