@@ -318,24 +318,11 @@ def load_initial_weights(model: Any, path: str) -> None:
             f"{str(err).splitlines()[0]}") from None
 
 
-def adam_kwargs() -> dict[str, Any]:
-    """Adam's keyword arguments: the fused CPU kernel where PyTorch has one (>= 2.4).
-
-    One kernel call per step instead of a dozen small tensor ops per parameter: the PPO
-    update of the 64×64 network takes about a fifth less time (same algorithm, the sums
-    are only ordered differently).
-    """
-    import torch
-
-    major, minor = (int(part) for part in torch.__version__.split(".")[:2])
-    return {"fused": True} if (major, minor) >= (2, 4) else {}
-
-
 def build_model(settings: TrainSettings, venv: Any, run_dir: Path) -> Any:
     """A fresh SB3 PPO with the paper's network and the config's hyperparameters."""
     from stable_baselines3 import PPO
 
-    from pulslam.policy_net import paper_policy_kwargs
+    from pulslam.policy_net import adam_kwargs, paper_policy_kwargs
     from pulslam.training.async_rollout import AsyncRolloutPPO
 
     t = settings.config.train
