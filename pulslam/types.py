@@ -7,6 +7,7 @@ earlier pose.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,6 +33,13 @@ def compose(a: Pose, b: Pose) -> Pose:
         [a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], wrap_angle(a[2] + b[2])],
         dtype=np.float64,
     )
+
+
+def inverse_pose(pose: Pose) -> Pose:
+    """SE(2) inverse ``pose⁻¹`` of ``(x, y, θ)``."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    x, y = float(pose[0]), float(pose[1])
+    return np.array([-c * x - s * y, s * x - c * y, wrap_angle(-float(pose[2]))])
 
 
 def between(a: Pose, b: Pose) -> Pose:

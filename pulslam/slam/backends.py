@@ -40,13 +40,6 @@ def _as_pose(pose: ArrayLike, what: str) -> Pose:
     return np.array([p[0], p[1], theta], dtype=np.float64)
 
 
-def inverse_pose(pose: Pose) -> Pose:
-    """SE(2) inverse ``pose⁻¹`` of ``(x, y, θ)``."""
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    x, y = float(pose[0]), float(pose[1])
-    return np.array([-c * x - s * y, s * x - c * y, wrap_angle(-float(pose[2]))])
-
-
 def propagate_covariance(cov: FloatArray, delta: Pose, delta_cov: FloatArray) -> FloatArray:
     """First-order covariance of ``pose ⊕ delta`` (dead reckoning, one step).
 

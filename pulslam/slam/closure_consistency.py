@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pulslam.types import FloatArray, Pose, between, compose
+from pulslam.types import FloatArray, Pose, between, compose, inverse_pose
 
 
 @dataclass(frozen=True)
@@ -70,7 +70,7 @@ def cycle_error(a: ClosureHypothesis, b: ClosureHypothesis, poses: FloatArray) -
     """``(3,)`` the cycle ``z_a⁻¹ · T(i_a → i_b) · z_b · T(j_b → j_a)`` (identity = consistent)."""
     cand = between(poses[a.candidate], poses[b.candidate])
     cur = between(poses[b.keyframe], poses[a.keyframe])
-    inv_a = between(a.delta, np.zeros(3))
+    inv_a = inverse_pose(a.delta)
     e = compose(compose(compose(inv_a, cand), b.delta), cur)
     e[2] = math.remainder(float(e[2]), 2 * math.pi)
     return e

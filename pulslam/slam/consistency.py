@@ -21,7 +21,7 @@ import numpy as np
 from pulslam.errors import InvalidArgumentError
 from pulslam.slam.pose_graph import Edge
 from pulslam.slam.uncertainty import se2_adjoint
-from pulslam.types import FloatArray, Pose, between
+from pulslam.types import FloatArray, Pose, between, inverse_pose
 
 CHI2_95_3DOF = 7.814727903251178
 """95 % quantile of χ² with 3 degrees of freedom."""
@@ -101,8 +101,7 @@ def relative_covariance(pose_i: Pose, pose_j: Pose, joint: FloatArray) -> FloatA
     if cov.shape != (6, 6) or not np.all(np.isfinite(cov)):
         raise InvalidArgumentError(f"joint covariance must be a finite 6×6 matrix, got {cov!r}")
     rel = between(np.asarray(pose_i, dtype=np.float64), np.asarray(pose_j, dtype=np.float64))
-    inv = between(rel, np.zeros(3))
-    jac = np.hstack((-se2_adjoint(inv), np.eye(3)))
+    jac = np.hstack((-se2_adjoint(inverse_pose(rel)), np.eye(3)))
     out = jac @ cov @ jac.T
     return 0.5 * (out + out.T)
 

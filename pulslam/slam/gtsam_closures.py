@@ -23,7 +23,6 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from pulslam.errors import SlamError
-from pulslam.slam.backends import inverse_pose
 from pulslam.slam.closure_consistency import ClosureHypothesis, ConsistencyModel, ConsistencyPool
 from pulslam.slam.config import LoopClosureConfig
 from pulslam.slam.consistency import innovation_nis, relative_covariance
@@ -33,7 +32,7 @@ from pulslam.slam.loop_closure import Verdict
 from pulslam.slam.loop_search import WindowClosure, implied_correction
 from pulslam.slam.place_recognition import PlaceIndex
 from pulslam.slam.uncertainty import se2_adjoint
-from pulslam.types import FloatArray, Pose, between, compose
+from pulslam.types import FloatArray, Pose, between, compose, inverse_pose
 
 
 def place_search_state(config: LoopClosureConfig) -> tuple[PlaceIndex, ConsistencyPool]:

@@ -13,11 +13,10 @@ import math
 import numpy as np
 
 from pulslam.errors import InvalidArgumentError, SlamError
-from pulslam.slam.backends import inverse_pose
 from pulslam.slam.gtsam_keyframes import GtsamState, Keyframe
 from pulslam.slam.matching import combine_targets
 from pulslam.slam.uncertainty import se2_adjoint
-from pulslam.types import FloatArray, Pose, Scan, between, compose
+from pulslam.types import FloatArray, Pose, Scan, between, compose, inverse_pose
 
 UNKNOWN_AXIS_SIGMA = 1.0
 """Std (m or rad) substituted for an ``inf`` odometry variance when GTSAM needs a value."""
