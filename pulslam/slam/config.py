@@ -113,6 +113,16 @@ class MatcherConfig(BaseModel):
     max_correspondence: float = Field(
         0.5, gt=0, description="largest point distance accepted as a correspondence, m"
     )
+    visible_faces: bool = Field(
+        True, description="a scan point corresponds only to target points whose surface faces "
+        "its sensor (normals point to the side each scan saw): the far face of a thin wall "
+        "seen from its other side is not a match",
+    )
+    visibility_cosine: float = Field(
+        -0.1, ge=-1, le=1, description="a target point faces the sensor when the cosine between "
+        "its normal and the direction to the sensor exceeds this (slightly negative: grazing "
+        "surfaces and a guess a little off still count)",
+    )
     kernel: float = Field(0.1, gt=0, description="Geman–McClure kernel scale of KISS-ICP, m")
     refine_iterations: int = Field(
         0, ge=0, description="point-to-line Gauss–Newton steps after KISS-ICP (0 = none)"

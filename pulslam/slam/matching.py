@@ -110,23 +110,49 @@ class LineTarget:
 
     Attributes:
         points: ``(M, 2)`` target points (reference frame), only those with a reliable normal.
-        normals: ``(M, 2)`` unit normals of the local line through each point.
+        normals: ``(M, 2)`` unit normals of the local line through each point, pointing to the
+            side the surface was seen from (its sensor); zero when that side is not known.
         tree: k-d tree over ``points`` (``None`` when empty or not built yet).
         all_points: ``(M', 2)`` every target point, with or without a normal (for ICP).
+        all_normals: ``(M', 2)`` the normal of each of ``all_points`` (zero: none), or ``None``.
+        oriented: whether the normals point to the side the surface was seen from.
     """
 
     points: FloatArray
     normals: FloatArray
     tree: Any
     all_points: FloatArray | None = None
+    all_normals: FloatArray | None = None
+    oriented: bool = False
 
     def transformed(self, pose: Pose) -> LineTarget:
         """The same target mapped by ``pose`` into its parent frame (no tree)."""
-        c, s = np.cos(pose[2]), np.sin(pose[2])
-        n = self.normals
-        normals = np.column_stack((c * n[:, 0] - s * n[:, 1], s * n[:, 0] + c * n[:, 1]))
         allp = None if self.all_points is None else transform_points(pose, self.all_points)
-        return LineTarget(transform_points(pose, self.points), normals, None, allp)
+        alln = None if self.all_normals is None else rotate_vectors(pose[2], self.all_normals)
+        return LineTarget(transform_points(pose, self.points),
+                          rotate_vectors(pose[2], self.normals), None, allp, alln, self.oriented)
+
+
+def rotate_vectors(theta: float, vectors: FloatArray) -> FloatArray:
+    """``(N, 2)`` vectors rotated by ``theta`` rad."""
+    c, s = np.cos(theta), np.sin(theta)
+    v = np.asarray(vectors, dtype=np.float64).reshape(-1, 2)
+    return np.column_stack((c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]))
+
+
+def faces_viewpoint(points: FloatArray, normals: FloatArray, viewpoint: FloatArray,
+                    min_cosine: float) -> FloatArray:
+    """``(N,)`` whether each surface point could be seen from ``viewpoint`` ``(2,)``.
+
+    A point whose normal points to the side it was seen from is visible from ``viewpoint``
+    when the cosine between the normal and the direction to ``viewpoint`` exceeds
+    ``min_cosine``. Points without a normal (zero) always are. The far face of a thin wall,
+    seen from its other side, then cannot take a correspondence.
+    """
+    d = np.asarray(viewpoint, dtype=np.float64)[None, :2] - points
+    dot = np.einsum("ij,ij->i", normals, d)
+    norm = np.hypot(d[:, 0], d[:, 1]) * np.hypot(normals[:, 0], normals[:, 1])
+    return (norm == 0) | (dot > min_cosine * norm)
 
 
 def combine_targets(parts: list[tuple[Pose, LineTarget]]) -> LineTarget:
@@ -140,17 +166,31 @@ def combine_targets(parts: list[tuple[Pose, LineTarget]]) -> LineTarget:
     normals = np.vstack([t.normals for t in moved]) if moved else np.zeros((0, 2))
     allp = np.vstack([t.all_points if t.all_points is not None else t.points for t in moved]) \
         if moved else np.zeros((0, 2))
-    return LineTarget(pts, normals, cKDTree(pts) if len(pts) else None, allp)
+    alln = np.vstack([_all_normals(t) for t in moved]) if moved else np.zeros((0, 2))
+    oriented = bool(moved) and all(t.oriented for t in moved)
+    return LineTarget(pts, normals, cKDTree(pts) if len(pts) else None, allp, alln, oriented)
+
+
+def _all_normals(target: LineTarget) -> FloatArray:
+    """The normals of ``target.all_points`` (zero where unknown)."""
+    if target.all_normals is not None:
+        return target.all_normals
+    if target.all_points is None:
+        return target.normals
+    return np.zeros((len(target.all_points), 2))
 
 
 def prepare_line_target(
-    target: FloatArray, *, neighbours: int = 6, radius: float = 0.3, max_flatness: float = 0.3
+    target: FloatArray, *, neighbours: int = 6, radius: float = 0.3, max_flatness: float = 0.3,
+    viewpoint: FloatArray | None = (0.0, 0.0),
 ) -> LineTarget:
     """Estimate a normal for each target point from its neighbours (2×2 PCA).
 
     A point keeps its normal when at least three neighbours lie within ``radius`` and the
     ratio of the smaller to the larger principal standard deviation is ≤ ``max_flatness``
-    (the neighbourhood looks like a line); other points are dropped.
+    (the neighbourhood looks like a line); other points are dropped from ``points``.
+    Normals point towards ``viewpoint`` (the sensor that saw the points: a scan's own origin);
+    ``None`` leaves their sign arbitrary and marks them unoriented (zero ``all_normals``).
     """
     tree = cKDTree(target)
     k = min(neighbours, len(target))
@@ -172,9 +212,14 @@ def prepare_line_target(
     flat = np.sqrt(lam_small) <= max_flatness * np.sqrt(np.maximum(lam_big, 1e-18))
     keep = (count >= 3) & flat & (lam_big > 0)
     normals = np.column_stack((-np.sin(phi), np.cos(phi)))
+    all_normals = np.zeros_like(normals)
+    if viewpoint is not None:
+        toward = np.asarray(viewpoint, dtype=np.float64)[None, :2] - target
+        normals = np.where(np.einsum("ij,ij->i", normals, toward)[:, None] < 0, -normals, normals)
+        all_normals = np.where(keep[:, None], normals, 0.0)
     pts = target[keep]
     return LineTarget(points=pts, normals=normals[keep], tree=cKDTree(pts) if len(pts) else None,
-                      all_points=target)
+                      all_points=target, all_normals=all_normals, oriented=viewpoint is not None)
 
 
 @dataclass(frozen=True)
@@ -196,6 +241,7 @@ def point_to_line_refine(
     max_correspondence: float,
     inlier_distance: float,
     sigma: FloatArray | None = None,
+    min_cosine: float | None = None,
 ) -> _LineFit:
     """Gauss–Newton on point-to-line residuals ``nᵀ(R p + t − m)`` with right perturbations.
 
@@ -209,6 +255,9 @@ def point_to_line_refine(
             3 σ_i)``, m.
         sigma: ``(N,)`` prior standard deviation of each residual, m (range noise model);
             ``None`` = ``inlier_distance / 2`` for all.
+        min_cosine: with an oriented target, a source point corresponds to the nearest of its
+            few nearest target points that faces the source's sensor (:func:`faces_viewpoint`
+            at the current pose); ``None`` = the nearest, whichever side it was seen from.
 
     Each step minimises ``Σ ρ(r_i / σ_i)`` (Cauchy ρ, scale 2) over the inliers. Returns the
     refined pose, the information ``H = Σ Jᵢᵀ Jᵢ / σ_i²`` of the inliers at the final pose
@@ -229,9 +278,13 @@ def point_to_line_refine(
             idx = np.zeros(n_src, dtype=np.int64)
             normal = np.zeros((n_src, 2))
             m = np.zeros((n_src, 2))
-        else:
+        elif min_cosine is None or not target.oriented:
             dist, idx = target.tree.query(moved, k=1, distance_upper_bound=max_correspondence)
             idx = np.where(np.isfinite(dist), idx, 0)
+            normal = target.normals[idx]
+            m = target.points[idx]
+        else:
+            dist, idx = _visible_neighbour(target, moved, pose, max_correspondence, min_cosine)
             normal = target.normals[idx]
             m = target.points[idx]
         found = np.isfinite(dist)
@@ -264,6 +317,27 @@ def point_to_line_refine(
     rmse = float(np.sqrt(np.mean(r_in**2))) if n_in else float("inf")
     return _LineFit(pose=pose, hessian=info, residual_var=var,
                     fitness=n_in / max(n_src, 1), rmse=rmse, n_inliers=n_in)
+
+
+VISIBLE_NEIGHBOURS = 4
+"""Nearest target points searched for one that faces the source's sensor."""
+
+
+def _visible_neighbour(target: LineTarget, moved: FloatArray, pose: Pose,
+                       max_correspondence: float, min_cosine: float
+                       ) -> tuple[FloatArray, FloatArray]:
+    """``(dist, idx)`` of the nearest target point facing the source's sensor (or ``inf``)."""
+    k = min(VISIBLE_NEIGHBOURS, len(target.points))
+    dist, idx = target.tree.query(moved, k=k, distance_upper_bound=max_correspondence)
+    dist, idx = dist.reshape(len(moved), k), idx.reshape(len(moved), k)
+    found = np.isfinite(dist)
+    safe = np.where(found, idx, 0)
+    ok = found & faces_viewpoint(target.points[safe.ravel()], target.normals[safe.ravel()],
+                                 np.asarray(pose[:2]), min_cosine).reshape(safe.shape)
+    first = np.argmax(ok, axis=1)  # nearest visible (columns are sorted by distance)
+    rows = np.arange(len(moved))
+    any_ok = ok[rows, first]
+    return np.where(any_ok, dist[rows, first], np.inf), np.where(any_ok, safe[rows, first], 0)
 
 
 def covariance_from_hessian(
@@ -324,6 +398,7 @@ class KissIcpMatcher:
         # Read on every match: plain attributes, their values (and defaults) from the config.
         self.voxel_size, self.min_range, self.max_range = (cfg.voxel_size, cfg.min_range,
                                                            cfg.max_range)
+        self._min_cosine = cfg.visibility_cosine if cfg.visible_faces else None
         self.max_correspondence, self.kernel = cfg.max_correspondence, cfg.kernel
         self.refine_iterations, self.inlier_distance = cfg.refine_iterations, cfg.inlier_distance
         self.min_points, self.min_fitness, self.max_rmse = (cfg.min_points, cfg.min_fitness,
@@ -401,7 +476,10 @@ class KissIcpMatcher:
     ) -> MatchResult:
         """Register ``source`` (its frame) to ``target`` (reference frame); see module doc.
 
-        ``target`` is a point set ``(M, 2)`` or a prepared :class:`LineTarget`.
+        ``target`` is a point set ``(M, 2)`` or a prepared :class:`LineTarget`. With
+        ``visible_faces`` (the default) a target point whose surface faces away from the guess's
+        sensor position is left out of the ICP, and the point-to-line pass pairs each source
+        point with the nearest target surface that faces it.
         """
         guess = np.asarray(initial_guess, dtype=np.float64)
         if guess.shape != (3,) or not np.all(np.isfinite(guess)):
@@ -411,6 +489,8 @@ class KissIcpMatcher:
         if prepared.tree is None and len(prepared.points):
             prepared = combine_targets([(np.zeros(3), prepared)])
         tgt = prepared.all_points if prepared.all_points is not None else prepared.points
+        if self._min_cosine is not None and prepared.oriented and prepared.all_normals is not None:
+            tgt = tgt[faces_viewpoint(tgt, prepared.all_normals, guess[:2], self._min_cosine)]
         if len(src) < self.min_points or len(tgt) < self.min_points:
             return _failed(guess, "too_few_points", self.max_sigma)
         aligned = self._kiss_align(src, tgt, guess)
@@ -426,7 +506,7 @@ class KissIcpMatcher:
         fit = point_to_line_refine(
             src, line_target, aligned, iterations=self.refine_iterations,
             max_correspondence=self.max_correspondence, inlier_distance=self.inlier_distance,
-            sigma=sigma,
+            sigma=sigma, min_cosine=self._min_cosine,
         )
         if fit.n_inliers < max(3, self.min_points // 2) or not np.all(np.isfinite(fit.pose)):
             return _failed(aligned, "diverged", self.max_sigma)

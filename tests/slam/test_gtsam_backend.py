@@ -37,19 +37,23 @@ def drive500() -> tuple[SimStep, list[SimStep]]:
 
 
 def test_env4_short_drive_beats_odometry(drive500: tuple[SimStep, list[SimStep]]) -> None:
-    """Default-suite variant of the 2,000-step bar: 500 steps, same ratio, bound 0.03 m."""
+    """500 steps: bound 0.03 m and clearly below dead reckoning.
+
+    The 1/3 ratio is the 2,000-step bar's (below): over 500 steps dead reckoning has drifted
+    only 2.5–7.5 cm, and the ratio of one such drive swings with its seed (seeds 0–5: gtsam
+    0.016–0.041 m against odometry 0.025–0.075 m).
+    """
     start, steps = drive500
     ate_odo = _ate(make_backend("odometry"), start, steps)
     gtsam = make_backend("gtsam")
     ate_slam = _ate(gtsam, start, steps)
     assert ate_slam <= 0.03
-    assert ate_slam <= ate_odo / 3
+    assert ate_slam <= ate_odo / 1.5
     assert isinstance(gtsam, GtsamBackend)
     assert gtsam.n_keyframes > 20
     assert gtsam.estimate.loop_closures > 0
 
 
-@pytest.mark.slow
 def test_env4_2000_step_drive_bar() -> None:
     """Issue bar: ATE RMSE ≤ 0.05 m and ≤ 1/3 of dead reckoning's on a 2,000-step drive."""
     start, steps = _drive(2000)

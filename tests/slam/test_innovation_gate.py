@@ -134,10 +134,10 @@ def test_gated_drive_keeps_its_closures_and_logs_their_chi_square() -> None:
     assert accepted and all(0.0 <= float(r["nis"]) <= 7.81 for r in accepted)
     assert all(r["reason"] == "innovation" for r in recs
                if r["outcome"] == "rejected" and float(r["nis"]) > 7.81)
-    assert ate <= 0.012  # as without the gate (0.0109 m)
-    # Off (the default), nothing is computed or logged.
-    off, recs_off, _ = _gated_drive(0.0, steps=200)
+    # Off (the default), nothing is computed or logged; the gate costs no accuracy here.
+    off, recs_off, ate_off = _gated_drive(0.0)
     assert recs_off == []
+    assert ate <= 1.1 * ate_off
     assert all("nis" not in r for r in _records(off))
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _slam_scans import cast, corridor, room
+from _slam_scans import box, cast, corridor, room
 
 from pulslam.errors import InvalidArgumentError
 from pulslam.sims import Simulator, load_world
@@ -13,10 +13,13 @@ from pulslam.slam.config import MatcherConfig
 from pulslam.slam.matching import (
     KissIcpMatcher,
     ScanMatcher,
+    combine_targets,
     covariance_from_hessian,
+    faces_viewpoint,
     make_matcher,
     matrix_to_pose,
     pose_to_matrix,
+    prepare_line_target,
 )
 from pulslam.types import between, compose
 
@@ -150,3 +153,60 @@ def test_open3d_matcher_recovers_offset() -> None:
     assert np.hypot(*(r.delta[:2] - offset[:2])) < 0.02
     assert _angle_err(r.delta[2], offset[2]) < np.radians(1.0)
     np.linalg.cholesky(r.covariance)
+
+
+def _thin_wall_with_door(thickness: float = 0.1) -> np.ndarray:
+    """A 5 m × 6 m room split at x = 0 by a wall ``thickness`` thick with a 0.9 m door."""
+    h = 0.5 * thickness
+    wall = np.array([[-h, -3.0, -h, -0.45], [h, -3.0, h, -0.45], [-h, -0.45, h, -0.45],
+                     [-h, 0.45, -h, 3.0], [h, 0.45, h, 3.0], [-h, 0.45, h, 0.45]])
+    return np.vstack((box(-2.5, -3.0, 2.5, 3.0), wall))
+
+
+def test_normals_point_to_the_side_the_scan_saw() -> None:
+    # A wall at x = 1 seen from the origin: its normals point back to -x.
+    pts = np.column_stack((np.full(20, 1.0), np.linspace(-0.5, 0.5, 20)))
+    target = prepare_line_target(pts)
+    assert target.oriented
+    assert np.allclose(target.normals, [[-1.0, 0.0]] * len(target.points), atol=1e-9)
+    assert np.allclose(target.all_normals, [[-1.0, 0.0]] * 20, atol=1e-9)
+    # Seen from x = 2 the same points face +x; without a viewpoint they are not oriented.
+    assert np.allclose(prepare_line_target(pts, viewpoint=(2.0, 0.0)).normals[:, 0], 1.0)
+    plain = prepare_line_target(pts, viewpoint=None)
+    assert not plain.oriented and not np.any(plain.all_normals)
+    # Moving the target rotates its normals with it (a quarter turn: -x becomes -y).
+    moved = combine_targets([(np.array([0.0, 0.0, np.pi / 2]), target)])
+    assert moved.oriented
+    assert np.allclose(moved.normals, [[0.0, -1.0]] * len(target.points), atol=1e-9)
+
+
+def test_a_surface_faces_only_viewpoints_on_its_side() -> None:
+    pts = np.array([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0]])
+    normals = np.array([[-1.0, 0.0], [-1.0, 0.0], [0.0, 0.0]])  # the last has no normal
+    assert faces_viewpoint(pts, normals, np.array([0.0, 0.0]), -0.1).tolist() == [True] * 3
+    assert faces_viewpoint(pts, normals, np.array([2.0, 0.0]), -0.1).tolist() == [False, False,
+                                                                                  True]
+    # Grazing: the viewpoint (1.05, 1) is 3° behind the surface plane: cos = -0.05 > -0.1.
+    assert faces_viewpoint(pts[:1], normals[:1], np.array([1.05, 1.0]), -0.1).tolist() == [True]
+    assert faces_viewpoint(pts[:1], normals[:1], np.array([1.05, 1.0]), 0.0).tolist() == [False]
+
+
+def test_a_thin_wall_seen_from_both_sides_does_not_bias_the_match() -> None:
+    """Through a door: the first scan sees the wall's east face, the second its west face.
+
+    Point-to-point ICP pairs the two faces 0.1 m apart and pulls the pose towards them; with
+    ``visible_faces`` a scan point only pairs with surfaces that face its own sensor.
+    """
+    world = _thin_wall_with_door()
+    a = np.array([0.3, 0.0, np.pi])
+    b = np.array([-0.3, 0.02, np.pi - 0.05])
+    truth = between(a, b)
+    scan_a, scan_b = cast(world, a), cast(world, b)
+    errors = {}
+    for visible in (False, True):
+        m = KissIcpMatcher(MatcherConfig(visible_faces=visible))
+        result = m.match(scan_b.points(), m.prepare(scan_a.points()), truth)
+        assert result.converged
+        errors[visible] = float(np.hypot(*between(result.delta, truth)[:2]))
+    assert errors[False] > 0.02  # the faces' pull (about a third of the wall's thickness)
+    assert errors[True] < 0.008
