@@ -2,7 +2,9 @@
 
 For each log in ``pulslam/data`` (Intel and the five Radish logs in ``pulslam/data/carmen``)
 the default ``gtsam`` backend runs with the default simulated odometry drift (seed 0, as
-``pulslam slam --log FILE --seed 0``). Reported per log: scans, path length, ATE after
+``pulslam slam --log FILE --seed 0``; ``--seeds 0 1 2 3 4`` runs every log with each drift
+seed and adds, per log, how many seeds meet the bar: one drift realisation can close a loop
+that another misses). Reported per log: scans, path length, ATE after
 rigid alignment (poses paired with the reference by scan order), the bar
 ``max(0.25 m, 0.1 % of the path)``, odometry-only ATE and the ratio, mean consecutive
 keyframe error, loop closures accepted / rejected (and by kind), the accepted closures' errors
@@ -13,6 +15,8 @@ Usage::
     python benchmarks/bench_slam_logs.py --json benchmarks/results/bench_slam_logs.json \\
         --figures docs/figures/slam_logs
     python benchmarks/bench_slam_logs.py --logs intel seattle     # a subset
+    python benchmarks/bench_slam_logs.py --seeds 0 1 2 3 4 --json benchmarks/results/\
+        bench_slam_logs_seeds.json                                 # five drift seeds
     python benchmarks/bench_slam_logs.py --set slam.matcher.refine_iterations=3  # one setting,
                                                                    # every log (one table)
 """
@@ -126,7 +130,7 @@ def bench_log(name: str, seed: int, figures: Path | None,
     closures = s.get("closures", {})
     reference = read_carmen(LOGS[name]).reference_poses()
     return {
-        "log": name, "scans": s["scans"], "path_m": path, "ate_m": s["ate_rmse_m"],
+        "log": name, "seed": seed, "scans": s["scans"], "path_m": path, "ate_m": s["ate_rmse_m"],
         "ate_bar_m": bar, "odometry_ate_m": s["odometry_ate_rmse_m"],
         "ate_ratio": s["ate_rmse_m"] / s["odometry_ate_rmse_m"],
         "consecutive_error_m": s["rel_trans_error_m"],
@@ -145,6 +149,8 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--logs", nargs="+", default=list(LOGS), choices=list(LOGS))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", type=int, nargs="+", default=None,
+                        help="several drift seeds (overrides --seed; figures of the first)")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--figures", type=Path, default=None, help="folder of map PNGs")
     parser.add_argument("--config", type=Path, default=None, help="YAML config file")
@@ -163,19 +169,41 @@ def main(argv: list[str] | None = None) -> None:
           f"{'ratio':>6} {'consec cm':>9} {'closures':>9} {'rej':>5} {'wall s':>7} "
           f"{'cpu s':>7} bar")
     rows = []
-    for name in args.logs:
-        r = bench_log(name, args.seed, args.figures, config)
+    seeds = args.seeds if args.seeds else [args.seed]
+    for name, seed in ((n, s) for n in args.logs for s in seeds):
+        r = bench_log(name, seed, args.figures if seed == seeds[0] else None, config)
         rows.append(r)
-        print(f"{name:<18} {r['scans']:>6} {r['path_m']:>7.0f} {r['ate_m']:>7.3f} "
+        label = name if len(seeds) == 1 else f"{name}/{seed}"
+        print(f"{label:<18} {r['scans']:>6} {r['path_m']:>7.0f} {r['ate_m']:>7.3f} "
               f"{r['ate_bar_m']:>6.3f} {r['odometry_ate_m']:>8.2f} {r['ate_ratio']:>6.3f} "
               f"{100 * r['consecutive_error_m']:>9.2f} {r['loop_closures']:>9} "
               f"{r['rejected_loop_closures']:>5} {r['run_time_s']:>7.1f} {r['cpu_time_s']:>7.1f} "
               f"{'yes' if r['meets_bar'] else 'no'}", flush=True)
+    summary = seed_summary(rows)
+    if len(seeds) > 1:
+        for name, v in summary.items():
+            print(f"{name:<18} bar met with {v['meets_bar']}/{v['seeds']} drift seeds; ATE "
+                  f"median {v['ate_median_m']:.3f} m, max {v['ate_max_m']:.3f} m; consecutive "
+                  f"error max {100 * v['consecutive_max_m']:.2f} cm")
     if args.json is not None:
-        write_json(args.json, {"commit": _commit(), "seed": args.seed, "backend": "gtsam",
+        write_json(args.json, {"commit": _commit(), "seed": args.seed, "seeds": seeds,
+                               "backend": "gtsam",
                                "config": None if args.config is None else str(args.config),
                                "overrides": list(args.overrides),
-                               "odom_noise": list(ODOM_NOISE), "logs": rows})
+                               "odom_noise": list(ODOM_NOISE), "logs": rows,
+                               "per_log": summary})
+
+
+def seed_summary(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per log over its rows (drift seeds): seeds, how many meet the bar, ATE median / max."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in dict.fromkeys(r["log"] for r in rows):
+        mine = [r for r in rows if r["log"] == name]
+        ate = [r["ate_m"] for r in mine]
+        out[name] = {"seeds": len(mine), "meets_bar": sum(r["meets_bar"] for r in mine),
+                     "ate_median_m": float(np.median(ate)), "ate_max_m": float(np.max(ate)),
+                     "consecutive_max_m": float(max(r["consecutive_error_m"] for r in mine))}
+    return out
 
 
 if __name__ == "__main__":

@@ -8,9 +8,13 @@ For every simulator step of a frontier-explorer drive (``--time`` simulated seco
 
 with ``Σ_t`` the backend's reported covariance. A consistent 3-DoF estimator has mean NEES 3
 (χ²₃) and 5 % of its steps beyond 7.81 (the 95 % bound). The bar: mean in [1, 6] for the
-``gtsam`` and ``odometry`` backends in every world. Worlds: env2, env3, env4 and the first
-world of the ``rooms`` and ``house`` test splits (seed 1,000,000); seeds 0 and 1 (simulator
-and explorer). Prints a table and writes JSON (``--json``); ``--factors`` adds, for the
+``gtsam`` and ``odometry`` backends in every world, averaged over the seeds. Worlds: env2,
+env3, env4 and the first world of the ``rooms`` and ``house`` test splits (seed 1,000,000);
+seeds 0–5 (simulator and explorer). One drive's mean NEES is nearly one sample, not many: its
+steps share the same drift, so a consistent estimator gives per-drive means from 0.3 to 10;
+six drives per world make the average worth comparing with [1, 6] (two did not: odometry's
+env2 averaged 0.78 on seeds 0–1 and 2.98 on 0–9). Prints a table and writes JSON
+(``--json``, with the commit); ``--factors`` adds, for the
 ``gtsam`` backend, the NEES of the graph's factors against the true relative poses and the
 pose NEES after loop closures (the diagnosis in ``docs/slam.md``).
 
@@ -102,6 +106,18 @@ def nees_of_drive(world: str, backend: str, seed: int, max_time: float,
     return out
 
 
+def _commit() -> str:
+    """The checkout's short commit (``unknown`` outside git)."""
+    import subprocess
+
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True,
+                              cwd=Path(__file__).resolve().parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
 NIS_BANDS = (0.0, 3.0, 7.81, 11.34, float("inf"))
 """Bands of a gated closure's χ² against the graph (``nis`` in its record) for ``--factors``."""
 
@@ -186,7 +202,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--worlds", nargs="+", default=list(WORLDS))
     parser.add_argument("--backends", nargs="+", default=["gtsam", "odometry"])
-    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4, 5])
     parser.add_argument("--time", type=float, default=300.0, help="simulated s per drive")
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--factors", action="store_true",
@@ -227,9 +243,14 @@ def main(argv: list[str] | None = None) -> None:
             means = [r["mean_nees"] for r in rows if r["world"] == world
                      and r["backend"] == backend]
             summary[f"{world}|{backend}"] = {"mean_nees": float(np.mean(means)),
+                                             "min_drive": float(np.min(means)),
+                                             "max_drive": float(np.max(means)),
                                              "in_bar": bool(1.0 <= np.mean(means) <= 6.0)}
+            print(f"{world:<20} {backend:<9}  mean over {len(means)} seeds "
+                  f"{np.mean(means):7.2f} (drives {np.min(means):.2f}–{np.max(means):.2f}) "
+                  f"{'in' if 1.0 <= np.mean(means) <= 6.0 else 'outside'} [1, 6]")
     if args.json is not None:
-        write_json(args.json, {"time_s": args.time, "seeds": args.seeds,
+        write_json(args.json, {"commit": _commit(), "time_s": args.time, "seeds": args.seeds,
                                "overrides": args.overrides, "runs": rows,
                                "per_world_backend": summary})
 

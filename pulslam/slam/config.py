@@ -296,6 +296,18 @@ class LoopClosureConfig(BaseModel):
         10.0, ge=0, description="no window search until this far since the last closure, m",
     )
     window_every: int = Field(4, ge=1, description="window search at every n-th keyframe")
+    window_expand: float = Field(
+        1.0, ge=1.0, description="a window search whose best pose lies on the window's border "
+        "searches again this many times wider (up to window_max; 1 = never)",
+    )
+    window_after_failed_gate: bool = Field(
+        False, description="also search the window, whatever the travel since the last "
+        "closure, at a keyframe whose gated candidates all failed verification",
+    )
+    window_extra_max_ambiguity: float = Field(
+        0.85, ge=0, le=1, description="such a search, and an expanded one, keeps only a match "
+        "whose best rival elsewhere in the window scores below this fraction of it",
+    )
     window_drift: float = Field(
         0.02, ge=0, description="window half-width grows by this fraction of the travel "
         "between candidate and keyframe through the graph, m/m",

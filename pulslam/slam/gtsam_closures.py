@@ -296,8 +296,11 @@ class ClosureSearch(GtsamState):
                     0.0, committed=True), verdict.correction))
         if accepted:
             self._window.closed()
-        elif self._window.due(j) or (cfg.consistency_window and self._window_waiting()):
-            largest = self._try_window_closure(j, points)
+        elif (self._window.due(j, revisit=bool(cands))
+              or (cfg.consistency_window and self._window_waiting())):
+            largest = self._try_window_closure(
+                j, points, extra=(cfg.window_after_failed_gate
+                                  and self._window.travelled < cfg.window_min_travel))
             accepted = largest > 0.0
         if cfg.place_recognition:
             placed = self._try_place_closure(j, points, searching=not accepted)
@@ -317,9 +320,12 @@ class ClosureSearch(GtsamState):
             self._stale = True
         self._kf_cov = self._graph.marginal_covariance(j)
 
-    def _try_window_closure(self, j: int, points: FloatArray) -> float:
+    def _try_window_closure(self, j: int, points: FloatArray, extra: bool = False) -> float:
         """The travel-grown window search (:mod:`pulslam.slam.loop_search`).
 
+        ``extra``: the search is due only because a gated revisit failed
+        (``window_after_failed_gate``). Such a search, and an expanded one
+        (``window_expand``), must find an unambiguous match (``window_extra_max_ambiguity``).
         Returns the largest correction (m) of the closures added, 0 when none was.
         """
         cfg = self.config.loop_closure
@@ -332,10 +338,21 @@ class ClosureSearch(GtsamState):
         c, path = pick
         self._window_searches += 1
         predicted = between(self._kf_poses[c], self._kf_poses[j])
-        found = self._window.match(points, self._candidate_points(c, cfg.window_map_keyframes),
-                                   predicted, path)
-        w, wt = self._window.window(path)
+        cand_points = self._candidate_points(c, cfg.window_map_keyframes)
+        scale = 1.0
+        found = self._window.match(points, cand_points, predicted, path)
+        if cfg.window_expand > 1.0 and self._window.at_edge(found, predicted, path):
+            # The best pose lies on the border: the peak is likely beyond it (the drift
+            # outgrew its travel bound, e.g. a poor closure on the way). Search once wider.
+            scale = cfg.window_expand
+            found = self._window.match(points, cand_points, predicted, path, scale)
+        w, wt = self._window.window(path, scale)
         if found.score < cfg.window_min_score:
+            return 0.0
+        if (extra or scale > 1.0) and found.ambiguity > cfg.window_extra_max_ambiguity:
+            self._rejected += 1
+            self._log_closure(j, c, "window", "rejected", "ambiguous", 0.0, found.score,
+                              ambiguity=found.ambiguity)
             return 0.0
         result = self._matcher.match(points, self._candidate_map(c, cfg.window_map_keyframes),
                                      found.pose)

@@ -41,6 +41,10 @@ from pulslam.slam.config import LoopClosureConfig
 from pulslam.slam.correlative import CorrelativeResult, correlative_match
 from pulslam.types import FloatArray, Pose, between, compose
 
+EDGE_CELL = 0.2
+"""A correlative best within this of its window's border lies on the border, m (the coarse
+raster's cell)."""
+
 
 @dataclass(frozen=True)
 class WindowClosure:
@@ -96,10 +100,18 @@ class WindowSearch:
         self.travelled = 0.0
         self.pending = None
 
-    def due(self, j: int) -> bool:
-        """Whether keyframe ``j`` searches."""
+    def due(self, j: int, revisit: bool = False) -> bool:
+        """Whether keyframe ``j`` searches.
+
+        ``revisit``: the gated search had candidates here and verified none; with
+        ``window_after_failed_gate`` the search is then due whatever the travel since the last
+        closure (a closure to a recent keyframe does not bound the drift to older ones).
+        """
         cfg = self.config
-        if not cfg.window_search or self.travelled < cfg.window_min_travel:
+        if not cfg.window_search:
+            return False
+        if self.travelled < cfg.window_min_travel and not (revisit and
+                                                            cfg.window_after_failed_gate):
             return False
         if self.pending is not None and j - self.pending.keyframe > cfg.window_confirm_keyframes:
             self.pending = None
@@ -108,11 +120,15 @@ class WindowSearch:
         self._last_search = j
         return True
 
-    def window(self, travel: float) -> tuple[float, float]:
-        """``(half-width m, heading half-width rad)`` for a candidate ``travel`` m away."""
+    def window(self, travel: float, scale: float = 1.0) -> tuple[float, float]:
+        """``(half-width m, heading half-width rad)`` for a candidate ``travel`` m away.
+
+        ``scale`` widens both (an expanded search), the translation up to ``window_max``.
+        """
         cfg = self.config
-        return (cfg.window_base + cfg.window_drift * travel,
-                min(cfg.window_theta_base + cfg.window_theta_drift * travel,
+        w = cfg.window_base + cfg.window_drift * travel
+        return (min(scale * w, max(w, cfg.window_max)),
+                min(scale * (cfg.window_theta_base + cfg.window_theta_drift * travel),
                     cfg.window_theta_max))
 
     def candidate(self, j: int, pose: Pose, poses: FloatArray, eligible: FloatArray,
@@ -133,10 +149,17 @@ class WindowSearch:
         return (k, float(travel[k])) if math.isfinite(d[k]) else None
 
     def match(self, points: FloatArray, target: FloatArray, predicted: Pose,
-              travel: float) -> CorrelativeResult:
+              travel: float, scale: float = 1.0) -> CorrelativeResult:
         """Correlative search of ``points`` against ``target`` around ``predicted``."""
-        w, wt = self.window(travel)
+        w, wt = self.window(travel, scale)
         return correlative_match(points, target, predicted, window_xy=w, window_theta=wt)
+
+    def at_edge(self, found: CorrelativeResult, predicted: Pose, travel: float,
+                scale: float = 1.0) -> bool:
+        """Whether ``found`` lies on the translation border of its window (one coarse cell)."""
+        w, _ = self.window(travel, scale)
+        shift = between(predicted, found.pose)
+        return bool(max(abs(shift[0]), abs(shift[1])) >= w - EDGE_CELL)
 
     def confirm(self, closure: WindowClosure, current_pose: Pose) -> list[WindowClosure]:
         """Both closures if ``closure`` agrees with the pending one, else ``[]`` (it waits).

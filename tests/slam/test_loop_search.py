@@ -126,6 +126,56 @@ def test_window_search_waits_for_travel() -> None:
     assert ws.travelled == 0.0 and not ws.due(200)
 
 
+def test_a_failed_gated_revisit_makes_the_window_search_due() -> None:
+    cfg = LoopClosureConfig(window_min_travel=10.0, window_every=4,
+                            window_after_failed_gate=True)
+    ws = WindowSearch(cfg)
+    ws.add_travel(3.0)  # a recent closure reset the travel: not due by travel
+    assert not ws.due(100) and ws.due(100, revisit=True)
+    assert not ws.due(101, revisit=True) and ws.due(104, revisit=True)  # still every 4th
+    off = WindowSearch(LoopClosureConfig(window_min_travel=10.0,
+                                         window_after_failed_gate=False))
+    off.add_travel(3.0)
+    assert not off.due(100, revisit=True)
+
+
+def test_an_expanded_window_is_wider_up_to_the_cap() -> None:
+    cfg = LoopClosureConfig(window_base=1.0, window_drift=0.02, window_max=10.0,
+                            window_theta_base=0.1, window_theta_drift=0.001,
+                            window_theta_max=0.35)
+    ws = WindowSearch(cfg)
+    assert ws.window(100.0, 2.0) == pytest.approx((6.0, 0.35))  # 2 × (3 m, 0.2 rad), capped θ
+    assert ws.window(400.0, 2.0)[0] == pytest.approx(10.0)  # 2 × 9 m capped at window_max
+    assert ws.window(600.0, 2.0)[0] == pytest.approx(13.0)  # already beyond it: unchanged
+
+
+def test_a_best_pose_on_the_window_border_is_at_the_edge() -> None:
+    from pulslam.slam.correlative import CorrelativeResult
+
+    ws = WindowSearch(LoopClosureConfig(window_base=1.0, window_drift=0.0))
+    predicted = np.array([2.0, 1.0, 0.5])
+    inside = CorrelativeResult(compose(predicted, np.array([0.5, -0.3, 0.0])), 0.8, 0.5)
+    border = CorrelativeResult(compose(predicted, np.array([0.2, -0.95, 0.0])), 0.8, 0.5)
+    assert not ws.at_edge(inside, predicted, 0.0)
+    assert ws.at_edge(border, predicted, 0.0)
+    assert not ws.at_edge(border, predicted, 0.0, scale=2.0)
+
+
+def test_window_expansion_finds_a_match_beyond_the_travel_bound() -> None:
+    world = _room()
+    target_pose = np.array([1.0, 1.0, 0.0])
+    source_pose = np.array([4.0, 1.5, 0.4])
+    target, source = _in_frame(world, target_pose), _in_frame(world, source_pose)
+    truth = between(target_pose, source_pose)
+    predicted = compose(truth, np.array([1.6, 0.2, 0.0]))  # 1.6 m off: outside a 1 m window
+    ws = WindowSearch(LoopClosureConfig(window_base=1.0, window_drift=0.0, window_max=10.0))
+    found = ws.match(source, target, predicted, 0.0)
+    assert ws.at_edge(found, predicted, 0.0)  # the border pose: the peak lies beyond
+    wide = ws.match(source, target, predicted, 0.0, scale=2.0)
+    err = between(truth, wide.pose)
+    assert math.hypot(err[0], err[1]) < 0.05 and wide.score > found.score
+
+
 def test_matchers_take_their_config_section() -> None:
     m = KissIcpMatcher(MatcherConfig(voxel_size=0.2, covariance_scale=8.0))
     assert m.voxel_size == 0.2 and m.covariance_scale == 8.0 and m.config.voxel_size == 0.2
