@@ -371,6 +371,11 @@ class LoopClosureConfig(BaseModel):
         0.1, ge=0, description="a place closure may correct the estimate by at most "
         "window_base + this fraction of the travel between its keyframes, m/m",
     )
+    place_max_ambiguity: float = Field(
+        0.9, ge=0, le=1, description="a place match is refused when the best pose of its "
+        "correlative search elsewhere (≥ 1 m away) scores above this fraction of it (1 = never): "
+        "in a long corridor every door looks alike",
+    )
     consistency_window: bool = Field(
         False, description="window-search matches too wait for a consistent group (else a "
         "pair of agreeing matches enters)",

@@ -493,6 +493,8 @@ class ClosureSearch(GtsamState):
             verdict = Verdict(False, "window", verdict.correction)  # ICP left the window
         elif verdict.accepted and correction > cfg.window_base + cfg.place_max_drift * travel:
             verdict = Verdict(False, "drift", verdict.correction)
+        elif verdict.accepted and found.ambiguity > cfg.place_max_ambiguity:
+            verdict = Verdict(False, "ambiguous", verdict.correction)  # a corridor's next door
         if not verdict.accepted:
             self._rejected += 1
             self._log_closure(j, c, "place", "rejected", verdict.reason, correction, distance,

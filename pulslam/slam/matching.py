@@ -476,7 +476,8 @@ class KissIcpMatcher:
     ) -> MatchResult:
         """Register ``source`` (its frame) to ``target`` (reference frame); see module doc.
 
-        ``target`` is a point set ``(M, 2)`` or a prepared :class:`LineTarget`. With
+        ``target`` is a point set ``(M, 2)`` or a prepared :class:`LineTarget`; a point set is
+        taken as seen from its frame's origin (a scan in its own frame). With
         ``visible_faces`` (the default) a target point whose surface faces away from the guess's
         sensor position is left out of the ICP, and the point-to-line pass pairs each source
         point with the nearest target surface that faces it.

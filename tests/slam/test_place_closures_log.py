@@ -39,4 +39,4 @@ def test_infinite_corridor_bar_with_place_recognition() -> None:
     assert len(rejected) > len(accepted)
     assert {r["reason"] for r in rejected} <= {"drift", "window", "inconsistent", "no_group",
                                                "fitness", "rmse", "match_failed",
-                                               "correction", "optimizer"}
+                                               "correction", "optimizer", "ambiguous"}
