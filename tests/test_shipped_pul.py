@@ -9,8 +9,8 @@ import pytest
 
 from pulslam.cli import main
 
-# the pul rows of Table 2 as the README reports them (the current agent: sticky shield)
-TABLE2 = (Path(__file__).resolve().parents[1] / "results" / "table2-agents-6b20b11"
+# the pul rows of Table 2 as the README reports them (sticky shield, visible-faces matcher)
+TABLE2 = (Path(__file__).resolve().parents[1] / "results" / "table2-fd3b4c7"
           / "episodes.csv")
 
 

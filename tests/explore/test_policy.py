@@ -254,7 +254,7 @@ def test_the_shipped_entropy_policy_reproduces_its_documented_env1_episodes(
     assert result["completeness"] > 0.995
 
 
-@pytest.mark.parametrize(("seed", "steps", "completeness"), [(0, 343, 0.99902), (6, 343, 0.99195)])
+@pytest.mark.parametrize(("seed", "steps", "completeness"), [(0, 343, 0.99902), (6, 343, 0.99207)])
 def test_the_shipped_full_policy_reproduces_its_documented_env1_episodes(
     seed: int, steps: int, completeness: float
 ) -> None:
