@@ -199,7 +199,7 @@ def test_train_preset_is_bit_identical_to_the_old_flags(tmp_path: Path) -> None:
     assert a.returncode == 0, a.stderr
     old = ["--set", "lsd.window_unit=steps", "--set", "lsd.increment_floor=0.05", "--set",
            "train.ent_coef=0.01", "--set", "train.eval_every=8192", "--set",
-           "train.eval_episodes=6"]
+           "train.eval_episodes=6", "--set", "train.rollout=lockstep"]  # as it was trained
     b = _cli("train", "--variant", "full", "--world", "env1", "--seed", "1", *old, *tiny,
              "--out", str(tmp_path / "b"), cwd=tmp_path)
     assert b.returncode == 0, b.stderr

@@ -5,6 +5,7 @@ from __future__ import annotations
 import gzip
 import json
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ from pulslam.slam.offline import (
     integrate_increments,
     relative_errors,
 )
+from pulslam.slam.stamps import check_stamps
 from pulslam.types import compose
 
 INTEL = Path(__file__).resolve().parents[2] / "pulslam" / "data" / "intel-corrected.log.gz"
@@ -128,7 +130,16 @@ def _check_outputs(out: Path, summary: dict, n_scans: int) -> None:
     stamps, poses = read_tum(out / "trajectory.tum")
     assert len(stamps) == n_scans and poses.shape == (n_scans, 3)
     log = read_carmen(INTEL)
-    np.testing.assert_allclose(stamps, log.times()[:n_scans])
+    # Intel's stamps repeat 4 times: the trajectory gets the synthesised, strictly increasing
+    # ones (pulslam.slam.stamps) when the scans it covers include a repeat, and stamps.csv
+    # keeps the log's own.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        want = check_stamps(log.times()[:n_scans]).stamps
+    np.testing.assert_allclose(stamps, want)
+    assert np.all(np.diff(stamps) > 0)
+    rows = (out / "stamps.csv").read_text().splitlines()[1:]
+    np.testing.assert_allclose([float(r.split(",")[1]) for r in rows], log.times()[:n_scans])
     assert (out / "map.pgm").exists() and (out / "map.yaml").exists()
     graph = read_g2o(out / "graph.g2o")
     assert graph.n_vertices == summary["keyframes"]
