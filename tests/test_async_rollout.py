@@ -3,6 +3,7 @@ transitions in order, log-probabilities and values that are the policy's, a clea
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import gymnasium as gym
@@ -50,8 +51,17 @@ class ClockEnv(gym.Env):
         return self._obs(), reward, self.t >= self.length, self.t >= 6, {"raw_reward": reward}
 
 
-def _fns(n: int) -> list:
-    return [ClockEnv for _ in range(n)]
+class SlowClockEnv(ClockEnv):
+    """:class:`ClockEnv` taking 50 ms per step: a worker cannot finish its rollout before the
+    main process has read the rounds that come before a stop request."""
+
+    def step(self, action: int) -> tuple[Any, float, bool, bool, dict]:
+        time.sleep(0.05)
+        return super().step(action)
+
+
+def _fns(n: int, env: type[gym.Env] = ClockEnv) -> list:
+    return [env for _ in range(n)]
 
 
 def _model(venv: Any, seed: int = 3) -> AsyncRolloutPPO:
@@ -61,9 +71,10 @@ def _model(venv: Any, seed: int = 3) -> AsyncRolloutPPO:
 
 
 def _collect(n_envs: int, n_workers: int, callback: BaseCallback | None = None,
-             flag: StopFlag | None = None) -> tuple[AsyncRolloutPPO, Any]:
-    inner = (DummyVecEnv(_fns(n_envs)) if n_workers == 1
-             else WorkerPoolVecEnv(_fns(n_envs), n_workers, start_method="fork"))
+             flag: StopFlag | None = None,
+             env: type[gym.Env] = ClockEnv) -> tuple[AsyncRolloutPPO, Any]:
+    inner = (DummyVecEnv(_fns(n_envs, env)) if n_workers == 1
+             else WorkerPoolVecEnv(_fns(n_envs, env), n_workers, start_method="fork"))
     venv = StopBeforeStep(inner, flag) if flag is not None else inner
     model = _model(venv)
     _, cb = model._setup_learn(N_STEPS * n_envs, callback)
@@ -152,8 +163,10 @@ def test_a_stop_request_leaves_every_env_at_the_same_step() -> None:
                 flag.requested = True
             return True
 
+    # Slow envs: with instant ones a loaded machine let the workers finish all 24 rounds
+    # before the main process read round 5, and the request then came after the rollout.
     with pytest.raises(StopRequested):
-        _collect(4, 2, callback=StopAfter(), flag=flag)
+        _collect(4, 2, callback=StopAfter(), flag=flag, env=SlowClockEnv)
     model = holder["model"]
     pos = model.rollout_buffer.pos
     assert 5 <= pos < N_STEPS  # 17 steps over 4 envs, then the laggards catch up
