@@ -14,7 +14,7 @@ import numpy as np
 
 from pulslam.errors import InvalidArgumentError, SlamError
 from pulslam.slam.gtsam_keyframes import GtsamState, Keyframe
-from pulslam.slam.matching import combine_targets
+from pulslam.slam.line_target import combine_targets
 from pulslam.slam.uncertainty import se2_adjoint
 from pulslam.types import FloatArray, Pose, Scan, between, compose, inverse_pose
 

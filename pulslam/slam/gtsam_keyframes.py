@@ -16,9 +16,10 @@ import numpy as np
 
 from pulslam.slam.backends import GridBackend
 from pulslam.slam.closure_consistency import ConsistencyPool
+from pulslam.slam.line_target import LineTarget, clean_points, combine_targets
 from pulslam.slam.loop_closure import LoopClosureDetector
 from pulslam.slam.loop_search import WindowSearch
-from pulslam.slam.matching import LineTarget, ScanMatcher, clean_points, combine_targets
+from pulslam.slam.matching import ScanMatcher
 from pulslam.slam.place_recognition import PlaceIndex
 from pulslam.slam.pose_graph import PoseGraph
 from pulslam.types import FloatArray, Pose, Scan, between
