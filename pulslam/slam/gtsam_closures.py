@@ -299,8 +299,7 @@ class ClosureSearch(GtsamState):
         elif (self._window.due(j, revisit=bool(cands))
               or (cfg.consistency_window and self._window_waiting())):
             largest = self._try_window_closure(
-                j, points, extra=(cfg.window_after_failed_gate
-                                  and self._window.travelled < cfg.window_min_travel))
+                j, points, extra=cfg.window_after_failed_gate and not self._window.by_travel())
             accepted = largest > 0.0
         if cfg.place_recognition:
             placed = self._try_place_closure(j, points, searching=not accepted)
@@ -386,7 +385,7 @@ class ClosureSearch(GtsamState):
 
     def _window_waiting(self) -> bool:
         """Window hypotheses wait in the pool: search at every loop-closure keyframe."""
-        return (self._window.travelled >= self.config.loop_closure.window_min_travel
+        return (self._window.by_travel()
                 and any(h.source == "window" for h in self._pool.pool))
 
     def _trusted(self, j: int) -> FloatArray:

@@ -100,6 +100,10 @@ class WindowSearch:
         self.travelled = 0.0
         self.pending = None
 
+    def by_travel(self) -> bool:
+        """Whether ``window_min_travel`` metres have been driven since the last closure."""
+        return self.travelled >= self.config.window_min_travel
+
     def due(self, j: int, revisit: bool = False) -> bool:
         """Whether keyframe ``j`` searches.
 
@@ -110,8 +114,7 @@ class WindowSearch:
         cfg = self.config
         if not cfg.window_search:
             return False
-        if self.travelled < cfg.window_min_travel and not (revisit and
-                                                            cfg.window_after_failed_gate):
+        if not self.by_travel() and not (revisit and cfg.window_after_failed_gate):
             return False
         if self.pending is not None and j - self.pending.keyframe > cfg.window_confirm_keyframes:
             self.pending = None
