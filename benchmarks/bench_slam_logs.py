@@ -50,7 +50,8 @@ LOGS = {
 }
 
 
-def _commit() -> str:
+def short_commit() -> str:
+    """The checkout's short commit (``unknown`` outside git)."""
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                               text=True, check=True, cwd=DATA).stdout.strip()
@@ -186,7 +187,7 @@ def main(argv: list[str] | None = None) -> None:
                   f"median {v['ate_median_m']:.3f} m, max {v['ate_max_m']:.3f} m; consecutive "
                   f"error max {100 * v['consecutive_max_m']:.2f} cm")
     if args.json is not None:
-        write_json(args.json, {"commit": _commit(), "seed": args.seed, "seeds": seeds,
+        write_json(args.json, {"commit": short_commit(), "seed": args.seed, "seeds": seeds,
                                "backend": "gtsam",
                                "config": None if args.config is None else str(args.config),
                                "overrides": list(args.overrides),

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bench_slam_logs import LOGS, ODOM_NOISE, short_commit
 
 from pulslam.atomic import write_json
 from pulslam.config import load_config
@@ -106,18 +107,6 @@ def nees_of_drive(world: str, backend: str, seed: int, max_time: float,
     return out
 
 
-def _commit() -> str:
-    """The checkout's short commit (``unknown`` outside git)."""
-    import subprocess
-
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=True,
-                              cwd=Path(__file__).resolve().parent).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 NIS_BANDS = (0.0, 3.0, 7.81, 11.34, float("inf"))
 """Bands of a gated closure's χ² against the graph (``nis`` in its record) for ``--factors``."""
 
@@ -155,8 +144,6 @@ def factor_nees_of_log(name: str, overrides: tuple[str, ...] = ()) -> dict[str, 
     above.
     """
     import warnings
-
-    from bench_slam_logs import LOGS, ODOM_NOISE
 
     from pulslam.slam.carmen import read_carmen
     from pulslam.slam.offline import run_offline
@@ -250,7 +237,7 @@ def main(argv: list[str] | None = None) -> None:
                   f"{np.mean(means):7.2f} (drives {np.min(means):.2f}–{np.max(means):.2f}) "
                   f"{'in' if 1.0 <= np.mean(means) <= 6.0 else 'outside'} [1, 6]")
     if args.json is not None:
-        write_json(args.json, {"commit": _commit(), "time_s": args.time, "seeds": args.seeds,
+        write_json(args.json, {"commit": short_commit(), "time_s": args.time, "seeds": args.seeds,
                                "overrides": args.overrides, "runs": rows,
                                "per_world_backend": summary})
 
