@@ -209,7 +209,11 @@ class Agent:
         self._horizon = float(cfg.env.shield_horizon)
         self._spin = float(cfg.env.spin_rate)
         self._sticky = bool(cfg.env.shield_sticky)
+        self._intent = bool(cfg.env.shield_intent)
+        self._receding = bool(cfg.env.shield_receding)
+        self._shield_tolerance = float(cfg.env.shield_tolerance)
         self._shield_turn: float | None = None  # ω of the current run of refusals
+        self._refused: int | None = None  # the action that chose it
         self._scan: Any = None
         self.shielded = False
 
@@ -227,6 +231,7 @@ class Agent:
         self._remember_scan(report.scan)
         self.shielded = False
         self._shield_turn = None
+        self._refused = None
         lidar = self._sampler(report.scan.ranges)
         if self.lsd_enabled and self._lidar_detector:  # the first frame primes it (I = 0)
             self.lsd.lidar.update(self._lsd_vector(report, lidar))
@@ -251,27 +256,51 @@ class Agent:
         self.shielded = False
         if self._shield and v > 0 and self._unsafe(v, w):
             self.shielded = True
-            if self._shield_turn is None or not self._sticky:
-                self._shield_turn = self._spin if self._turn_left() else -self._spin
+            a = int(action)
+            if (self._shield_turn is None or not self._sticky
+                    or (self._intent and a != self._refused)):
+                self._shield_turn = self._refusal_turn(w)
+                self._refused = a
             return (0.0, self._shield_turn)
         self._shield_turn = None  # a refusal run ended: the next one chooses again
+        self._refused = None
         return v, w
 
     def _unsafe(self, v: float, w: float) -> bool:
         """Whether driving ``(v, ω)`` for the shield's horizon (checked at its half and end)
-        brings the footprint within the margin of a return of the latest scan."""
+        brings the footprint within the margin of a return of the latest scan.
+
+        With ``shield_receding`` a motion inside the margin that does not bring the footprint
+        closer to the returns than it is now (by more than ``shield_tolerance``) is allowed
+        down to the floor ``footprint + collision_clearance + shield_tolerance``: along a wall
+        or away from it, a robot already within the margin could otherwise only turn in place.
+        """
         pts = self._scan_points()
         if pts.size == 0:
             return False
-        limit = (self._footprint + self._shield_margin) ** 2
+        nearest = math.inf
         for t in (0.5 * self._horizon, self._horizon):
             if abs(w) < 1e-9:
                 px, py = v * t, 0.0
             else:
                 px, py = v / w * math.sin(w * t), v / w * (1.0 - math.cos(w * t))
-            if np.any((pts[:, 0] - px) ** 2 + (pts[:, 1] - py) ** 2 < limit):
-                return True
-        return False
+            nearest = min(nearest, float(np.min((pts[:, 0] - px) ** 2 + (pts[:, 1] - py) ** 2)))
+        if nearest >= (self._footprint + self._shield_margin) ** 2:
+            return False
+        if not self._receding:
+            return True
+        tol = self._shield_tolerance
+        if nearest < (self._footprint + self._clearance + tol) ** 2:
+            return True
+        now = math.sqrt(float(np.min(pts[:, 0] ** 2 + pts[:, 1] ** 2)))
+        return math.sqrt(nearest) < now - tol
+
+    def _refusal_turn(self, w: float) -> float:
+        """``ω`` of the in-place turn that replaces a refused ``(v, w)``: an arc's own way
+        with ``shield_intent``, else towards the guide's path (or the more open side)."""
+        if self._intent and abs(w) > 1e-9:
+            return math.copysign(self._spin, w)
+        return self._spin if self._turn_left() else -self._spin
 
     def _turn_left(self) -> bool:
         """Where the shield turns: towards the guide's path when there is one (it keeps the

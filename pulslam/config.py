@@ -171,6 +171,23 @@ class EnvConfig(Section):
         "instead of choosing again each step (false: the guide's bearing sign each step, "
         "which can flip each step when the path lies straight ahead and the robot dithers)",
     )
+    shield_intent: bool = project_choice(
+        True, "a run of refusals chooses its turn again when the policy changes its action: a "
+        "refused arc turns in place its own way (the policy's intent), a refused straight "
+        "towards the guide's path (false: the run keeps the turn its first refusal chose, "
+        "which after a refused straight can spin the robot a full turn away from the arc the "
+        "policy asks for)",
+    )
+    shield_receding: bool = project_choice(
+        True, "inside the margin the shield refuses only motions that bring the footprint "
+        "closer to a return than it is now (by more than shield_tolerance), down to the floor "
+        "footprint + collision_clearance + shield_tolerance (false: every motion ending inside "
+        "the margin, so a robot that is within it along a wall can only turn in place)",
+    )
+    shield_tolerance: float = project_choice(
+        0.01, "m a motion may come closer to the returns and still count as keeping its "
+        "clearance (range noise: the nearest return changes from beam to beam)", ge=0,
+    )
     guide_lookahead: float = project_choice(
         0.6, "observation='frontier': m along the path to the bearing point", gt=0,
     )

@@ -259,3 +259,66 @@ def test_the_shield_keeps_its_turn_while_it_keeps_refusing(sticky: bool) -> None
     assert agent.command(4) == (0.0, -0.8) and not agent.shielded  # not refused: run ends
     agent.guide.state = GuideState(-0.05, 2.0, True, False, 1)
     assert agent.command(0) == (0.0, -0.8)  # a new run of refusals chooses again
+
+
+def _along_the_south_wall(cfg, gap: float, heading: float = 0.0):
+    """Agent and run facing east (or ``heading``) with the corridor's south face ``gap`` m
+    right of the centre."""
+    world = _corridor(length=3.0)
+    run = ExplorationRun(world, "oracle", cfg, seed=0, start=(1.5, 0.1 + gap, heading))
+    run.reset(seed=0)
+    agent = Agent(cfg, world, run.dt)
+    agent.reset(run)
+    return agent
+
+
+@pytest.mark.parametrize("receding", [True, False])
+def test_inside_the_margin_the_shield_lets_the_robot_drive_along_a_wall(receding: bool) -> None:
+    """0.15 m from the wall (inside 0.105 m footprint + 0.05 m margin): driving along it keeps
+    that clearance and the left arc moves away, so only the old rule refuses them; heading
+    0.3 rad into the wall, 0.08 m of driving comes 2.4 cm closer and both rules refuse it."""
+    cfg = load_config(overrides=["env.actions=extended", "env.shield=true",
+                                 "sim.lidar.noise=none",
+                                 f"env.shield_receding={str(receding).lower()}"])
+    agent = _along_the_south_wall(cfg, 0.15)
+    assert agent.command(0) == ((0.2, 0.0) if receding else (0.0, 0.8))
+    assert agent.shielded is not receding
+    assert (agent.command(1) == (0.2, 0.4)) is receding
+    agent = _along_the_south_wall(cfg, 0.15, heading=-0.3)
+    assert agent.command(0)[0] == 0.0 and agent.shielded
+
+
+def test_the_shield_keeps_a_floor_of_collision_clearance_plus_tolerance() -> None:
+    """With ``collision_clearance`` 0.03 (the shipped policies'), at 0.14 m the footprint is
+    within 0.105 + 0.03 + 0.01 (tolerance) of the wall: even driving along it is refused."""
+    cfg = load_config(overrides=["env.actions=extended", "env.shield=true",
+                                 "sim.lidar.noise=none", "env.collision_clearance=0.03"])
+    agent = _along_the_south_wall(cfg, 0.14)
+    agent.command(0)
+    assert agent.shielded
+    agent = _along_the_south_wall(cfg, 0.148)
+    assert agent.command(0) == (0.2, 0.0) and not agent.shielded
+
+
+@pytest.mark.parametrize("intent", [True, False])
+def test_a_refused_arc_turns_its_own_way_when_the_policy_changes_its_action(intent: bool) -> None:
+    """A run of refusals started by the straight action with the guide's path slightly right
+    turns right; when the policy then asks for the left arc (refused too), the shield turns
+    left with ``shield_intent`` and keeps turning right without it."""
+    from pulslam.guide import GuideState
+
+    cfg = load_config(overrides=["env.actions=extended", "env.shield=true",
+                                 "env.observation=frontier", "sim.lidar.noise=none",
+                                 f"env.shield_intent={str(intent).lower()}"])
+    world = _corridor(length=3.0)
+    run = ExplorationRun(world, "oracle", cfg, seed=0, start=(0.6, 1.4, math.pi / 2))
+    run.reset(seed=0)
+    agent = Agent(cfg, world, run.dt)
+    agent.reset(run)  # the north wall 0.2 m ahead: forward and both arcs come closer
+    assert agent.guide is not None
+    agent.guide.state = GuideState(-0.05, 2.0, True, False, 1)
+    assert agent.command(0) == (0.0, -0.8)
+    agent.guide.state = GuideState(0.6, 2.0, True, False, 1)
+    assert agent.command(1) == ((0.0, 0.8) if intent else (0.0, -0.8))
+    assert agent.command(1) == ((0.0, 0.8) if intent else (0.0, -0.8))  # the same action: kept
+    assert agent.command(0) == ((0.0, 0.8) if intent else (0.0, -0.8))  # straight: bearing > 0
