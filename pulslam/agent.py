@@ -108,25 +108,41 @@ class AgentOutcome:
 
 
 class _FrontierProgress:
-    """Whether the path to the guide's frontier shrank, or the goal changed, within ``T``."""
+    """Whether the path to the guide's frontier shrank, or the goal or route changed, within
+    ``T``.
 
-    def __init__(self, window: float, distance: float) -> None:
+    A replan that makes the path to the same goal longer by more than ``distance`` (the map
+    showed the old route blocked) starts a new route, like a new goal: the metres driven
+    along the old one must not count against the new one.
+    """
+
+    def __init__(self, window: float, distance: float, route_changes: bool = True) -> None:
         self.window = float(window)
         self.distance = float(distance)
-        self._log: deque[tuple[float, int, float, bool]] = deque()
+        self.route_changes = bool(route_changes)
+        self._log: deque[tuple[float, tuple[int, int], float, bool]] = deque()
+        self._route = 0
+        self._last: tuple[int, float] | None = None
 
     def reset(self) -> None:
         self._log.clear()
+        self._route = 0
+        self._last = None
 
     def update(self, time: float, goal_id: int, path_distance: float, has_goal: bool) -> bool:
-        self._log.append((time, goal_id, path_distance, has_goal))
+        if (self.route_changes and has_goal and self._last is not None
+                and self._last[0] == goal_id and path_distance > self._last[1] + self.distance):
+            self._route += 1
+        self._last = (goal_id, path_distance) if has_goal else None
+        key = (goal_id, self._route)
+        self._log.append((time, key, path_distance, has_goal))
         while self._log and self._log[0][0] < time - self.window - 1e-9:
             self._log.popleft()
         if not has_goal:
             return False
         first = self._log[0]
-        if any(g != goal_id or not h for _, g, _, h in self._log):
-            return True  # a new goal was chosen within the window
+        if any(k != key or not h for _, k, _, h in self._log):
+            return True  # a new goal or route was chosen within the window
         return first[2] - path_distance >= self.distance
 
 
@@ -197,7 +213,8 @@ class Agent:
 
             self.guide = FrontierGuide(cfg.explore, cfg.env.guide_lookahead)
         self._progress = _FrontierProgress(window_seconds(cfg.lsd, self.dt),
-                                           cfg.lsd.progress_distance)
+                                           cfg.lsd.progress_distance,
+                                           cfg.lsd.progress_route_changes)
         self.world = world
         self.lsd = LSD.from_config(cfg.lsd, world, self.dt)
         self._shield = bool(cfg.env.shield)

@@ -122,6 +122,12 @@ class LSDConfig(Section):
         "the window T to count as progress",
         gt=0,
     )
+    progress_route_changes: bool = project_choice(
+        True,
+        "reference='frontier': a replan that lengthens the path to the same goal by more than "
+        "progress_distance counts as a new route, like a new goal (false: the longer path "
+        "erases the progress driven along the old route and LSD may end the episode at once)",
+    )
     scan: Literal["observation", "full"] = sourced(
         "observation", "project choice (reading of eq. 6, docs/paper-choices.md)",
         "vector compared by eq. 6: the N-beam observation ŝ_t or the full "

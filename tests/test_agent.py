@@ -103,6 +103,20 @@ def test_frontier_progress_window_by_hand() -> None:
     assert p.update(2.4, 2, 7.0, False) is False  # no goal: no progress
 
 
+@pytest.mark.parametrize("route_changes", [True, False])
+def test_a_longer_replanned_path_to_the_same_goal_is_a_new_route(route_changes: bool) -> None:
+    """Driving 6 m towards goal 1, then a replan finds the route blocked (the path jumps from
+    8.2 to 14.1 m): with route changes that is a new route within the window; without, the
+    window compares 14.1 m with where it started and sees no progress."""
+    p = _FrontierProgress(window=2.0, distance=0.3, route_changes=route_changes)
+    for k in range(11):
+        assert p.update(0.2 * k, 1, 10.0 - 0.2 * k, True) is (k >= 2)
+    assert p.update(2.2, 1, 14.1, True) is route_changes
+    assert p.update(4.4, 1, 14.1, True) is False  # the window holds the new route only
+    assert p.update(4.6, 1, 14.5, True) is route_changes  # +0.4 m: another route
+    assert p.update(6.8, 1, 14.6, True) is False  # +0.1 m is not: no progress on it
+
+
 def test_an_in_place_turn_restarts_the_lidar_static_count() -> None:
     cfg = load_config(overrides=["env.actions=extended", "lsd.alpha=0.5"])
     env = ExplorationEnv(_corridor(), backend="oracle", config=cfg)

@@ -308,6 +308,17 @@ class LoopClosureConfig(BaseModel):
         0.85, ge=0, le=1, description="such a search, and an expanded one, keeps only a match "
         "whose best rival elsewhere in the window scores below this fraction of it",
     )
+    window_max_ambiguity: float = Field(
+        0.9, ge=0, le=1, description="any window match whose correction exceeds "
+        "window_ambiguity_correction is refused when its best rival elsewhere in the window "
+        "(≥ 1 m away) scores above this fraction of it (1 = never): the rival may be the true "
+        "place, nearer the prediction",
+    )
+    window_ambiguity_correction: float = Field(
+        1.0, ge=0, description="correction (m, prediction to correlative best) above which "
+        "window_max_ambiguity applies (0 = every window match; the rivals lie ≥ 1 m from the "
+        "best, so a smaller correction is nearer the prediction than any rival)",
+    )
     window_drift: float = Field(
         0.02, ge=0, description="window half-width grows by this fraction of the travel "
         "between candidate and keyframe through the graph, m/m",

@@ -348,7 +348,7 @@ class ClosureSearch(GtsamState):
         w, wt = self._window.window(path, scale)
         if found.score < cfg.window_min_score:
             return 0.0
-        if (extra or scale > 1.0) and found.ambiguity > cfg.window_extra_max_ambiguity:
+        if self._window.ambiguous(found, predicted, extra=extra or scale > 1.0):
             self._rejected += 1
             self._log_closure(j, c, "window", "rejected", "ambiguous", 0.0, found.score,
                               ambiguity=found.ambiguity)

@@ -164,6 +164,22 @@ class WindowSearch:
         shift = between(predicted, found.pose)
         return bool(max(abs(shift[0]), abs(shift[1])) >= w - EDGE_CELL)
 
+    def ambiguous(self, found: CorrelativeResult, predicted: Pose, extra: bool = False) -> bool:
+        """Whether ``found`` is refused as ambiguous.
+
+        A match that corrects the prediction by more than ``window_ambiguity_correction``
+        while a rival elsewhere in the window scores above ``window_max_ambiguity`` of it is
+        not identifiable: the rival may be the true place, nearer the prediction (a corridor
+        seen from inside). An ``extra`` search (after a failed gated revisit, or expanded)
+        also needs ``ambiguity ≤ window_extra_max_ambiguity`` whatever its correction.
+        """
+        cfg = self.config
+        shift = between(predicted, found.pose)
+        if (found.ambiguity > cfg.window_max_ambiguity
+                and math.hypot(shift[0], shift[1]) > cfg.window_ambiguity_correction):
+            return True
+        return extra and found.ambiguity > cfg.window_extra_max_ambiguity
+
     def confirm(self, closure: WindowClosure, current_pose: Pose) -> list[WindowClosure]:
         """Both closures if ``closure`` agrees with the pending one, else ``[]`` (it waits).
 

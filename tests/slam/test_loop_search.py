@@ -180,3 +180,25 @@ def test_matchers_take_their_config_section() -> None:
     m = KissIcpMatcher(MatcherConfig(voxel_size=0.2, covariance_scale=8.0))
     assert m.voxel_size == 0.2 and m.covariance_scale == 8.0 and m.config.voxel_size == 0.2
     assert KissIcpMatcher().voxel_size == MatcherConfig().voxel_size
+
+
+@pytest.mark.parametrize(("shift", "ambiguity", "extra", "refused"), [
+    (2.0, 0.95, False, True),    # far and ambiguous: a rival may be the true place
+    (2.0, 0.85, False, False),   # far but unique enough
+    (0.6, 0.99, False, False),   # ambiguous, but nearer the prediction than any rival
+    (0.6, 0.88, True, True),     # an extra search needs ambiguity ≤ 0.85 at any shift
+    (0.6, 0.80, True, False),
+])
+def test_an_ambiguous_window_match_that_moves_the_estimate_far_is_refused(
+        shift: float, ambiguity: float, extra: bool, refused: bool) -> None:
+    from pulslam.slam.correlative import CorrelativeResult
+
+    predicted = np.array([3.0, -1.0, 0.4])
+    found = CorrelativeResult(compose(predicted, np.array([0.6 * shift, -0.8 * shift, 0.02])),
+                              0.8, ambiguity)
+    assert WindowSearch(LoopClosureConfig()).ambiguous(found, predicted, extra=extra) is refused
+    # 0 m of correction threshold applies the rule to every match; ambiguity 1 never does
+    strict = WindowSearch(LoopClosureConfig(window_ambiguity_correction=0.0))
+    assert strict.ambiguous(found, predicted, extra=extra) is (refused or ambiguity > 0.9)
+    off = WindowSearch(LoopClosureConfig(window_max_ambiguity=1.0))
+    assert off.ambiguous(found, predicted, extra=extra) is (extra and ambiguity > 0.85)
