@@ -9,8 +9,8 @@ import pytest
 
 from pulslam.cli import main
 
-# the pul rows of Table 2 as the README reports them (sticky shield, visible-faces matcher)
-TABLE2 = (Path(__file__).resolve().parents[1] / "results" / "table2-fd3b4c7"
+# the pul rows of Table 2 as the README reports them (shield rules, window ambiguity refusal)
+TABLE2 = (Path(__file__).resolve().parents[1] / "results" / "table2-506e1fe"
           / "episodes.csv")
 
 
