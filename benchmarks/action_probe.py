@@ -18,11 +18,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 from datetime import date
 from pathlib import Path
 
 import numpy as np
+from provenance import short_commit
 
 from pulslam.config import load_config
 from pulslam.env import ExplorationEnv
@@ -85,8 +85,7 @@ def main() -> None:
             row = episode(world, actions, args.backend, args.max_time, args.seed, args.reflex)
             rows.append(row)
             print(json.dumps(row), flush=True)
-    rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                         text=True, cwd=ROOT).stdout.strip()
+    rev = short_commit()
     out = {"date": date.today().isoformat(), "commit": rev, "backend": args.backend,
            "max_time": args.max_time, "reflex": args.reflex, "episodes": rows}
     (ROOT / "benchmarks" / "results").mkdir(exist_ok=True)

@@ -22,12 +22,12 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import subprocess
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from provenance import short_commit
 
 from pulslam.atomic import write_json
 from pulslam.sims.procgen import FAMILIES, build
@@ -75,8 +75,7 @@ def main() -> None:
             "attempts_mean_140_160": float(np.mean([r[3] for r in asked])),
             "free_area_mean": float(np.mean([r[2] for r in rows])),
         }
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True, cwd=Path(__file__).parent).stdout.strip()
+    commit = short_commit()
     data = {"date": time.strftime("%Y-%m-%d"), "commit": commit, "n": args.n,
             "resolution": args.resolution or build(FAMILIES[0], 0).world.resolution,
             "machine": platform.processor() or platform.machine(),

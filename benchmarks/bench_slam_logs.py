@@ -24,12 +24,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import subprocess
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from provenance import short_commit
 
 from pulslam.atomic import write_json
 from pulslam.config import PulslamConfig
@@ -48,15 +48,6 @@ LOGS = {
     "csail": DATA / "carmen" / "csail-corrected.log.gz",
     "infinite-corridor": DATA / "carmen" / "infinite-corridor-corrected.log.gz",
 }
-
-
-def short_commit() -> str:
-    """The checkout's short commit (``unknown`` outside git)."""
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=True, cwd=DATA).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def _read_map(stem: Path) -> tuple[np.ndarray, float, np.ndarray]:

@@ -19,12 +19,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import subprocess
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from provenance import short_commit
 
 from pulslam.atomic import write_json
 from pulslam.sims import SimStep
@@ -58,14 +58,6 @@ def run_backend(name: str, start: SimStep, steps: list[SimStep]) -> dict[str, An
             "matcher_diverged": diverged, "cpu_s": cpu}
 
 
-def _commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=True, cwd=Path(__file__).parent).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry (see the module doc)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -95,7 +87,7 @@ def main(argv: list[str] | None = None) -> None:
                   f"{g['matcher_diverged']:>8} {g['cpu_s']:>11.1f} "
                   f"{'yes' if ratio <= 0.5 else 'no'}", flush=True)
     if args.json is not None:
-        write_json(args.json, {"commit": _commit(), "slip": slip.model_dump(),
+        write_json(args.json, {"commit": short_commit(), "slip": slip.model_dump(),
                                "steps": args.steps, "runs": rows})
 
 

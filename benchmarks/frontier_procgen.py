@@ -18,12 +18,12 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from provenance import short_commit
 
 from pulslam.atomic import write_json
 from pulslam.sims.procgen import FAMILIES, SPLITS, generate
@@ -85,8 +85,7 @@ def main() -> None:
     parser.add_argument("--merge", type=Path, nargs="*", default=[],
                         help="add the rows of other result files (runs split by family)")
     args = parser.parse_args()
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True, cwd=Path(__file__).parent).stdout.strip()
+    commit = short_commit()
     data: dict[str, Any] = {"rows": []}
     if args.out.is_file() and not args.fresh:
         data = json.loads(args.out.read_text())

@@ -35,7 +35,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from bench_slam_logs import LOGS, ODOM_NOISE, short_commit
+from bench_slam_logs import LOGS, ODOM_NOISE
+from provenance import short_commit
 
 from pulslam.atomic import write_json
 from pulslam.config import load_config

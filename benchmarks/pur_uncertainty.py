@@ -14,11 +14,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import subprocess
 from datetime import date
 from pathlib import Path
 
 import numpy as np
+from provenance import short_commit
 
 from pulslam.config import load_config
 from pulslam.explore.base import make_explorer
@@ -69,8 +69,7 @@ def main() -> None:
               f"{lit.min():.6f}  scaled q05/q50/q95 "
               f"{np.quantile(scaled, 0.05):.2f}/{np.median(scaled):.2f}/"
               f"{np.quantile(scaled, 0.95):.2f}")
-    rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                         text=True, cwd=ROOT).stdout.strip()
+    rev = short_commit()
     out = {"date": date.today().isoformat(), "commit": rev, "backend": args.backend,
            "max_time": args.max_time, "seed": args.seed, "eta": eta, "f_ref": scale,
            "worlds": rows}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -12,6 +13,9 @@ SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_slam_logs.p
 
 
 def _bench():
+    # Run as a script, the benchmark finds its sibling modules (provenance) on sys.path.
+    if str(SCRIPT.parent) not in sys.path:
+        sys.path.insert(0, str(SCRIPT.parent))
     spec = importlib.util.spec_from_file_location("bench_slam_logs", SCRIPT)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
