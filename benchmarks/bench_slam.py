@@ -30,7 +30,7 @@ revisited thousands of times, a graph no real deployment builds.
 
 Times are CPU time of this process (``time.process_time``) and wall time
 (``time.perf_counter``); on a loaded machine the wall time is inflated, the CPU time much
-less. Prints a table and writes JSON (``--json``).
+less. Prints a table; writes JSON only with ``--json``.
 
 Usage::
 
@@ -229,7 +229,9 @@ def main() -> None:
                         "(one run's windows vary by ±30 %% on this shared VM)")
     parser.add_argument("--stress-keyframes", type=int, default=0,
                         help="graph nodes of the env4 re-use-off run (0 = skip)")
-    parser.add_argument("--json", type=Path, default=Path("benchmarks/results/bench_slam.json"))
+    # No default file: a partial run (e.g. --long-steps 0) must not replace the committed
+    # full result.
+    parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
 
     start, steps = drive(args.steps)
@@ -277,8 +279,9 @@ def main() -> None:
         "city_drives": city or None,
         "stress": stressed,
     }
-    write_json(args.json, result)
-    print(f"wrote {args.json}")
+    if args.json is not None:
+        write_json(args.json, result)
+        print(f"wrote {args.json}")
 
 
 if __name__ == "__main__":
