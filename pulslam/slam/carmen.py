@@ -10,9 +10,16 @@ the laser's (corrected) pose, the second the odometry pose. Other message types 
 ``SYNC``, ``NEFF``, ``RLASER``, ``TRUEPOS``, …) are skipped and counted.
 
 Beam geometry: old-style ``FLASER`` lines do not carry their field of view. The reader
-assumes ``n`` beams spread evenly over ``fov`` (default π, the front 180°), beam ``k`` at
-``start_angle + k · fov / n`` (default ``start_angle = −fov/2``): for the Intel Research Lab
-log, 180 beams 1° apart from −90° to +89°. Any beam count works.
+assumes ``n`` beams over ``fov`` (default π, the front 180°) from ``start_angle`` (default
+``−fov/2``), beam ``k`` at ``start_angle + k · step`` with the step of GMapping's CARMEN
+reader, which made the corrected poses of these logs:
+
+* ``n`` even: ``step = fov / n`` (Intel's 180 beams: 1° apart, −90° … +89°);
+* ``n`` odd: ``step = fov / (n − 1)``, the first and last beam on the ends of the fov (a
+  SICK's 181 or 361 beams: 1° or 0.5° apart, −90° … +90°). Spreading 361 beams ``fov / n``
+  apart instead shrinks the scan by 0.28 %: 4 cm at 15 m, and a heading bias in every turn.
+
+Pass ``beam_step`` to fix the step. Any beam count works.
 
 No return: SICK scanners report their maximum reading (81.83 m in the Intel log, 50 m in
 ACES) when nothing is hit. By default the largest reading that occurs in the log is taken as
@@ -170,6 +177,22 @@ def _pose_limits() -> tuple[float, float, float]:
     return (MAX_COORDINATE, MAX_COORDINATE, MAX_ANGLE)
 
 
+def beam_angles(n: int, fov: float, start: float, step: float | None = None) -> FloatArray:
+    """``(n,)`` robot-frame angles of an ``FLASER`` line's ``n`` beams (module doc).
+
+    Args:
+        n: beam count (≥ 1).
+        fov: the angle the beams cover, rad.
+        start: angle of the first beam, rad.
+        step: angle between beams; ``None`` = ``fov / (n − 1)`` for odd ``n`` > 1 and a fov
+            below a full turn (both ends of the fov carry a beam), else ``fov / n``.
+    """
+    if step is None:
+        ends = n % 2 == 1 and n > 1 and fov < 2.0 * math.pi
+        step = fov / (n - 1) if ends else fov / n
+    return start + np.arange(n) * step
+
+
 def read_carmen(
     path: str | os.PathLike[str],
     *,
@@ -177,6 +200,7 @@ def read_carmen(
     start_angle: float | None = None,
     no_return: float | None = None,
     range_min: float = 0.0,
+    beam_step: float | None = None,
 ) -> CarmenLog:
     """Parse a CARMEN log (``.log`` or gzip-compressed, detected from the content).
 
@@ -187,6 +211,8 @@ def read_carmen(
         no_return: reading meaning "no return", m; default = the log's largest reading.
         range_min: smallest valid range, m (readings below are invalid → ``inf``... kept as
             given; :meth:`Scan.points` drops them).
+        beam_step: angle between neighbouring beams, rad; default from the beam count (see
+            the module doc, :func:`beam_angles`).
 
     Raises:
         DataFormatError: unreadable file, truncated gzip, or a malformed ``ODOM`` /
@@ -198,6 +224,9 @@ def read_carmen(
     p = Path(path)
     if not fov > 0 or not math.isfinite(fov):
         raise InvalidArgumentError(f"fov must be a positive angle in rad, got {fov!r}")
+    if beam_step is not None and not (beam_step > 0 and math.isfinite(beam_step)):
+        raise InvalidArgumentError(f"beam_step must be a positive angle in rad, got "
+                                   f"{beam_step!r}")
     start = -0.5 * fov if start_angle is None else float(start_angle)
     raw_lasers: list[tuple[FloatArray, Pose, Pose, float, int]] = []
     odometry: list[CarmenOdometry] = []
@@ -260,7 +289,7 @@ def read_carmen(
     for ranges, pose, odom_pose, t, lineno in raw_lasers:
         n = len(ranges)
         if n not in angle_cache:
-            angle_cache[n] = start + np.arange(n) * (fov / n)
+            angle_cache[n] = beam_angles(n, fov, start, beam_step)
         r = np.where(ranges >= no_return, np.inf, ranges)
         scan = Scan(ranges=r, angles=angle_cache[n], time=t, range_min=range_min,
                     range_max=range_max)

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 from pulslam.config import PulslamConfig
-from pulslam.errors import DataFormatError
+from pulslam.errors import DataFormatError, InvalidArgumentError
 from pulslam.interop.carmen_log import run_carmen_log
 from pulslam.interop.g2o import read_g2o
 from pulslam.interop.tum import read_tum
-from pulslam.slam.carmen import read_carmen
+from pulslam.slam.carmen import beam_angles, read_carmen
 from pulslam.slam.offline import (
     ate_rmse,
     drift_increments,
@@ -65,6 +65,39 @@ def test_reads_odom_and_flaser_lines(tmp_path: Path) -> None:
     wide = read_carmen(path, fov=2 * math.pi, start_angle=0.0, no_return=100.0)
     np.testing.assert_allclose(np.degrees(wide.lasers[0].scan.angles), [0, 90, 180, 270])
     assert np.isfinite(wide.lasers[0].scan.ranges).all()
+
+
+@pytest.mark.parametrize(
+    ("n", "first", "last", "step"),
+    [(180, -90.0, 89.0, 1.0), (181, -90.0, 90.0, 1.0), (360, -90.0, 89.5, 0.5),
+     (361, -90.0, 90.0, 0.5)],
+)
+def test_beam_angles_follow_gmappings_carmen_step(n: int, first: float, last: float,
+                                                   step: float) -> None:
+    angles = np.degrees(beam_angles(n, math.pi, -0.5 * math.pi))
+    assert len(angles) == n
+    assert angles[0] == pytest.approx(first) and angles[-1] == pytest.approx(last)
+    np.testing.assert_allclose(np.diff(angles), step)
+
+
+def test_beam_angles_full_turn_and_fixed_step() -> None:
+    # An odd count over a full turn keeps fov / n: the last beam must not repeat the first.
+    np.testing.assert_allclose(np.degrees(beam_angles(5, 2 * math.pi, 0.0)),
+                               [0, 72, 144, 216, 288])
+    np.testing.assert_allclose(beam_angles(3, math.pi, 0.0, step=0.25), [0.0, 0.25, 0.5])
+
+
+def test_read_carmen_spreads_361_beams_over_the_whole_fov(tmp_path: Path) -> None:
+    ranges = " ".join(["2.0"] * 361)
+    line = f"FLASER 361 {ranges} 0 0 0 0 0 0 5.0 host 5.0\n"
+    path = tmp_path / "sick.log"
+    path.write_text(line)
+    angles = np.degrees(read_carmen(path).lasers[0].scan.angles)
+    assert angles[-1] == pytest.approx(90.0) and angles[1] - angles[0] == pytest.approx(0.5)
+    fixed = read_carmen(path, beam_step=math.radians(1.0) / 2.0 * (360 / 361))
+    assert np.degrees(fixed.lasers[0].scan.angles)[-1] == pytest.approx(180 * 360 / 361 - 90)
+    with pytest.raises(InvalidArgumentError, match="beam_step"):
+        read_carmen(path, beam_step=0.0)
 
 
 @pytest.mark.parametrize(
