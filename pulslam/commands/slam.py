@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -32,6 +33,14 @@ def slam(
         ),
     ] = "0.05,0.01,0.05,0.5",
     seed: Annotated[int, typer.Option(help="seed of the simulated odometry drift")] = 0,
+    laser_fov: Annotated[
+        float, typer.Option(help="--log: degrees the FLASER beams cover, first at -fov/2")
+    ] = 180.0,
+    beam_step: Annotated[
+        float | None,
+        typer.Option(help="--log: degrees between beams (default: the log's "
+                     "laser_front_laser_resolution, else fov/n, fov/(n-1) for odd n)"),
+    ] = None,
     scan_topic: Annotated[str, typer.Option(help="--bag LaserScan topic")] = "/scan",
     odom_topic: Annotated[str, typer.Option(help="--bag Odometry topic")] = "/odom",
     max_dt: Annotated[
@@ -56,11 +65,16 @@ def slam(
     trans_frac, trans_abs, rot_frac, rot_abs = parse_floats(odom_noise, 4, "--odom-noise")
     noise = (trans_frac, trans_abs, rot_frac, rot_abs)
     cfg = load_config(config, tuple(set_ or ()))
+    if not 0.0 < laser_fov <= 360.0:
+        raise InvalidArgumentError(f"--laser-fov {laser_fov:g}: expected degrees in (0, 360]")
+    if beam_step is not None and not 0.0 < beam_step <= 10.0:
+        raise InvalidArgumentError(f"--beam-step {beam_step:g}: expected degrees in (0, 10]")
+    geometry = (math.radians(laser_fov), None if beam_step is None else math.radians(beam_step))
     with output_folder(out, "summary.json", force) as out_dir:
         if g2o is not None:
             summary = _optimise_g2o(g2o, out_dir, method, robust, ignore_unknown)
         elif log is not None:
-            summary = _run_log(log, out_dir, backend, cfg, seed, noise)
+            summary = _run_log(log, out_dir, backend, cfg, seed, noise, geometry)
         else:
             from pulslam.interop.rosbag import run_bag_slam
 
@@ -73,7 +87,7 @@ def slam(
 
 def _run_log(
     log: Path, out_dir: Path, backend: str, cfg: Any, seed: int,
-    noise: tuple[float, float, float, float],
+    noise: tuple[float, float, float, float], geometry: tuple[float, float | None],
 ) -> dict[str, Any]:
     """``--log``: offline SLAM; a stamp warning becomes one stderr line."""
     from pulslam.interop.carmen_log import run_carmen_log
@@ -81,7 +95,7 @@ def _run_log(
 
     with _warnings_to_stderr(StampWarning):
         return run_carmen_log(log, out_dir, backend=backend, config=cfg, seed=seed,
-                              odom_noise=noise)
+                              odom_noise=noise, fov=geometry[0], beam_step=geometry[1])
 
 
 def _optimise_g2o(

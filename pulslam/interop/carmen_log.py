@@ -18,6 +18,7 @@ writes (each file atomically):
 
 from __future__ import annotations
 
+import math
 import warnings
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,8 @@ def run_carmen_log(
     seed: int,
     odom_noise: tuple[float, float, float, float],
     max_scans: int | None = None,
+    fov: float = math.pi,
+    beam_step: float | None = None,
 ) -> dict[str, Any]:
     """Run ``backend`` on the CARMEN ``log`` with simulated odometry drift; write ``out``.
 
@@ -54,11 +57,14 @@ def run_carmen_log(
         seed: seed of the odometry drift.
         odom_noise: ``(trans_frac, trans_abs_m, rot_frac, rot_abs_deg)`` per increment.
         max_scans: use only the first this many scans (``None`` = all).
+        fov: the angle the ``FLASER`` beams cover, rad; ``beam_step``: the angle between
+            them, rad (``None``: the log's parameter or the count rule,
+            :mod:`pulslam.slam.carmen`). ``summary.json`` records the geometry used.
 
     Returns:
         The summary written to ``summary.json``.
     """
-    data = read_carmen(log)
+    data = read_carmen(log, fov=fov, beam_step=beam_step)
     lasers = data.lasers if max_scans is None else data.lasers[:max_scans]
     if len(lasers) < 2:
         raise DataFormatError(f"{log}: need at least 2 FLASER scans, found {len(lasers)}")
@@ -87,7 +93,16 @@ def run_carmen_log(
         "backend": backend,
         "seed": seed,
         "odom_noise": list(odom_noise),
+        "laser": _beam_geometry(lasers[0].scan.angles),
         **run.stats,
     }
     write_json(out / "summary.json", summary)
     return summary
+
+
+def _beam_geometry(angles: np.ndarray) -> dict[str, float | int]:
+    """The first scan's beams as read: count, first and last angle and step, degrees."""
+    deg = np.degrees(np.asarray(angles, dtype=np.float64))
+    step = float(deg[1] - deg[0]) if len(deg) > 1 else 0.0
+    return {"beams": len(deg), "first_deg": round(float(deg[0]), 6),
+            "last_deg": round(float(deg[-1]), 6), "step_deg": round(step, 6)}

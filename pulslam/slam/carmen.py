@@ -19,7 +19,8 @@ reader, which made the corrected poses of these logs:
   SICK's 181 or 361 beams: 1° or 0.5° apart, −90° … +90°). Spreading 361 beams ``fov / n``
   apart instead shrinks the scan by 0.28 %: 4 cm at 15 m, and a heading bias in every turn.
 
-Pass ``beam_step`` to fix the step. Any beam count works.
+A ``PARAM laser_front_laser_resolution`` line (degrees, CARMEN's laser module) fixes the
+step instead, and ``beam_step`` fixes it whatever the log says. Any beam count works.
 
 No return: SICK scanners report their maximum reading (81.83 m in the Intel log, 50 m in
 ACES) when nothing is hit. By default the largest reading that occurs in the log is taken as
@@ -177,6 +178,20 @@ def _pose_limits() -> tuple[float, float, float]:
     return (MAX_COORDINATE, MAX_COORDINATE, MAX_ANGLE)
 
 
+def _resolution_param(token: str, path: Path, lineno: int) -> float:
+    """The beam step (rad) of a ``PARAM laser_front_laser_resolution`` value in degrees."""
+    try:
+        deg = float(token)
+    except ValueError:
+        deg = math.nan
+    if not (0.0 < deg <= 10.0):
+        raise DataFormatError(
+            f"{path}:{lineno}: PARAM laser_front_laser_resolution = {token!r} is not an angle "
+            "in (0, 10] degrees; pass beam_step to read the log anyway"
+        )
+    return math.radians(deg)
+
+
 def beam_angles(n: int, fov: float, start: float, step: float | None = None) -> FloatArray:
     """``(n,)`` robot-frame angles of an ``FLASER`` line's ``n`` beams (module doc).
 
@@ -211,12 +226,14 @@ def read_carmen(
         no_return: reading meaning "no return", m; default = the log's largest reading.
         range_min: smallest valid range, m (readings below are invalid → ``inf``... kept as
             given; :meth:`Scan.points` drops them).
-        beam_step: angle between neighbouring beams, rad; default from the beam count (see
-            the module doc, :func:`beam_angles`).
+        beam_step: angle between neighbouring beams, rad; default the log's
+            ``laser_front_laser_resolution`` parameter, else from the beam count (see the
+            module doc, :func:`beam_angles`).
 
     Raises:
         DataFormatError: unreadable file, truncated gzip, or a malformed ``ODOM`` /
-            ``FLASER`` line (the message names the line number and field): too few fields,
+            ``FLASER`` line, or a ``laser_front_laser_resolution`` that is not an angle in
+            (0°, 10°] (the message names the line number and field): too few fields,
             a value that is not a finite number, a negative range, or a value beyond
             :data:`MAX_COORDINATE` / :data:`MAX_ANGLE` / :data:`MAX_RANGE` /
             :data:`MAX_STAMP`.
@@ -228,6 +245,7 @@ def read_carmen(
         raise InvalidArgumentError(f"beam_step must be a positive angle in rad, got "
                                    f"{beam_step!r}")
     start = -0.5 * fov if start_angle is None else float(start_angle)
+    logged_step: float | None = None
     raw_lasers: list[tuple[FloatArray, Pose, Pose, float, int]] = []
     odometry: list[CarmenOdometry] = []
     skipped: dict[str, int] = {}
@@ -281,6 +299,11 @@ def read_carmen(
                                v[n + 6], lineno))
         else:
             skipped[kind] = skipped.get(kind, 0) + 1
+            if (kind == "PARAM" and beam_step is None and len(tokens) >= 3
+                    and tokens[1] == "laser_front_laser_resolution"):
+                logged_step = _resolution_param(tokens[2], p, lineno)
+    if beam_step is None:
+        beam_step = logged_step
     if no_return is None:
         no_return = max((float(r[0].max()) for r in raw_lasers), default=float("inf"))
     range_max = float(np.nextafter(no_return, 0.0)) if math.isfinite(no_return) else 1e9

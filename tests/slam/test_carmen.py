@@ -100,6 +100,22 @@ def test_read_carmen_spreads_361_beams_over_the_whole_fov(tmp_path: Path) -> Non
         read_carmen(path, beam_step=0.0)
 
 
+def test_read_carmen_takes_the_logged_laser_resolution(tmp_path: Path) -> None:
+    # 181 beams at a logged 0.5°: a 90° scan, not the count rule's 1° over 180°.
+    flaser = f"FLASER 181 {' '.join(['2.0'] * 181)} 0 0 0 0 0 0 5.0 host 5.0\n"
+    path = tmp_path / "param.log"
+    path.write_text("PARAM laser_front_laser_resolution 0.5 host 0\n" + flaser)
+    angles = np.degrees(read_carmen(path).lasers[0].scan.angles)
+    assert angles[0] == pytest.approx(-90.0) and angles[-1] == pytest.approx(0.0)
+    # An explicit step wins over the log's.
+    given = read_carmen(path, beam_step=math.radians(1.0)).lasers[0].scan.angles
+    assert np.degrees(given)[-1] == pytest.approx(90.0)
+    path.write_text("PARAM laser_front_laser_resolution fine host 0\n" + flaser)
+    with pytest.raises(DataFormatError, match=r"param.log:1: PARAM laser_front_laser_resolution"):
+        read_carmen(path)
+    assert len(read_carmen(path, beam_step=math.radians(1.0)).lasers) == 1
+
+
 @pytest.mark.parametrize(
     ("line", "message"),
     [
@@ -246,6 +262,20 @@ def test_cli_slam_log_on_a_short_log(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert summary["scans"] == 60 and summary["seed"] == 3 and summary["backend"] == "gtsam"
     assert summary["rel_trans_error_m"] < summary["odometry_rel_trans_error_m"]
     assert "ate_rmse_m" in capsys.readouterr().out
+    # Intel's 180 beams as read: 1° apart from −90° to +89°.
+    assert summary["laser"] == {"beams": 180, "first_deg": -90.0, "last_deg": 89.0,
+                                "step_deg": 1.0}
+    # The geometry can be given: 180 beams 0.5° apart over the front 90°.
+    narrow = tmp_path / "narrow"
+    main(["slam", "--log", str(short), "--out", str(narrow), "--laser-fov", "90",
+          "--beam-step", "0.5"])
+    laser = json.loads((narrow / "summary.json").read_text())["laser"]
+    assert laser["first_deg"] == pytest.approx(-45.0) and laser["step_deg"] == pytest.approx(0.5)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["slam", "--log", str(short), "--out", str(tmp_path / "o3"), "--beam-step", "0"])
+    assert exc.value.code == 2 and "--beam-step" in capsys.readouterr().err
+    assert not (tmp_path / "o3").exists()
     # A malformed line reaches the user as one error line naming the line number.
     bad = tmp_path / "bad.log"
     bad.write_text("".join(lines[:10]) + "FLASER 3 1 2\n")
