@@ -67,7 +67,8 @@ def run_carmen_log(
     data = read_carmen(log, fov=fov, beam_step=beam_step)
     lasers = data.lasers if max_scans is None else data.lasers[:max_scans]
     if len(lasers) < 2:
-        raise DataFormatError(f"{log}: need at least 2 FLASER scans, found {len(lasers)}")
+        raise DataFormatError(f"{log}: need at least 2 FLASER or ROBOTLASER1 scans, found "
+                              f"{len(lasers)}")
     run = run_offline(lasers, backend=backend, config=config.slam, seed=seed,
                       odom_noise=odom_noise)
     if run.stamps.synthesised:

@@ -6,8 +6,19 @@ Line formats (whitespace separated; ``#`` starts a comment line)::
     FLASER n r_1 … r_n x y theta odom_x odom_y odom_theta timestamp [hostname logger_timestamp]
 
 Poses are world-frame ``(x, y, theta)`` in metres and radians; ``FLASER``'s first pose is
-the laser's (corrected) pose, the second the odometry pose. Other message types (``PARAM``,
-``SYNC``, ``NEFF``, ``RLASER``, ``TRUEPOS``, …) are skipped and counted.
+the laser's (corrected) pose, the second the odometry pose. Logs of the newer CARMEN format
+carry their scans as ``ROBOTLASER1`` lines instead::
+
+    ROBOTLASER1 laser_type start_angle fov resolution max_range accuracy remission_mode
+        n r_1 … r_n m e_1 … e_m laser_x laser_y laser_theta robot_x robot_y robot_theta
+        tv rv forward_safety side_safety turn_axis timestamp [hostname logger_timestamp]
+
+(older writers leave out the remissions ``m e_1 … e_m`` and ``turn_axis``; both are read).
+They are used when the log has no ``FLASER`` line (a log with both keeps ``FLASER`` and
+counts the others as skipped): the laser pose is the reference, the robot pose the odometry,
+the beams lie ``start_angle + k · resolution`` and readings ≥ ``max_range`` mean no return.
+Other message types (``PARAM``, ``SYNC``, ``NEFF``, ``RLASER``, ``TRUEPOS``, …) are skipped
+and counted.
 
 Beam geometry: old-style ``FLASER`` lines do not carry their field of view. The reader
 assumes ``n`` beams over ``fov`` (default π, the front 180°) from ``start_angle`` (default
@@ -24,8 +35,8 @@ step instead, and ``beam_step`` fixes it whatever the log says. Any beam count w
 
 No return: SICK scanners report their maximum reading (81.83 m in the Intel log, 50 m in
 ACES) when nothing is hit. By default the largest reading that occurs in the log is taken as
-that code: readings ≥ it become ``inf`` and the scans' ``range_max`` is set just below it.
-Pass ``no_return`` to fix the value instead.
+that code (a ``ROBOTLASER1`` line's own ``max_range``): readings ≥ it become ``inf`` and the
+scans' ``range_max`` is set just below it. Pass ``no_return`` to fix the value instead.
 """
 
 from __future__ import annotations
@@ -178,6 +189,88 @@ def _pose_limits() -> tuple[float, float, float]:
     return (MAX_COORDINATE, MAX_COORDINATE, MAX_ANGLE)
 
 
+@dataclass(frozen=True)
+class _RawScan:
+    """A scan line as parsed, before the no-return code and the beam angles are applied."""
+
+    ranges: FloatArray
+    pose: Pose
+    odom_pose: Pose
+    time: float
+    line: int
+    angles: FloatArray | None = None
+    max_range: float = 0.0
+
+
+def _beam_count(tokens: list[str], index: int, path: Path, lineno: int, what: str) -> int:
+    if len(tokens) <= index:
+        raise DataFormatError(f"{path}:{lineno}: {what} has no beam count")
+    try:
+        n = int(tokens[index])
+    except ValueError:
+        raise DataFormatError(
+            f"{path}:{lineno}: {what} beam count {tokens[index]!r} is not an integer"
+        ) from None
+    if n < 1:
+        raise DataFormatError(f"{path}:{lineno}: {what} beam count {n} must be ≥ 1")
+    return n
+
+
+def _ranges(values: list[float], path: Path, lineno: int, what: str) -> FloatArray:
+    ranges = np.array(values, dtype=np.float64)
+    if np.any(ranges < 0):
+        raise DataFormatError(f"{path}:{lineno}: {what} has a negative range")
+    if np.any(ranges > MAX_RANGE):
+        k = int(np.argmax(ranges > MAX_RANGE))
+        raise DataFormatError(
+            f"{path}:{lineno}: {what} range r_{k + 1} = {ranges[k]!r} is beyond "
+            f"{MAX_RANGE:g} m; the line is corrupt"
+        )
+    return ranges
+
+
+def _robot_laser(tokens: list[str], path: Path, lineno: int) -> _RawScan:
+    """One ``ROBOTLASER1`` line (module doc), with or without remissions and turn axis."""
+    what = "ROBOTLASER1"
+    if len(tokens) < 9:
+        raise DataFormatError(
+            f"{path}:{lineno}: ROBOTLASER1 needs laser_type start_angle fov resolution "
+            f"max_range accuracy remission_mode and a beam count, got {len(tokens) - 1} fields"
+        )
+    start, fov, res, max_range = _floats(tokens[2:6], path, lineno, what)
+    if not (0.0 < res <= math.radians(10.0)) or not (0.0 < fov <= 2.0 * math.pi + 1e-6):
+        raise DataFormatError(
+            f"{path}:{lineno}: ROBOTLASER1 resolution {res!r} rad / fov {fov!r} rad: expected "
+            "a resolution in (0, 10°] and a fov in (0, 2π]"
+        )
+    n = _beam_count(tokens, 8, path, lineno, what)
+    rest = tokens[9 + n:]
+    skip = 0
+    try:
+        m = int(rest[0]) if rest else -1
+    except ValueError:
+        m = -1
+    if m >= 0 and len(rest) >= 1 + m + 12:
+        skip, tail = 1 + m, 12  # remissions; 6 poses, tv rv fsd ssd turn_axis, timestamp
+    elif len(rest) >= 11:
+        tail = 11  # no remissions, no turn axis
+    else:
+        raise DataFormatError(
+            f"{path}:{lineno}: ROBOTLASER1 with {n} beams needs {n} ranges, the remissions, "
+            f"6 pose values, 5 motion values and a timestamp; got {len(tokens) - 1} fields"
+        )
+    ranges = _ranges(_floats(tokens[9:9 + n], path, lineno, what), path, lineno, what)
+    v = _floats(rest[skip:skip + tail], path, lineno, what)
+    stamp = v[tail - 1]
+    _check_range([*v[0:6], stamp],
+                 ("laser_x", "laser_y", "laser_theta", "robot_x", "robot_y", "robot_theta",
+                  "timestamp"),
+                 (*_pose_limits(), *_pose_limits(), MAX_STAMP), path, lineno, what)
+    angles = start + np.arange(n) * res
+    return _RawScan(ranges, np.array(v[0:3]), np.array(v[3:6]), stamp, lineno, angles,
+                    max_range if max_range > 0 else 0.0)
+
+
 def _resolution_param(token: str, path: Path, lineno: int) -> float:
     """The beam step (rad) of a ``PARAM laser_front_laser_resolution`` value in degrees."""
     try:
@@ -221,7 +314,9 @@ def read_carmen(
 
     Args:
         path: the file.
-        fov: field of view of the ``FLASER`` beams, rad (see the module doc).
+        fov: field of view of the ``FLASER`` beams, rad (see the module doc; ``fov``,
+            ``start_angle`` and ``beam_step`` do not apply to ``ROBOTLASER1`` lines, which
+            carry their own geometry).
         start_angle: angle of the first beam, rad; default ``−fov/2``.
         no_return: reading meaning "no return", m; default = the log's largest reading.
         range_min: smallest valid range, m (readings below are invalid → ``inf``... kept as
@@ -246,7 +341,9 @@ def read_carmen(
                                    f"{beam_step!r}")
     start = -0.5 * fov if start_angle is None else float(start_angle)
     logged_step: float | None = None
-    raw_lasers: list[tuple[FloatArray, Pose, Pose, float, int]] = []
+    explicit_no_return = no_return
+    raw_lasers: list[_RawScan] = []
+    robot_lasers: list[_RawScan] = []
     odometry: list[CarmenOdometry] = []
     skipped: dict[str, int] = {}
     for lineno, line in enumerate(_read_lines(p), start=1):
@@ -266,16 +363,7 @@ def read_carmen(
             odometry.append(CarmenOdometry(pose=np.array(v[0:3]), tv=v[3], rv=v[4], time=v[6],
                                            line=lineno))
         elif kind == "FLASER":
-            if len(tokens) < 2:
-                raise DataFormatError(f"{p}:{lineno}: FLASER has no beam count")
-            try:
-                n = int(tokens[1])
-            except ValueError:
-                raise DataFormatError(
-                    f"{p}:{lineno}: FLASER beam count {tokens[1]!r} is not an integer"
-                ) from None
-            if n < 1:
-                raise DataFormatError(f"{p}:{lineno}: FLASER beam count {n} must be ≥ 1")
+            n = _beam_count(tokens, 1, p, lineno, kind)
             need = 2 + n + 7
             if len(tokens) < need:
                 raise DataFormatError(
@@ -283,20 +371,14 @@ def read_carmen(
                     f"a timestamp ({need - 1} fields), got {len(tokens) - 1}"
                 )
             v = _floats(tokens[2:need], p, lineno, "FLASER")
-            ranges = np.array(v[:n], dtype=np.float64)
-            if np.any(ranges < 0):
-                raise DataFormatError(f"{p}:{lineno}: FLASER has a negative range")
-            if np.any(ranges > MAX_RANGE):
-                k = int(np.argmax(ranges > MAX_RANGE))
-                raise DataFormatError(
-                    f"{p}:{lineno}: FLASER range r_{k + 1} = {ranges[k]!r} is beyond "
-                    f"{MAX_RANGE:g} m; the line is corrupt"
-                )
+            ranges = _ranges(v[:n], p, lineno, kind)
             _check_range(v[n:n + 7],
                          (*_POSE_FIELDS, "odom_x", "odom_y", "odom_theta", "timestamp"),
                          (*_pose_limits(), *_pose_limits(), MAX_STAMP), p, lineno, "FLASER")
-            raw_lasers.append((ranges, np.array(v[n:n + 3]), np.array(v[n + 3:n + 6]),
-                               v[n + 6], lineno))
+            raw_lasers.append(_RawScan(ranges, np.array(v[n:n + 3]), np.array(v[n + 3:n + 6]),
+                                       v[n + 6], lineno))
+        elif kind == "ROBOTLASER1":
+            robot_lasers.append(_robot_laser(tokens, p, lineno))
         else:
             skipped[kind] = skipped.get(kind, 0) + 1
             if (kind == "PARAM" and beam_step is None and len(tokens) >= 3
@@ -304,19 +386,29 @@ def read_carmen(
                 logged_step = _resolution_param(tokens[2], p, lineno)
     if beam_step is None:
         beam_step = logged_step
+    if raw_lasers and robot_lasers:
+        skipped["ROBOTLASER1"] = len(robot_lasers)
+    elif robot_lasers:
+        raw_lasers = robot_lasers
     if no_return is None:
-        no_return = max((float(r[0].max()) for r in raw_lasers), default=float("inf"))
-    range_max = float(np.nextafter(no_return, 0.0)) if math.isfinite(no_return) else 1e9
+        no_return = max((float(r.ranges.max()) for r in raw_lasers), default=float("inf"))
     lasers: list[CarmenLaser] = []
     angle_cache: dict[int, FloatArray] = {}
-    for ranges, pose, odom_pose, t, lineno in raw_lasers:
-        n = len(ranges)
-        if n not in angle_cache:
-            angle_cache[n] = beam_angles(n, fov, start, beam_step)
-        r = np.where(ranges >= no_return, np.inf, ranges)
-        scan = Scan(ranges=r, angles=angle_cache[n], time=t, range_min=range_min,
+    for raw in raw_lasers:
+        n = len(raw.ranges)
+        if raw.angles is not None:
+            angles = raw.angles
+        else:
+            if n not in angle_cache:
+                angle_cache[n] = beam_angles(n, fov, start, beam_step)
+            angles = angle_cache[n]
+        # A line's own maximum range (ROBOTLASER1) is its no-return code unless one is given.
+        code = raw.max_range if raw.max_range and explicit_no_return is None else no_return
+        r = np.where(raw.ranges >= code, np.inf, raw.ranges)
+        range_max = float(np.nextafter(code, 0.0)) if math.isfinite(code) else 1e9
+        scan = Scan(ranges=r, angles=angles, time=raw.time, range_min=range_min,
                     range_max=range_max)
-        lasers.append(CarmenLaser(scan=scan, pose=pose, odom_pose=odom_pose, time=t,
-                                  line=lineno))
+        lasers.append(CarmenLaser(scan=scan, pose=raw.pose, odom_pose=raw.odom_pose,
+                                  time=raw.time, line=raw.line))
     return CarmenLog(path=p, lasers=lasers, odometry=odometry, skipped=skipped,
                      no_return=float(no_return))

@@ -283,3 +283,74 @@ def test_cli_slam_log_on_a_short_log(tmp_path: Path, capsys: pytest.CaptureFixtu
         main(["slam", "--log", str(bad), "--out", str(tmp_path / "o2")])
     assert exc.value.code == 2
     assert ":11:" in capsys.readouterr().err
+
+
+def _robotlaser(ranges: list[float], laser: str, robot: str, stamp: float,
+                remissions: bool = True) -> str:
+    head = f"ROBOTLASER1 0 -0.1 0.2 0.1 10.0 0.01 0 {len(ranges)} " + " ".join(map(str, ranges))
+    rem = " 2 0.5 0.5" if remissions else ""
+    tail = " 0.3 0.1 0.5 0.4" + (" 0" if remissions else "")
+    return f"{head}{rem} {laser} {robot}{tail} {stamp} host {stamp}\n"
+
+
+def test_reads_robotlaser1_lines_with_and_without_remissions(tmp_path: Path) -> None:
+    path = tmp_path / "new.log"
+    path.write_text(_robotlaser([1.0, 10.0, 3.0], "1 2 0.1", "0.9 2 0.1", 4.5)
+                    + _robotlaser([2.0, 2.5, 12.0], "1.5 2 0.2", "1.4 2 0.2", 5.0,
+                                  remissions=False))
+    log = read_carmen(path)
+    assert len(log.lasers) == 2 and log.skipped == {}
+    first, second = log.lasers
+    # Beams at start + k · resolution: −0.1, 0, 0.1 rad; the line's max range 10 m = no return.
+    np.testing.assert_allclose(first.scan.angles, [-0.1, 0.0, 0.1], atol=1e-12)
+    assert first.scan.ranges[0] == 1.0 and np.isinf(first.scan.ranges[1])
+    assert first.scan.range_max < 10.0
+    np.testing.assert_allclose(first.pose, [1, 2, 0.1])  # the laser pose is the reference
+    np.testing.assert_allclose(first.odom_pose, [0.9, 2, 0.1])
+    assert first.time == 4.5 and first.line == 1
+    # Without remissions and turn axis (older writers): the same fields.
+    np.testing.assert_allclose(second.pose, [1.5, 2, 0.2])
+    assert second.time == 5.0 and np.isinf(second.scan.ranges[2])
+
+
+def test_a_log_with_flaser_keeps_flaser_over_robotlaser1(tmp_path: Path) -> None:
+    path = tmp_path / "both.log"
+    path.write_text(SMALL + _robotlaser([1.0, 2.0, 3.0], "1 2 0.1", "0.9 2 0.1", 4.5))
+    log = read_carmen(path)
+    assert len(log.lasers) == 2 and log.skipped["ROBOTLASER1"] == 1
+    assert len(log.lasers[0].scan.ranges) == 4  # the FLASER lines' 4 beams
+
+
+def test_robotlaser1_of_the_intel_scans_reads_like_their_flaser_lines(tmp_path: Path) -> None:
+    flaser = read_carmen(INTEL)
+    lines = []
+    for las in flaser.lasers[:20]:
+        r = np.where(np.isinf(las.scan.ranges), flaser.no_return, las.scan.ranges)
+        laser = " ".join(f"{v:.6f}" for v in las.pose)
+        robot = " ".join(f"{v:.6f}" for v in las.odom_pose)
+        lines.append(f"ROBOTLASER1 0 {-math.pi / 2:.12f} {math.pi:.12f} {math.pi / 180:.12f} "
+                     f"{flaser.no_return} 0.01 0 {len(r)} " + " ".join(f"{v:g}" for v in r)
+                     + f" 0 {laser} {robot} 0 0 0 0 0 {las.time:.6f} host 0\n")
+    path = tmp_path / "intel-robotlaser.log"
+    path.write_text("".join(lines))
+    again = read_carmen(path)
+    for a, b in zip(flaser.lasers[:20], again.lasers, strict=True):
+        np.testing.assert_allclose(b.scan.angles, a.scan.angles, atol=1e-9)
+        np.testing.assert_array_equal(b.scan.ranges, a.scan.ranges)
+        np.testing.assert_allclose(b.pose, a.pose, atol=1e-6)
+        np.testing.assert_allclose(b.odom_pose, a.odom_pose, atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [("ROBOTLASER1 0 -0.1 0.2 0.1\n", r"bad.log:1: ROBOTLASER1 needs"),
+     ("ROBOTLASER1 0 -0.1 0.2 0.0 10 0 0 3 1 2 3 0 1 2 0 1 2 0 0 0 0 0 0 5\n", "resolution"),
+     ("ROBOTLASER1 0 -0.1 0.2 0.1 10 0 0 3 1 2 3 0 1 2\n", r"bad.log:1: ROBOTLASER1 with 3"),
+     ("ROBOTLASER1 0 -0.1 0.2 0.1 10 0 0 x 1 2 3\n", "beam count 'x'")],
+)
+def test_malformed_robotlaser1_lines_name_the_line(tmp_path: Path, line: str,
+                                                   message: str) -> None:
+    path = tmp_path / "bad.log"
+    path.write_text(line)
+    with pytest.raises(DataFormatError, match=message):
+        read_carmen(path)
