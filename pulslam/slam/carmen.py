@@ -64,6 +64,9 @@ cannot solve a graph that mixes it with centimetre increments."""
 MAX_ANGLE = 1e3
 """Largest |theta| accepted, rad (logs store wrapped or slightly unwrapped headings)."""
 
+MIN_RANGE = 0.02
+"""Default smallest valid reading, m: shorter ones are error codes, not surfaces."""
+
 MAX_RANGE = 1e4
 """Largest range reading accepted, m (SICK scanners report at most about 82 m)."""
 
@@ -307,7 +310,7 @@ def read_carmen(
     fov: float = math.pi,
     start_angle: float | None = None,
     no_return: float | None = None,
-    range_min: float = 0.0,
+    range_min: float = MIN_RANGE,
     beam_step: float | None = None,
 ) -> CarmenLog:
     """Parse a CARMEN log (``.log`` or gzip-compressed, detected from the content).
@@ -319,8 +322,10 @@ def read_carmen(
             carry their own geometry).
         start_angle: angle of the first beam, rad; default ``−fov/2``.
         no_return: reading meaning "no return", m; default = the log's largest reading.
-        range_min: smallest valid range, m (readings below are invalid → ``inf``... kept as
-            given; :meth:`Scan.points` drops them).
+        range_min: smallest valid range, m: shorter readings are kept as given, and
+            :meth:`Scan.points` and the grid skip them. The default, 2 cm, leaves out the
+            zero and error-code readings some lasers log (a Hokuyo's 0–19 mm), which would
+            otherwise be a cluster of points at the sensor that moves with it.
         beam_step: angle between neighbouring beams, rad; default the log's
             ``laser_front_laser_resolution`` parameter, else from the beam count (see the
             module doc, :func:`beam_angles`).

@@ -354,3 +354,14 @@ def test_malformed_robotlaser1_lines_name_the_line(tmp_path: Path, line: str,
     path.write_text(line)
     with pytest.raises(DataFormatError, match=message):
         read_carmen(path)
+
+
+def test_zero_readings_are_not_points_at_the_sensor(tmp_path: Path) -> None:
+    # A laser that logs 0 (or a few mm) for "no reading": no point at the sensor, no grid hit.
+    path = tmp_path / "zeros.log"
+    path.write_text("FLASER 4 0.0 2.5 0.005 3.0 0 0 0 0 0 0 1.0 host 1.0\n")
+    scan = read_carmen(path, no_return=80.0).lasers[0].scan
+    pts = scan.points()
+    assert len(pts) == 2
+    np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 1]), [2.5, 3.0])
+    assert len(read_carmen(path, no_return=80.0, range_min=0.0).lasers[0].scan.points()) == 4
