@@ -301,9 +301,10 @@ class LoopClosureConfig(BaseModel):
         "searches again this many times wider (up to window_max; 1 = never)",
     )
     window_after_failed_gate: bool = Field(
-        True, description="also search the window, whatever the travel since the last "
+        False, description="also search the window, whatever the travel since the last "
         "closure, at a keyframe whose gated candidates all failed verification (a closure to "
-        "a recent keyframe does not bound the drift to older ones)",
+        "a recent keyframe does not bound the drift to older ones; off: in the simulator a "
+        "gate fails on poor views too, and the extra searches admit aliases, docs/slam.md)",
     )
     window_extra_max_ambiguity: float = Field(
         0.85, ge=0, le=1, description="such a search, and an expanded one, keeps only a match "
