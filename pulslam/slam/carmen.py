@@ -253,17 +253,25 @@ def _robot_laser(tokens: list[str], path: Path, lineno: int) -> _RawScan:
         m = int(rest[0]) if rest else -1
     except ValueError:
         m = -1
-    if m >= 0 and len(rest) >= 1 + m + 12:
-        skip, tail = 1 + m, 12  # remissions; 6 poses, tv rv fsd ssd turn_axis, timestamp
-    elif len(rest) >= 11:
-        tail = 11  # no remissions, no turn axis
-    else:
+    # The layouts after the ranges: remissions, 6 poses, tv rv fsd ssd turn_axis, timestamp;
+    # or (older writers) 6 poses, tv rv fsd ssd, timestamp. A laser x of exactly "0" looks
+    # like an empty remission list, so the first layout that parses wins.
+    layouts = [(1 + m, 12)] if m >= 0 and len(rest) >= 1 + m + 12 else []
+    if len(rest) >= 11:
+        layouts.append((0, 11))
+    if not layouts:
         raise DataFormatError(
             f"{path}:{lineno}: ROBOTLASER1 with {n} beams needs {n} ranges, the remissions, "
             f"6 pose values, 5 motion values and a timestamp; got {len(tokens) - 1} fields"
         )
     ranges = _ranges(_floats(tokens[9:9 + n], path, lineno, what), path, lineno, what)
-    v = _floats(rest[skip:skip + tail], path, lineno, what)
+    for k, (skip, tail) in enumerate(layouts):
+        try:
+            v = _floats(rest[skip:skip + tail], path, lineno, what)
+            break
+        except DataFormatError:
+            if k == len(layouts) - 1:
+                raise
     stamp = v[tail - 1]
     _check_range([*v[0:6], stamp],
                  ("laser_x", "laser_y", "laser_theta", "robot_x", "robot_y", "robot_theta",

@@ -311,6 +311,11 @@ def test_reads_robotlaser1_lines_with_and_without_remissions(tmp_path: Path) -> 
     # Without remissions and turn axis (older writers): the same fields.
     np.testing.assert_allclose(second.pose, [1.5, 2, 0.2])
     assert second.time == 5.0 and np.isinf(second.scan.ranges[2])
+    # An older line whose laser x is exactly "0" is not taken for an empty remission list.
+    path.write_text(_robotlaser([1.0, 2.0, 3.0], "0 2 0.1", "0.9 2 0.1", 4.5, remissions=False))
+    zero = read_carmen(path).lasers[0]
+    np.testing.assert_allclose(zero.pose, [0, 2, 0.1])
+    assert zero.time == 4.5
 
 
 def test_a_log_with_flaser_keeps_flaser_over_robotlaser1(tmp_path: Path) -> None:
