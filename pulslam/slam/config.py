@@ -297,14 +297,25 @@ class LoopClosureConfig(BaseModel):
     )
     window_every: int = Field(4, ge=1, description="window search at every n-th keyframe")
     window_expand: float = Field(
-        1.0, ge=1.0, description="a window search whose best pose lies on the window's border "
-        "searches again this many times wider (up to window_max; 1 = never)",
+        1.0, ge=1.0, description="a window search due by travel whose best pose lies on the "
+        "window's border searches again this many times wider (up to window_max; 1 = never; "
+        "after a failed gate: window_failed_gate_expand)",
     )
     window_after_failed_gate: bool = Field(
-        False, description="also search the window, whatever the travel since the last "
-        "closure, at a keyframe whose gated candidates all failed verification (a closure to "
-        "a recent keyframe does not bound the drift to older ones; off: in the simulator a "
-        "gate fails on poor views too, and the extra searches admit aliases, docs/slam.md)",
+        True, description="also search the window, whatever the travel since the last "
+        "closure, at a keyframe whose gated candidates all failed verification, one of them "
+        "window_failed_gate_travel or more away through the graph (a closure to a recent "
+        "keyframe does not bound the drift to older ones)",
+    )
+    window_failed_gate_travel: float = Field(
+        25.0, ge=0, description="travel through the graph (m) from which a failed gated "
+        "candidate makes the window search due (0 = any): 0.5 m, the ICP's correspondence "
+        "distance, over window_drift (2 %). Nearer, ICP from the estimate would have found it, "
+        "so its failure is a poor view, and a wide search there finds aliases",
+    )
+    window_failed_gate_expand: float = Field(
+        2.0, ge=1.0, description="window_expand of a search made because of a failed gate "
+        "(the drift since the candidate may exceed the travel bound)",
     )
     window_extra_max_ambiguity: float = Field(
         0.85, ge=0, le=1, description="such a search, and an expanded one, keeps only a match "

@@ -28,7 +28,7 @@ from pulslam.slam.config import LoopClosureConfig
 from pulslam.slam.consistency import innovation_nis, relative_covariance
 from pulslam.slam.correlative import correlative_match
 from pulslam.slam.gtsam_keyframes import GtsamState
-from pulslam.slam.loop_closure import Verdict
+from pulslam.slam.loop_closure import Candidate, Verdict
 from pulslam.slam.loop_search import WindowClosure, implied_correction
 from pulslam.slam.place_recognition import PlaceIndex
 from pulslam.slam.uncertainty import se2_adjoint
@@ -296,7 +296,7 @@ class ClosureSearch(GtsamState):
                     0.0, committed=True), verdict.correction))
         if accepted:
             self._window.closed()
-        elif (self._window.due(j, revisit=bool(cands))
+        elif (self._window.due(j, revisit=self._far_revisit(j, cands))
               or (cfg.consistency_window and self._window_waiting())):
             largest = self._try_window_closure(
                 j, points, extra=cfg.window_after_failed_gate and not self._window.by_travel())
@@ -340,10 +340,11 @@ class ClosureSearch(GtsamState):
         cand_points = self._candidate_points(c, cfg.window_map_keyframes)
         scale = 1.0
         found = self._window.match(points, cand_points, predicted, path)
-        if cfg.window_expand > 1.0 and self._window.at_edge(found, predicted, path):
+        expand = cfg.window_failed_gate_expand if extra else cfg.window_expand
+        if expand > 1.0 and self._window.at_edge(found, predicted, path):
             # The best pose lies on the border: the peak is likely beyond it (the drift
             # outgrew its travel bound, e.g. a poor closure on the way). Search once wider.
-            scale = cfg.window_expand
+            scale = expand
             found = self._window.match(points, cand_points, predicted, path, scale)
         w, wt = self._window.window(path, scale)
         if found.score < cfg.window_min_score:
@@ -382,6 +383,20 @@ class ClosureSearch(GtsamState):
         return self._add_group([ClosureHypothesis(
             cl.keyframe, cl.candidate, cl.delta, cl.covariance, 0.0, "window", cl.score)
             for cl in pair], j, correction)
+
+    def _far_revisit(self, j: int, cands: list[Candidate]) -> bool:
+        """Whether a failed gated candidate lies ``window_failed_gate_travel`` m or more away.
+
+        Far in travel through the graph, the drift to it may exceed what ICP from the estimate
+        can correct; near, the drift is bounded and a failed verification is a poor view.
+        """
+        if not cands:
+            return False
+        least = self.config.loop_closure.window_failed_gate_travel
+        if least <= 0.0:
+            return True
+        travel = self._travel_to(j)
+        return any(float(travel[c.index]) >= least for c in cands)
 
     def _window_waiting(self) -> bool:
         """Window hypotheses wait in the pool: search at every loop-closure keyframe."""

@@ -137,9 +137,9 @@ def test_a_failed_gated_revisit_makes_the_window_search_due() -> None:
                                          window_after_failed_gate=False))
     off.add_travel(3.0)
     assert not off.due(100, revisit=True)
-    default = WindowSearch(LoopClosureConfig(window_min_travel=10.0))  # off by default
+    default = WindowSearch(LoopClosureConfig(window_min_travel=10.0))  # on by default
     default.add_travel(3.0)
-    assert not default.due(100, revisit=True)
+    assert not default.due(100) and default.due(100, revisit=True)
 
 
 def test_an_expanded_window_is_wider_up_to_the_cap() -> None:
