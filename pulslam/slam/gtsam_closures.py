@@ -385,18 +385,14 @@ class ClosureSearch(GtsamState):
             for cl in pair], j, correction)
 
     def _far_revisit(self, j: int, cands: list[Candidate]) -> bool:
-        """Whether a failed gated candidate lies ``window_failed_gate_travel`` m or more away.
-
-        Far in travel through the graph, the drift to it may exceed what ICP from the estimate
-        can correct; near, the drift is bounded and a failed verification is a poor view.
-        """
+        """Whether the failed gated candidates make a revisit (see
+        :meth:`WindowSearch.failed_gate_far`)."""
         if not cands:
             return False
-        least = self.config.loop_closure.window_failed_gate_travel
-        if least <= 0.0:
+        if self.config.loop_closure.window_failed_gate_travel <= 0.0:
             return True
-        travel = self._travel_to(j)
-        return any(float(travel[c.index]) >= least for c in cands)
+        travel = self._travel_to(j)  # the graph search only here: gates fail rarely
+        return self._window.failed_gate_far([float(travel[c.index]) for c in cands])
 
     def _window_waiting(self) -> bool:
         """Window hypotheses wait in the pool: search at every loop-closure keyframe."""

@@ -104,6 +104,16 @@ class WindowSearch:
         """Whether ``window_min_travel`` metres have been driven since the last closure."""
         return self.travelled >= self.config.window_min_travel
 
+    def failed_gate_far(self, travels: list[float]) -> bool:
+        """Whether failed gated candidates this far through the graph (m) count as a revisit.
+
+        A candidate ``window_failed_gate_travel`` m or more away may have drifted beyond what
+        ICP from the estimate corrects; a nearer one bounds the drift, so its failed
+        verification is a poor view, and a wide search there would find aliases.
+        """
+        least = self.config.window_failed_gate_travel
+        return bool(travels) and (least <= 0.0 or max(travels) >= least)
+
     def due(self, j: int, revisit: bool = False) -> bool:
         """Whether keyframe ``j`` searches.
 

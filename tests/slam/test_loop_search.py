@@ -142,6 +142,16 @@ def test_a_failed_gated_revisit_makes_the_window_search_due() -> None:
     assert not default.due(100) and default.due(100, revisit=True)
 
 
+def test_only_a_far_failed_candidate_counts_as_a_revisit() -> None:
+    ws = WindowSearch(LoopClosureConfig())  # 25 m: 0.5 m of ICP reach over 2 % drift
+    assert ws.config.window_failed_gate_travel == 25.0
+    assert not ws.failed_gate_far([])
+    assert not ws.failed_gate_far([3.0, 24.9])  # the drift to both is bounded: a poor view
+    assert ws.failed_gate_far([3.0, 25.0])
+    anywhere = WindowSearch(LoopClosureConfig(window_failed_gate_travel=0.0))
+    assert anywhere.failed_gate_far([0.0]) and not anywhere.failed_gate_far([])
+
+
 def test_an_expanded_window_is_wider_up_to_the_cap() -> None:
     cfg = LoopClosureConfig(window_base=1.0, window_drift=0.02, window_max=10.0,
                             window_theta_base=0.1, window_theta_drift=0.001,
