@@ -248,7 +248,6 @@ def _robot_laser(tokens: list[str], path: Path, lineno: int) -> _RawScan:
         )
     n = _beam_count(tokens, 8, path, lineno, what)
     rest = tokens[9 + n:]
-    skip = 0
     try:
         m = int(rest[0]) if rest else -1
     except ValueError:
@@ -279,7 +278,7 @@ def _robot_laser(tokens: list[str], path: Path, lineno: int) -> _RawScan:
                  (*_pose_limits(), *_pose_limits(), MAX_STAMP), path, lineno, what)
     angles = start + np.arange(n) * res
     return _RawScan(ranges, np.array(v[0:3]), np.array(v[3:6]), stamp, lineno, angles,
-                    max_range if max_range > 0 else 0.0)
+                    max(max_range, 0.0))
 
 
 def _resolution_param(token: str, path: Path, lineno: int) -> float:
@@ -354,7 +353,6 @@ def read_carmen(
                                    f"{beam_step!r}")
     start = -0.5 * fov if start_angle is None else float(start_angle)
     logged_step: float | None = None
-    explicit_no_return = no_return
     raw_lasers: list[_RawScan] = []
     robot_lasers: list[_RawScan] = []
     odometry: list[CarmenOdometry] = []
@@ -403,8 +401,8 @@ def read_carmen(
         skipped["ROBOTLASER1"] = len(robot_lasers)
     elif robot_lasers:
         raw_lasers = robot_lasers
-    if no_return is None:
-        no_return = max((float(r.ranges.max()) for r in raw_lasers), default=float("inf"))
+    log_code = no_return if no_return is not None else max(
+        (float(r.ranges.max()) for r in raw_lasers), default=float("inf"))
     lasers: list[CarmenLaser] = []
     angle_cache: dict[int, FloatArray] = {}
     for raw in raw_lasers:
@@ -416,7 +414,7 @@ def read_carmen(
                 angle_cache[n] = beam_angles(n, fov, start, beam_step)
             angles = angle_cache[n]
         # A line's own maximum range (ROBOTLASER1) is its no-return code unless one is given.
-        code = raw.max_range if raw.max_range and explicit_no_return is None else no_return
+        code = raw.max_range if raw.max_range and no_return is None else log_code
         r = np.where(raw.ranges >= code, np.inf, raw.ranges)
         range_max = float(np.nextafter(code, 0.0)) if math.isfinite(code) else 1e9
         scan = Scan(ranges=r, angles=angles, time=raw.time, range_min=range_min,
@@ -424,4 +422,4 @@ def read_carmen(
         lasers.append(CarmenLaser(scan=scan, pose=raw.pose, odom_pose=raw.odom_pose,
                                   time=raw.time, line=raw.line))
     return CarmenLog(path=p, lasers=lasers, odometry=odometry, skipped=skipped,
-                     no_return=float(no_return))
+                     no_return=float(log_code))

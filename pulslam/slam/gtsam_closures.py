@@ -389,9 +389,7 @@ class ClosureSearch(GtsamState):
         :meth:`WindowSearch.failed_gate_far`)."""
         if not cands:
             return False
-        if self.config.loop_closure.window_failed_gate_travel <= 0.0:
-            return True
-        travel = self._travel_to(j)  # the graph search only here: gates fail rarely
+        travel = self._travel_to(j)  # cached per keyframe; gates fail rarely
         return self._window.failed_gate_far([float(travel[c.index]) for c in cands])
 
     def _window_waiting(self) -> bool:
