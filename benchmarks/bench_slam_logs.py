@@ -19,11 +19,17 @@ Usage::
         bench_slam_logs_seeds.json                                 # five drift seeds
     python benchmarks/bench_slam_logs.py --set slam.matcher.refine_iterations=3  # one setting,
                                                                    # every log (one table)
+    python benchmarks/bench_slam_logs.py --seeds 0 1 2 --every 2   # stress: every 2nd scan;
+        # also --max-range 8 (an 8 m laser), --crop-fov 120 (degrees), --noise-scale 2 (drift)
+    python benchmarks/bench_slam_logs.py --scan-consistency        # + how well consecutive
+        # keyframe scans line up at the estimate and at the reference (pulslam.slam.
+        # scan_consistency): the reference is a particle filter's output, not ground truth
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -33,9 +39,11 @@ from provenance import short_commit
 
 from pulslam.atomic import write_json
 from pulslam.config import PulslamConfig
+from pulslam.errors import InvalidArgumentError
 from pulslam.interop.carmen_log import run_carmen_log
 from pulslam.interop.tum import read_tum
 from pulslam.slam.carmen import read_carmen
+from pulslam.slam.log_variants import LogVariant
 
 DATA = Path(__file__).resolve().parents[1] / "pulslam" / "data"
 ODOM_NOISE = (0.05, 0.01, 0.05, 0.5)
@@ -92,9 +100,11 @@ def closure_errors(records: list[dict[str, Any]], reference: np.ndarray) -> dict
 
 
 def bench_log(name: str, seed: int, figures: Path | None,
-              config: PulslamConfig | None = None) -> dict[str, Any]:
+              config: PulslamConfig | None = None, *, variant: LogVariant | None = None,
+              noise_scale: float = 1.0, scan_consistency: bool = False) -> dict[str, Any]:
     """Run one log with ``config`` (default: the built-in one); returns its row (and draws its
-    map figure if ``figures`` is set)."""
+    map figure if ``figures`` is set). ``variant`` thins the log, ``noise_scale`` multiplies
+    the drift, ``scan_consistency`` adds the scan-consistency check of both pose sets."""
     import warnings
 
     from pulslam.slam.stamps import StampWarning
@@ -104,14 +114,15 @@ def bench_log(name: str, seed: int, figures: Path | None,
         out = Path(tmp)
         s = run_carmen_log(LOGS[name], out, backend="gtsam",
                            config=config if config is not None else PulslamConfig(), seed=seed,
-                           odom_noise=ODOM_NOISE)
+                           odom_noise=_scaled(ODOM_NOISE, noise_scale),
+                           variant=variant, scan_consistency=scan_consistency)
         if figures is not None:
             from pulslam.plots.maps import plot_slam_map
 
             figures.mkdir(parents=True, exist_ok=True)
             state, resolution, origin = _read_map(out / "map")
             _, est = read_tum(out / "trajectory.tum")
-            ref = read_carmen(LOGS[name]).reference_poses()
+            ref = np.array([las.pose for las in _lasers(name, variant)])
             plot_slam_map(figures / f"{name}.png", state, resolution, origin,
                           true_path=ref, estimated_path=est,
                           title=f"{name}: ATE {s['ate_rmse_m']:.3f} m (reference solid, "
@@ -120,8 +131,8 @@ def bench_log(name: str, seed: int, figures: Path | None,
     path = s["path_length_m"]
     bar = max(0.25, 1e-3 * path)
     closures = s.get("closures", {})
-    reference = read_carmen(LOGS[name]).reference_poses()
-    return {
+    reference = np.array([las.pose for las in _lasers(name, variant)])
+    row: dict[str, Any] = {
         "log": name, "seed": seed, "scans": s["scans"], "path_m": path, "ate_m": s["ate_rmse_m"],
         "ate_bar_m": bar, "odometry_ate_m": s["odometry_ate_rmse_m"],
         "ate_ratio": s["ate_rmse_m"] / s["odometry_ate_rmse_m"],
@@ -134,6 +145,21 @@ def bench_log(name: str, seed: int, figures: Path | None,
         "meets_bar": bool(s["ate_rmse_m"] <= bar and s["ate_rmse_m"] <= 0.1 * s[
             "odometry_ate_rmse_m"] and s["rel_trans_error_m"] <= 0.03),
     }
+    if "scan_consistency" in s:
+        row["scan_consistency"] = s["scan_consistency"]
+    return row
+
+
+def _scaled(noise: tuple[float, float, float, float],
+            scale: float) -> tuple[float, float, float, float]:
+    """``noise`` with every term multiplied by ``scale``."""
+    return (scale * noise[0], scale * noise[1], scale * noise[2], scale * noise[3])
+
+
+def _lasers(name: str, variant: LogVariant | None) -> list[Any]:
+    """The scans of log ``name`` as the run saw them (thinned by ``variant``)."""
+    lasers = read_carmen(LOGS[name]).lasers
+    return lasers if variant is None else variant.apply(lasers)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -149,12 +175,26 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="config override, e.g. "
                         "slam.loop_closure.place_recognition=false (repeatable)")
+    parser.add_argument("--every", type=int, default=1, help="stress: every k-th scan only")
+    parser.add_argument("--max-range", type=float, default=None,
+                        help="stress: returns beyond this many metres become no-returns")
+    parser.add_argument("--crop-fov", type=float, default=None,
+                        help="stress: keep the beams within ±crop_fov/2 degrees")
+    parser.add_argument("--noise-scale", type=float, default=1.0,
+                        help="stress: multiply the simulated odometry drift")
+    parser.add_argument("--scan-consistency", action="store_true",
+                        help="also check how well consecutive keyframe scans line up at the "
+                        "estimate and at the reference")
     args = parser.parse_args(argv)
     from pulslam.config import load_config
     from pulslam.errors import PulslamError
 
     try:
         config = load_config(args.config, args.overrides)
+        if not (math.isfinite(args.noise_scale) and args.noise_scale >= 0):
+            raise InvalidArgumentError(f"--noise-scale {args.noise_scale}: expected ≥ 0")
+        variant = LogVariant(every=args.every, max_range=args.max_range,
+                             fov=None if args.crop_fov is None else math.radians(args.crop_fov))
     except PulslamError as err:
         parser.exit(2, f"bench_slam_logs: error: {err}\n")
     print(f"{'log':<18} {'scans':>6} {'path m':>7} {'ATE m':>7} {'bar m':>6} {'odo ATE':>8} "
@@ -163,7 +203,9 @@ def main(argv: list[str] | None = None) -> None:
     rows = []
     seeds = args.seeds if args.seeds else [args.seed]
     for name, seed in ((n, s) for n in args.logs for s in seeds):
-        r = bench_log(name, seed, args.figures if seed == seeds[0] else None, config)
+        r = bench_log(name, seed, args.figures if seed == seeds[0] else None, config,
+                      variant=None if variant.is_identity else variant,
+                      noise_scale=args.noise_scale, scan_consistency=args.scan_consistency)
         rows.append(r)
         label = name if len(seeds) == 1 else f"{name}/{seed}"
         print(f"{label:<18} {r['scans']:>6} {r['path_m']:>7.0f} {r['ate_m']:>7.3f} "
@@ -171,6 +213,12 @@ def main(argv: list[str] | None = None) -> None:
               f"{100 * r['consecutive_error_m']:>9.2f} {r['loop_closures']:>9} "
               f"{r['rejected_loop_closures']:>5} {r['run_time_s']:>7.1f} {r['cpu_time_s']:>7.1f} "
               f"{'yes' if r['meets_bar'] else 'no'}", flush=True)
+        if "scan_consistency" in r:
+            est, ref = r["scan_consistency"]["estimate"], r["scan_consistency"]["reference"]
+            print(f"{'':<18} pair correction estimate {100 * est['correction_mean_m']:.2f} cm "
+                  f"(χ² {est['correction_chi2_median']:.1f}), reference "
+                  f"{100 * ref['correction_mean_m']:.2f} cm (χ² "
+                  f"{ref['correction_chi2_median']:.1f})", flush=True)
     summary = seed_summary(rows)
     if len(seeds) > 1:
         for name, v in summary.items():
@@ -182,7 +230,8 @@ def main(argv: list[str] | None = None) -> None:
                                "backend": "gtsam",
                                "config": None if args.config is None else str(args.config),
                                "overrides": list(args.overrides),
-                               "odom_noise": list(ODOM_NOISE), "logs": rows,
+                               "odom_noise": [args.noise_scale * v for v in ODOM_NOISE],
+                               "variant": variant.describe(), "logs": rows,
                                "per_log": summary})
 
 

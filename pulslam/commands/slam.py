@@ -6,7 +6,7 @@ import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
@@ -14,6 +14,9 @@ from rich.table import Table
 
 from pulslam.commands._common import output_folder, parse_floats
 from pulslam.errors import InvalidArgumentError
+
+if TYPE_CHECKING:
+    from pulslam.slam.log_variants import LogVariant
 
 
 def slam(
@@ -41,6 +44,22 @@ def slam(
         typer.Option(help="--log: degrees between beams (default: the log's "
                      "laser_front_laser_resolution, else fov/n, fov/(n-1) for odd n)"),
     ] = None,
+    every: Annotated[
+        int, typer.Option(help="--log: use every k-th scan only (a log recorded at a lower "
+                          "rate)")
+    ] = 1,
+    max_range: Annotated[
+        float | None, typer.Option(help="--log: returns beyond this many metres become "
+                                   "no-returns (a shorter-range laser)")
+    ] = None,
+    crop_fov: Annotated[
+        float | None, typer.Option(help="--log: keep only the beams within ±crop_fov/2 degrees "
+                                   "of the heading (a narrower laser)")
+    ] = None,
+    scan_consistency: Annotated[
+        bool, typer.Option("--scan-consistency", help="--log: also check how well consecutive "
+                           "keyframe scans line up, placed by the estimate and by the reference")
+    ] = False,
     scan_topic: Annotated[str, typer.Option(help="--bag LaserScan topic")] = "/scan",
     odom_topic: Annotated[str, typer.Option(help="--bag Odometry topic")] = "/odom",
     max_dt: Annotated[
@@ -70,11 +89,13 @@ def slam(
     if beam_step is not None and not 0.0 < beam_step <= 10.0:
         raise InvalidArgumentError(f"--beam-step {beam_step:g}: expected degrees in (0, 10]")
     geometry = (math.radians(laser_fov), None if beam_step is None else math.radians(beam_step))
+    variant = _variant(every, max_range, crop_fov)
     with output_folder(out, "summary.json", force) as out_dir:
         if g2o is not None:
             summary = _optimise_g2o(g2o, out_dir, method, robust, ignore_unknown)
         elif log is not None:
-            summary = _run_log(log, out_dir, backend, cfg, seed, noise, geometry)
+            summary = _run_log(log, out_dir, backend, cfg, seed, noise, geometry, variant,
+                               scan_consistency)
         else:
             from pulslam.interop.rosbag import run_bag_slam
 
@@ -85,9 +106,24 @@ def slam(
     _print_summary(summary, out_dir)
 
 
+def _variant(every: int, max_range: float | None, crop_fov: float | None) -> LogVariant:
+    """The thinning ``--every / --max-range / --crop-fov`` ask for (refused if invalid)."""
+    if every < 1:
+        raise InvalidArgumentError(f"--every {every}: expected an integer ≥ 1")
+    if max_range is not None and not (math.isfinite(max_range) and max_range > 0):
+        raise InvalidArgumentError(f"--max-range {max_range:g}: expected metres > 0")
+    if crop_fov is not None and not 0.0 < crop_fov <= 360.0:
+        raise InvalidArgumentError(f"--crop-fov {crop_fov:g}: expected degrees in (0, 360]")
+    from pulslam.slam.log_variants import LogVariant
+
+    return LogVariant(every=every, max_range=max_range,
+                      fov=None if crop_fov is None else math.radians(crop_fov))
+
+
 def _run_log(
     log: Path, out_dir: Path, backend: str, cfg: Any, seed: int,
     noise: tuple[float, float, float, float], geometry: tuple[float, float | None],
+    variant: LogVariant, scan_consistency: bool,
 ) -> dict[str, Any]:
     """``--log``: offline SLAM; a stamp warning becomes one stderr line."""
     from pulslam.interop.carmen_log import run_carmen_log
@@ -95,7 +131,9 @@ def _run_log(
 
     with _warnings_to_stderr(StampWarning):
         return run_carmen_log(log, out_dir, backend=backend, config=cfg, seed=seed,
-                              odom_noise=noise, fov=geometry[0], beam_step=geometry[1])
+                              odom_noise=noise, fov=geometry[0], beam_step=geometry[1],
+                              variant=None if variant.is_identity else variant,
+                              scan_consistency=scan_consistency)
 
 
 def _optimise_g2o(

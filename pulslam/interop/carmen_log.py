@@ -13,7 +13,9 @@ writes (each file atomically):
 * ``summary.json`` — ATE (aligned, :func:`pulslam.slam.metrics.ate_rmse`) and anchored, mean
   consecutive-keyframe errors for SLAM and for the noisy odometry over the same pairs,
   accepted and rejected loop closures (``closures``: one record each), degraded updates,
-  the stamp check and run time.
+  the stamp check and run time; with ``scan_consistency``, how far each consecutive
+  keyframe pair placed by the estimate and by the reference is from lining up
+  (:mod:`pulslam.slam.scan_consistency`).
 """
 
 from __future__ import annotations
@@ -31,7 +33,9 @@ from pulslam.errors import DataFormatError
 from pulslam.interop.g2o import write_g2o_arrays
 from pulslam.interop.tum import write_tum
 from pulslam.slam.carmen import read_carmen
+from pulslam.slam.log_variants import LogVariant
 from pulslam.slam.offline import run_offline
+from pulslam.slam.scan_consistency import pair_corrections
 from pulslam.slam.stamps import StampWarning, format_stamps_csv
 
 
@@ -46,6 +50,8 @@ def run_carmen_log(
     max_scans: int | None = None,
     fov: float = math.pi,
     beam_step: float | None = None,
+    variant: LogVariant | None = None,
+    scan_consistency: bool = False,
 ) -> dict[str, Any]:
     """Run ``backend`` on the CARMEN ``log`` with simulated odometry drift; write ``out``.
 
@@ -60,15 +66,24 @@ def run_carmen_log(
         fov: the angle the ``FLASER`` beams cover, rad; ``beam_step``: the angle between
             them, rad (``None``: the log's parameter or the count rule,
             :mod:`pulslam.slam.carmen`). ``summary.json`` records the geometry used.
+        variant: run a thinned log instead (:class:`~pulslam.slam.log_variants.LogVariant`:
+            every k-th scan, a shorter or narrower laser; applied after ``max_scans``);
+            recorded as ``variant``.
+        scan_consistency: also check how scan-consistent the estimate and the log's
+            reference are (:mod:`pulslam.slam.scan_consistency`, consecutive keyframe pairs;
+            ``scan_consistency`` in the summary). Costs about as much again as the run.
 
     Returns:
         The summary written to ``summary.json``.
     """
     data = read_carmen(log, fov=fov, beam_step=beam_step)
     lasers = data.lasers if max_scans is None else data.lasers[:max_scans]
+    if variant is not None:
+        lasers = variant.apply(lasers)
     if len(lasers) < 2:
+        kept = "" if variant is None or variant.every == 1 else f" every {variant.every}th"
         raise DataFormatError(f"{log}: need at least 2 FLASER or ROBOTLASER1 scans, found "
-                              f"{len(lasers)}")
+                              f"{len(lasers)}{kept}")
     run = run_offline(lasers, backend=backend, config=config.slam, seed=seed,
                       odom_noise=odom_noise)
     if run.stamps.synthesised:
@@ -95,8 +110,15 @@ def run_carmen_log(
         "seed": seed,
         "odom_noise": list(odom_noise),
         "laser": _beam_geometry(lasers[0].scan.angles),
+        **({} if variant is None or variant.is_identity else {"variant": variant.describe()}),
         **run.stats,
     }
+    if scan_consistency:
+        points = [las.scan.points() for las in lasers]
+        summary["scan_consistency"] = {
+            name: pair_corrections(poses, points, run.keyframe_rows,
+                                   config.slam.matcher).summary()
+            for name, poses in (("estimate", run.trajectory), ("reference", run.reference))}
     write_json(out / "summary.json", summary)
     return summary
 
