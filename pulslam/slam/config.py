@@ -395,6 +395,16 @@ class LoopClosureConfig(BaseModel):
         0.1, ge=0, description="a place closure may correct the estimate by at most "
         "window_base + this fraction of the travel between its keyframes, m/m",
     )
+    place_heading_sigmas: float = Field(
+        4.0, ge=0, description="a place closure may turn the estimate by at most this many "
+        "(σθ_j + σθ_c), the heading std of its two keyframes' marginals (a bound on their "
+        "relative heading's std), or place_heading_floor if larger; 0 = no bound. A corridor "
+        "looks the same turned by π, a junction by π/2: the descriptor cannot tell them, the "
+        "heading, fixed by scan matching at every keyframe, can",
+    )
+    place_heading_floor: float = Field(
+        0.1, ge=0, description="the smallest heading bound of a place closure, rad",
+    )
     place_max_ambiguity: float = Field(
         0.9, ge=0, le=1, description="a place match is refused when the best pose of its "
         "correlative search elsewhere (≥ 1 m away) scores above this fraction of it (1 = never): "

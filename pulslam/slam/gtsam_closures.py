@@ -87,7 +87,8 @@ class ClosureSearch(GtsamState):
                      correction: float, score: float | None = None,
                      delta: Pose | None = None, ambiguity: float | None = None,
                      covariance: FloatArray | None = None, row: int | None = None,
-                     fitness: float | None = None, nis: float | None = None) -> None:
+                     fitness: float | None = None, nis: float | None = None,
+                     heading_correction: float | None = None) -> None:
         rec: dict[str, object] = {"keyframe": j, "candidate": c,
                                   "row": self._keyframes[j].row if row is None else row,
                                   "candidate_row": self._keyframes[c].row, "source": source,
@@ -105,6 +106,8 @@ class ClosureSearch(GtsamState):
             rec["fitness"] = round(float(fitness), 4)
         if nis is not None:
             rec["nis"] = round(float(nis), 4)
+        if heading_correction is not None:
+            rec["heading_correction_rad"] = round(float(heading_correction), 5)
         self._closure_log.append(rec)
 
     def _closure_cov(self, covariance: FloatArray) -> FloatArray:
@@ -368,7 +371,8 @@ class ClosureSearch(GtsamState):
             return 0.0
         cov = self._closure_cov(result.covariance)
         self._log_closure(j, c, "window", "pending", "ok", correction, found.score,
-                          delta=result.delta, ambiguity=found.ambiguity, covariance=cov)
+                          delta=result.delta, ambiguity=found.ambiguity, covariance=cov,
+                          heading_correction=shift[2])
         if cfg.consistency_window:
             return self._pool_closure(ClosureHypothesis(
                 j, c, result.delta, cov, float(self._odometer[j]), "window", found.score),
@@ -501,19 +505,43 @@ class ClosureSearch(GtsamState):
             verdict = Verdict(False, "window", verdict.correction)  # ICP left the window
         elif verdict.accepted and correction > cfg.window_base + cfg.place_max_drift * travel:
             verdict = Verdict(False, "drift", verdict.correction)
+        elif verdict.accepted and abs(shift[2]) > self._place_heading_bound(c):
+            verdict = Verdict(False, "heading", verdict.correction)  # a symmetric place
         elif verdict.accepted and found.ambiguity > cfg.place_max_ambiguity:
             verdict = Verdict(False, "ambiguous", verdict.correction)  # a corridor's next door
         if not verdict.accepted:
             self._rejected += 1
             self._log_closure(j, c, "place", "rejected", verdict.reason, correction, distance,
-                              delta=result.delta, ambiguity=found.ambiguity)
+                              delta=result.delta, ambiguity=found.ambiguity,
+                              heading_correction=shift[2])
             return 0.0
         cov = self._closure_cov(result.covariance)
         self._log_closure(j, c, "place", "pending", "ok", correction, distance,
-                          delta=result.delta, ambiguity=found.ambiguity, covariance=cov)
+                          delta=result.delta, ambiguity=found.ambiguity, covariance=cov,
+                          heading_correction=shift[2])
         return self._pool_closure(
             ClosureHypothesis(j, c, result.delta, cov, float(self._odometer[j]), "place",
                               distance), correction)
+
+    def _place_heading_bound(self, c: int) -> float:
+        """Largest heading correction a place closure to keyframe ``c`` may make, rad.
+
+        ``place_heading_sigmas · (σθ_j + σθ_c)`` from the marginals of the current keyframe and
+        of ``c`` (their sum bounds the std of the relative heading whatever their
+        correlation), at least ``place_heading_floor``. Measured on the Infinite Corridor:
+        right place closures turn the estimate by ≤ 2.1 of these σ, with the odometry's
+        drift doubled too; the wrong ones an 8 m laser or a 120° field of view let through
+        turn it by π/2 or π (≥ 12 σ).
+        """
+        cfg = self.config.loop_closure
+        if cfg.place_heading_sigmas <= 0.0:
+            return math.inf
+        try:
+            sigma_c = math.sqrt(max(float(self._graph.marginal_covariance(c)[2, 2]), 0.0))
+        except SlamError:
+            return math.inf
+        sigma_j = math.sqrt(max(float(self._kf_cov[2, 2]), 0.0))
+        return max(cfg.place_heading_floor, cfg.place_heading_sigmas * (sigma_j + sigma_c))
 
     def _drop_stale(self) -> None:
         """Empty the pool if the graph was restarted under it (its keyframes left the graph)."""
