@@ -189,6 +189,15 @@ class PoseGraphConfig(BaseModel):
         0.01, gt=0, description="... below this in heading, rad (wheel slip: the encoders "
         "report motion the robot did not make)",
     )
+    retry_sigmas: float = Field(
+        3.0, ge=0, description="a keyframe match that failed or fell outside the odometry gate "
+        "is tried once more from the best pose of a correlative search over ± this many σ of "
+        "the odometry prediction (at most retry_max_xy / retry_max_theta); 0 = no retry",
+    )
+    retry_max_xy: float = Field(0.5, gt=0, description="largest half-width of that search, m")
+    retry_max_theta: float = Field(
+        0.5, gt=0, description="largest heading half-width of that search, rad"
+    )
     overrule_keeps_disagreement: bool = Field(
         False, description="a match that overrules the odometry enters with Σ + ¼ d dᵀ (d = match "
         "− odometry prediction: either may have erred): a consistent covariance when the match "

@@ -13,8 +13,10 @@ import math
 import numpy as np
 
 from pulslam.errors import InvalidArgumentError, SlamError
+from pulslam.slam.correlative import correlative_match
 from pulslam.slam.gtsam_keyframes import GtsamState, Keyframe
-from pulslam.slam.line_target import combine_targets
+from pulslam.slam.line_target import LineTarget, combine_targets
+from pulslam.slam.matching import MatchResult
 from pulslam.slam.uncertainty import se2_adjoint
 from pulslam.types import FloatArray, Pose, Scan, between, compose, inverse_pose
 
@@ -71,19 +73,17 @@ class GraphKeeping(GtsamState):
             pred, pred_cov = self._rel.copy(), self._rel_cov  # ref is the anchor i
             target = self._local_map(ref, pg.submap_keyframes)
             result = self._matcher.match(points, target, pred)
+            m2, overrule = self._gate_match(result, pred, pred_cov)
+            if m2 > pg.max_odometry_mahalanobis and not overrule:
+                retried = self._retry_match(points, target, pred, pred_cov)
+                if retried is not None:
+                    result = retried
+                    m2, overrule = self._gate_match(result, pred, pred_cov)
+                    extras["match_retried"] = 1.0
             extras["match_fitness"] = result.fitness
             extras["match_rmse"] = result.rmse
             if result.converged:
-                d = between(pred, result.delta)
-                s = pred_cov + result.covariance
-                s = s + np.diag(np.where(self._rel_unknown, UNKNOWN_AXIS_SIGMA**2, 0.0))
-                try:
-                    m2 = float(d @ np.linalg.solve(s, d))
-                except np.linalg.LinAlgError:
-                    m2 = float("inf")
                 extras["match_mahalanobis"] = m2
-                overrule = m2 > pg.max_odometry_mahalanobis and _well_constrained(
-                    result.covariance, pg.overrule_sigma_xy, pg.overrule_sigma_theta)
                 if m2 <= pg.max_odometry_mahalanobis or overrule:
                     match_delta, match_cov = result.delta, result.covariance
                     guess_pose = compose(self._kf_poses[ref], result.delta)
@@ -94,7 +94,8 @@ class GraphKeeping(GtsamState):
                         # as a right one); optionally the match keeps their disagreement.
                         odometry_ok = False
                         if pg.overrule_keeps_disagreement:
-                            match_cov = overruled_match_covariance(match_cov, d)
+                            match_cov = overruled_match_covariance(
+                                match_cov, between(pred, result.delta))
                         extras["odometry_overruled"] = 1.0
                 else:
                     status, degraded = "matcher_diverged", True
@@ -143,6 +144,49 @@ class GraphKeeping(GtsamState):
         if cfg.enabled and points is not None and j % cfg.every == 0:
             self._try_loop_closure(j, points)
         return status, degraded, extras, True
+
+    def _gate_match(self, result: MatchResult, pred: Pose,
+                    pred_cov: FloatArray) -> tuple[float, bool]:
+        """``(m², overrule)`` of a keyframe match against the odometry prediction.
+
+        ``m²`` is the squared Mahalanobis distance of the match from the prediction (``inf``
+        when the match did not converge); ``overrule``: beyond the gate, but well constrained
+        on its own (wheel slip, see the module docstring).
+        """
+        pg = self.config.pose_graph
+        if not result.converged:
+            return math.inf, False
+        d = between(pred, result.delta)
+        s = pred_cov + result.covariance
+        s = s + np.diag(np.where(self._rel_unknown, UNKNOWN_AXIS_SIGMA**2, 0.0))
+        try:
+            m2 = float(d @ np.linalg.solve(s, d))
+        except np.linalg.LinAlgError:
+            m2 = math.inf
+        overrule = m2 > pg.max_odometry_mahalanobis and _well_constrained(
+            result.covariance, pg.overrule_sigma_xy, pg.overrule_sigma_theta)
+        return m2, overrule
+
+    def _retry_match(self, points: FloatArray, target: LineTarget, pred: Pose,
+                     pred_cov: FloatArray) -> MatchResult | None:
+        """The keyframe match once more, from a correlative search around the prediction.
+
+        ICP started a few degrees off in a large turn (little overlap, far points paired
+        wrongly) fails or stops in a side minimum; the odometry's own error then stays in the
+        graph. The search covers ± ``retry_sigmas`` σ of the prediction in x, y and heading
+        (capped), so the retried match still answers to the same odometry gate. ``None`` when
+        the retry is off or the search has nothing to score.
+        """
+        pg = self.config.pose_graph
+        if pg.retry_sigmas <= 0.0 or target.all_points is None or len(target.all_points) < 3:
+            return None
+        sig = np.sqrt(np.clip(np.diag(pred_cov), 0.0, None))
+        window_xy = min(pg.retry_sigmas * max(float(sig[0]), float(sig[1])), pg.retry_max_xy)
+        window_theta = min(pg.retry_sigmas * float(sig[2]), pg.retry_max_theta)
+        found = correlative_match(points, target.all_points, pred, window_xy=window_xy,
+                                  window_theta=window_theta, coarse_resolution=0.1,
+                                  fine_resolution=0.05, angle_step=0.01)
+        return self._matcher.match(points, target, found.pose)
 
     def _fallback_keyframe(self, i: int, j: int, guess: Pose) -> bool:
         """Node ``j`` with only the inflated odometry factor; ``False`` if GTSAM fails."""
