@@ -177,6 +177,10 @@ def test_rays_along_cell_boundaries_terminate_and_hit() -> None:
 def test_interleaved_beams_equal_one_by_one(builtin_worlds, x, y, theta, n) -> None:
     """The four-at-a-time walk gives the same ranges as casting each beam alone."""
     world = builtin_worlds["env4"]
+    # generic positions (as above): x = 6.0, y = 1.3 puts the sensor on a cell edge, and a
+    # beam along it (theta ≈ −3e-233) touches two rows at once — a tie either walk may break
+    x += 1e-7 * math.sqrt(2) * world.resolution
+    y += 1e-7 * math.sqrt(3) * world.resolution
     angles = np.arange(n) * 2 * math.pi / n
     out = np.empty(n)
     ox, oy, res = world.origin[0], world.origin[1], world.resolution
