@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _logs import INTEL, intel_head
 
 from pulslam.config import PulslamConfig
 from pulslam.errors import DataFormatError, InvalidArgumentError
@@ -25,8 +26,6 @@ from pulslam.slam.offline import (
 )
 from pulslam.slam.stamps import check_stamps
 from pulslam.types import compose
-
-INTEL = Path(__file__).resolve().parents[2] / "pulslam" / "data" / "intel-corrected.log.gz"
 
 SMALL = """# message formats defined: PARAM SYNC ODOM FLASER
 PARAM robot_frontlaser_offset 0.0 nohost 0
@@ -245,14 +244,7 @@ def test_cli_slam_log_on_a_short_log(tmp_path: Path, capsys: pytest.CaptureFixtu
     """``pulslam slam --log`` end to end on the first 60 scans of the Intel log."""
     from pulslam.cli import main
 
-    lines, scans = [], 0
-    with gzip.open(INTEL, "rt") as handle:
-        for line in handle:
-            if line.startswith("FLASER"):
-                scans += 1
-                if scans > 60:
-                    break
-            lines.append(line)
+    lines = intel_head(60)
     short = tmp_path / "short.log"
     short.write_text("".join(lines))
     out = tmp_path / "out"

@@ -2,20 +2,18 @@
 
 from __future__ import annotations
 
-import gzip
 import json
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _logs import intel_head
 
 from pulslam.errors import InvalidArgumentError
 from pulslam.slam.carmen import CarmenLaser
 from pulslam.slam.log_variants import LogVariant
 from pulslam.types import Scan
-
-INTEL = Path(__file__).resolve().parents[2] / "pulslam" / "data" / "intel-corrected.log.gz"
 
 
 def _lasers(n: int) -> list[CarmenLaser]:
@@ -79,16 +77,8 @@ def test_cli_runs_a_thinned_log_and_refuses_bad_values(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from pulslam.cli import main
 
-    lines, scans = [], 0
-    with gzip.open(INTEL, "rt") as handle:
-        for line in handle:
-            if line.startswith("FLASER"):
-                scans += 1
-                if scans > 40:
-                    break
-            lines.append(line)
     short = tmp_path / "short.log"
-    short.write_text("".join(lines))
+    short.write_text("".join(intel_head(40)))
     out = tmp_path / "out"
     main(["slam", "--log", str(short), "--out", str(out), "--every", "2", "--max-range", "8",
           "--crop-fov", "120"])

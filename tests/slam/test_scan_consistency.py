@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _logs import intel_head
 from _slam_scans import cast, corridor, room
 
 from pulslam.errors import InvalidArgumentError
@@ -84,20 +85,10 @@ def test_poses_and_scans_must_pair() -> None:
 
 def test_cli_reports_both_pose_sets(tmp_path: Path) -> None:
     """``--scan-consistency`` on the first 40 Intel scans: the estimate and the reference."""
-    import gzip
-
     from pulslam.cli import main
 
-    intel = Path(__file__).resolve().parents[2] / "pulslam" / "data" / "intel-corrected.log.gz"
-    lines, scans = [], 0
-    with gzip.open(intel, "rt") as handle:
-        for line in handle:
-            scans += line.startswith("FLASER")
-            if scans > 40:
-                break
-            lines.append(line)
     short = tmp_path / "short.log"
-    short.write_text("".join(lines))
+    short.write_text("".join(intel_head(40)))
     main(["slam", "--log", str(short), "--out", str(tmp_path / "out"), "--scan-consistency"])
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     cons = summary["scan_consistency"]
