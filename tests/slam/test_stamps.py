@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import gzip
 import json
 import random
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _logs import intel_head
 
 from pulslam.config import PulslamConfig
 from pulslam.errors import DataFormatError
@@ -16,8 +16,6 @@ from pulslam.interop.carmen_log import run_carmen_log
 from pulslam.interop.tum import read_tum
 from pulslam.slam.carmen import read_carmen
 from pulslam.slam.stamps import FALLBACK_PERIOD, StampWarning, check_stamps
-
-INTEL = Path(__file__).resolve().parents[2] / "pulslam" / "data" / "intel-corrected.log.gz"
 
 
 def test_increasing_stamps_are_kept() -> None:
@@ -48,18 +46,6 @@ def test_degenerate_stamps_are_synthesised(stamps: list[float], period: float, b
     np.testing.assert_array_equal(check.original, stamps)
 
 
-def _intel_head(scans: int) -> list[str]:
-    lines, n = [], 0
-    with gzip.open(INTEL, "rt") as handle:
-        for line in handle:
-            if line.startswith("FLASER"):
-                n += 1
-                if n > scans:
-                    break
-            lines.append(line)
-    return lines
-
-
 def _shuffle_laser_stamps(lines: list[str], seed: int) -> list[str]:
     """The same lines with the FLASER stamps (and logger stamps) permuted among scans."""
     rows = [i for i, line in enumerate(lines) if line.startswith("FLASER")]
@@ -77,7 +63,7 @@ def _shuffle_laser_stamps(lines: list[str], seed: int) -> list[str]:
 
 def test_shuffled_stamps_give_the_same_run(tmp_path: Path) -> None:
     """A log whose stamps are shuffled is run in scan order: same ATE, a warning, valid TUM."""
-    lines = _intel_head(40)
+    lines = intel_head(40)
     plain, shuffled = tmp_path / "plain.log", tmp_path / "shuffled.log"
     plain.write_text("".join(lines))
     shuffled.write_text("".join(_shuffle_laser_stamps(lines, 1)))
@@ -103,7 +89,7 @@ def test_cli_warns_once_on_stderr(tmp_path: Path, capsys: pytest.CaptureFixture[
     from pulslam.cli import main
 
     log = tmp_path / "shuffled.log"
-    log.write_text("".join(_shuffle_laser_stamps(_intel_head(30), 2)))
+    log.write_text("".join(_shuffle_laser_stamps(intel_head(30), 2)))
     main(["slam", "--log", str(log), "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("pulslam: warning:") and "stamps.csv" in err[0]
@@ -131,7 +117,7 @@ def test_cli_absurd_pose_is_one_error_line(tmp_path: Path,
                                            capsys: pytest.CaptureFixture[str]) -> None:
     from pulslam.cli import main
 
-    lines = _intel_head(20)
+    lines = intel_head(20)
     k = next(i for i, line in enumerate(lines) if line.startswith("FLASER"))
     tok = lines[k].split()
     tok[int(tok[1]) + 2] = "1e300"
