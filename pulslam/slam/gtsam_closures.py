@@ -530,8 +530,8 @@ class ClosureSearch(GtsamState):
         of ``c`` (their sum bounds the std of the relative heading whatever their
         correlation), at least ``place_heading_floor``. Measured on the Infinite Corridor:
         right place closures turn the estimate by ≤ 2.1 of these σ, with the odometry's
-        drift doubled too; the wrong ones an 8 m laser or a 120° field of view let through
-        turn it by π/2 or π (≥ 12 σ).
+        drift doubled too; the wrong ones an 8 m laser let through turn it by π/2 or π
+        (≥ 12 σ).
         """
         cfg = self.config.loop_closure
         if cfg.place_heading_sigmas <= 0.0:
