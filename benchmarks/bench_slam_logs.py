@@ -109,6 +109,7 @@ def bench_log(name: str, seed: int, figures: Path | None,
 
     from pulslam.slam.stamps import StampWarning
 
+    reference = np.array([las.pose for las in _lasers(name, variant)])
     with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore", StampWarning)
         out = Path(tmp)
@@ -122,16 +123,14 @@ def bench_log(name: str, seed: int, figures: Path | None,
             figures.mkdir(parents=True, exist_ok=True)
             state, resolution, origin = _read_map(out / "map")
             _, est = read_tum(out / "trajectory.tum")
-            ref = np.array([las.pose for las in _lasers(name, variant)])
             plot_slam_map(figures / f"{name}.png", state, resolution, origin,
-                          true_path=ref, estimated_path=est,
+                          true_path=reference, estimated_path=est,
                           title=f"{name}: ATE {s['ate_rmse_m']:.3f} m (reference solid, "
                                 f"estimate dashed)",
                           dpi=110)
     path = s["path_length_m"]
     bar = max(0.25, 1e-3 * path)
     closures = s.get("closures", {})
-    reference = np.array([las.pose for las in _lasers(name, variant)])
     row: dict[str, Any] = {
         "log": name, "seed": seed, "scans": s["scans"], "path_m": path, "ate_m": s["ate_rmse_m"],
         "ate_bar_m": bar, "odometry_ate_m": s["odometry_ate_rmse_m"],
@@ -204,8 +203,8 @@ def main(argv: list[str] | None = None) -> None:
     seeds = args.seeds if args.seeds else [args.seed]
     for name, seed in ((n, s) for n in args.logs for s in seeds):
         r = bench_log(name, seed, args.figures if seed == seeds[0] else None, config,
-                      variant=None if variant.is_identity else variant,
-                      noise_scale=args.noise_scale, scan_consistency=args.scan_consistency)
+                      variant=variant, noise_scale=args.noise_scale,
+                      scan_consistency=args.scan_consistency)
         rows.append(r)
         label = name if len(seeds) == 1 else f"{name}/{seed}"
         print(f"{label:<18} {r['scans']:>6} {r['path_m']:>7.0f} {r['ate_m']:>7.3f} "
@@ -230,7 +229,7 @@ def main(argv: list[str] | None = None) -> None:
                                "backend": "gtsam",
                                "config": None if args.config is None else str(args.config),
                                "overrides": list(args.overrides),
-                               "odom_noise": [args.noise_scale * v for v in ODOM_NOISE],
+                               "odom_noise": list(_scaled(ODOM_NOISE, args.noise_scale)),
                                "variant": variant.describe(), "logs": rows,
                                "per_log": summary})
 

@@ -132,8 +132,7 @@ def _run_log(
     with _warnings_to_stderr(StampWarning):
         return run_carmen_log(log, out_dir, backend=backend, config=cfg, seed=seed,
                               odom_noise=noise, fov=geometry[0], beam_step=geometry[1],
-                              variant=None if variant.is_identity else variant,
-                              scan_consistency=scan_consistency)
+                              variant=variant, scan_consistency=scan_consistency)
 
 
 def _optimise_g2o(
