@@ -15,6 +15,9 @@ Usage::
     python benchmarks/bench_slam_logs.py --json benchmarks/results/bench_slam_logs.json \\
         --figures docs/figures/slam_logs
     python benchmarks/bench_slam_logs.py --logs intel seattle     # a subset
+    python benchmarks/bench_slam_logs.py --log-file aces-corrected.log.gz   # your own
+        # corrected CARMEN logs (repeatable; their logged poses are the reference), alone or
+        # with --logs
     python benchmarks/bench_slam_logs.py --seeds 0 1 2 3 4 --json benchmarks/results/\
         bench_slam_logs_seeds.json                                 # five drift seeds
     python benchmarks/bench_slam_logs.py --set slam.matcher.refine_iterations=3  # one setting,
@@ -101,19 +104,22 @@ def closure_errors(records: list[dict[str, Any]], reference: np.ndarray) -> dict
 
 def bench_log(name: str, seed: int, figures: Path | None,
               config: PulslamConfig | None = None, *, variant: LogVariant | None = None,
-              noise_scale: float = 1.0, scan_consistency: bool = False) -> dict[str, Any]:
+              noise_scale: float = 1.0, scan_consistency: bool = False,
+              path: Path | None = None) -> dict[str, Any]:
     """Run one log with ``config`` (default: the built-in one); returns its row (and draws its
     map figure if ``figures`` is set). ``variant`` thins the log, ``noise_scale`` multiplies
-    the drift, ``scan_consistency`` adds the scan-consistency check of both pose sets."""
+    the drift, ``scan_consistency`` adds the scan-consistency check of both pose sets.
+    ``path``: the log file (default: the bundled log ``name``)."""
     import warnings
 
     from pulslam.slam.stamps import StampWarning
 
-    reference = np.array([las.pose for las in _lasers(name, variant)])
+    log = LOGS[name] if path is None else path
+    reference = np.array([las.pose for las in _lasers(log, variant)])
     with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore", StampWarning)
         out = Path(tmp)
-        s = run_carmen_log(LOGS[name], out, backend="gtsam",
+        s = run_carmen_log(log, out, backend="gtsam",
                            config=config if config is not None else PulslamConfig(), seed=seed,
                            odom_noise=_scaled(ODOM_NOISE, noise_scale),
                            variant=variant, scan_consistency=scan_consistency)
@@ -155,16 +161,20 @@ def _scaled(noise: tuple[float, float, float, float],
     return (scale * noise[0], scale * noise[1], scale * noise[2], scale * noise[3])
 
 
-def _lasers(name: str, variant: LogVariant | None) -> list[Any]:
-    """The scans of log ``name`` as the run saw them (thinned by ``variant``)."""
-    lasers = read_carmen(LOGS[name]).lasers
+def _lasers(log: Path, variant: LogVariant | None) -> list[Any]:
+    """The scans of the log file ``log`` as the run saw them (thinned by ``variant``)."""
+    lasers = read_carmen(log).lasers
     return lasers if variant is None else variant.apply(lasers)
 
 
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry (see the module doc)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--logs", nargs="+", default=list(LOGS), choices=list(LOGS))
+    parser.add_argument("--logs", nargs="+", default=None, choices=list(LOGS),
+                        help="bundled logs (default: all, or none with --log-file)")
+    parser.add_argument("--log-file", dest="log_files", type=Path, action="append",
+                        default=[], metavar="PATH", help="a corrected CARMEN log of your own "
+                        "(.log or .gz; repeatable): its logged poses are the reference")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--seeds", type=int, nargs="+", default=None,
                         help="several drift seeds (overrides --seed; figures of the first)")
@@ -194,6 +204,7 @@ def main(argv: list[str] | None = None) -> None:
             raise InvalidArgumentError(f"--noise-scale {args.noise_scale}: expected ≥ 0")
         variant = LogVariant(every=args.every, max_range=args.max_range,
                              fov=None if args.crop_fov is None else math.radians(args.crop_fov))
+        runs = log_runs(args.logs, args.log_files)
     except PulslamError as err:
         parser.exit(2, f"bench_slam_logs: error: {err}\n")
     print(f"{'log':<18} {'scans':>6} {'path m':>7} {'ATE m':>7} {'bar m':>6} {'odo ATE':>8} "
@@ -201,10 +212,10 @@ def main(argv: list[str] | None = None) -> None:
           f"{'cpu s':>7} bar")
     rows = []
     seeds = args.seeds if args.seeds else [args.seed]
-    for name, seed in ((n, s) for n in args.logs for s in seeds):
+    for (name, path), seed in ((run, s) for run in runs.items() for s in seeds):
         r = bench_log(name, seed, args.figures if seed == seeds[0] else None, config,
                       variant=variant, noise_scale=args.noise_scale,
-                      scan_consistency=args.scan_consistency)
+                      scan_consistency=args.scan_consistency, path=path)
         rows.append(r)
         label = name if len(seeds) == 1 else f"{name}/{seed}"
         print(f"{label:<18} {r['scans']:>6} {r['path_m']:>7.0f} {r['ate_m']:>7.3f} "
@@ -232,6 +243,26 @@ def main(argv: list[str] | None = None) -> None:
                                "odom_noise": list(_scaled(ODOM_NOISE, args.noise_scale)),
                                "variant": variant.describe(), "logs": rows,
                                "per_log": summary})
+
+
+def log_runs(logs: list[str] | None, files: list[Path]) -> dict[str, Path]:
+    """Name → file of every log to run: the bundled ``logs`` (all when ``None`` and no
+    ``files``), then ``files`` named by their stem without ``.gz`` / ``.log`` / ``-corrected``.
+
+    Raises:
+        InvalidArgumentError: a file that does not exist, or two logs of one name.
+    """
+    runs = {n: LOGS[n] for n in (logs if logs is not None else [] if files else list(LOGS))}
+    for f in files:
+        if not f.is_file():
+            raise InvalidArgumentError(f"--log-file {f}: no such file (expected a CARMEN log, "
+                                       ".log or .gz)")
+        name = f.name.removesuffix(".gz").removesuffix(".log").removesuffix("-corrected")
+        if name in runs:
+            raise InvalidArgumentError(f"--log-file {f}: a log named {name!r} is already in "
+                                       "the run; rename the file")
+        runs[name] = f
+    return runs
 
 
 def seed_summary(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:

@@ -341,6 +341,16 @@ class LoopClosureConfig(BaseModel):
         "window_max_ambiguity applies (0 = every window match; the rivals lie ≥ 1 m from the "
         "best, so a smaller correction is nearer the prediction than any rival)",
     )
+    axial_closures: bool = Field(
+        False, description="a window or place match refused as ambiguous enters when every "
+        "good rival lies on one line through it (a corridor: the scan fixes heading and "
+        "offset across it, not the place along it), with its covariance along that line "
+        "widened by axial_sigma; False = refused",
+    )
+    axial_sigma: float = Field(
+        50.0, gt=0, description="std added along an axial closure's axis, m: large, as the "
+        "match does not tell the place along it",
+    )
     window_drift: float = Field(
         0.02, ge=0, description="window half-width grows by this fraction of the travel "
         "between candidate and keyframe through the graph, m/m",

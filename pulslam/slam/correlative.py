@@ -12,6 +12,11 @@ on the target map, so it finds the match wherever in the window it is.
 * **Two levels**: a coarse raster (``coarse_resolution``, σ = that resolution) searched at its
   own step, then a fine raster (``fine_resolution``) around the best coarse pose (± one coarse
   step and angle step).
+* **Ambiguity**: the best coarse score ≥ ``separation`` from the best pose, over the best. In a
+  corridor that rival lies along the corridor: the scan fixes the heading and the offset across
+  it, not the place along it. The line from the best pose to that rival is the match's
+  ``axis``; ``off_axis_ambiguity`` is the same ratio for rivals off that line (a parallel
+  corridor, another room), and ``axis_extent`` how far along it the score stays near the best.
 
 The kernel (:func:`_score_window`) is numba-compiled; a 10 m × 10 m × ±0.25 rad window with
 150 points costs about 10 ms.
@@ -27,6 +32,9 @@ from numba import njit
 from scipy.ndimage import distance_transform_edt
 
 from pulslam.types import FloatArray, Pose
+
+RIVAL_SEPARATION = 1.0
+"""Default distance beyond which another pose of the window counts as a rival, m."""
 
 
 @dataclass(frozen=True)
@@ -96,17 +104,33 @@ class CorrelativeResult:
         ambiguity: best coarse score at least ``separation`` metres from the best pose,
             divided by the best coarse score: near 1 when another place in the window fits
             as well (a corridor's repeating doors), small for a unique match.
+        axis: ``(2,)`` unit vector (target frame) from the best pose to that rival; ``None``
+            when the window holds no pose that far.
+        off_axis_ambiguity: the ambiguity of the rivals farther than ``separation / 2`` from
+            the line through the best pose along ``axis`` (equal to ``ambiguity`` without an
+            axis): small when every good rival lies along one line, as in a corridor.
+        axis_extent: the largest distance along ``axis`` from the best pose of a pose near
+            that line scoring ≥ ``ridge_fraction`` of the best, m (0 without an axis).
     """
 
     pose: Pose
     score: float
     ambiguity: float
+    axis: FloatArray | None = None
+    off_axis_ambiguity: float | None = None
+    axis_extent: float = 0.0
+
+    @property
+    def lateral_ambiguity(self) -> float:
+        """``off_axis_ambiguity``, or ``ambiguity`` when it was not computed."""
+        return self.ambiguity if self.off_axis_ambiguity is None else self.off_axis_ambiguity
 
 
 def correlative_match(
     source: FloatArray, target: FloatArray, center: Pose, *, window_xy: float,
     window_theta: float, coarse_resolution: float = 0.2, fine_resolution: float = 0.05,
-    angle_step: float = 0.02, max_points: int = 150, separation: float = 1.0,
+    angle_step: float = 0.02, max_points: int = 150, separation: float = RIVAL_SEPARATION,
+    ridge_fraction: float = 0.8,
 ) -> CorrelativeResult:
     """Search ``center ± (window_xy, window_xy, window_theta)`` for the best alignment.
 
@@ -121,6 +145,8 @@ def correlative_match(
         angle_step: heading step of the first level, rad (the second uses a quarter).
         max_points: source points used (every k-th, in scan order).
         separation: distance beyond which another pose counts as a rival (ambiguity), m.
+        ridge_fraction: fraction of the best score that still counts as the ridge along the
+            axis (``axis_extent``).
     """
     src = np.asarray(source, dtype=np.float64)
     if len(src) > max_points:
@@ -138,6 +164,8 @@ def correlative_match(
     cells = np.arange(-n_xy, n_xy + 1) * coarse_resolution
     far = np.hypot(cells[None, :] - cells[i], cells[:, None] - cells[j]) > separation
     rival = float(scores[:, far].max()) if np.any(far) else 0.0
+    axis, off_rival, extent = _rival_axis(scores, cells, i, j, far, top, separation,
+                                          ridge_fraction)
     best = (center[0] + (i - n_xy) * coarse_resolution, center[1] + (j - n_xy) * coarse_resolution,
             center[2] + (k - n_t) * angle_step)
     fine = likelihood_raster(tgt, fine_resolution, 2 * fine_resolution, fine_resolution)
@@ -148,4 +176,32 @@ def correlative_match(
     k, j, i = np.unravel_index(int(np.argmax(scores)), scores.shape)
     pose = np.array([best[0] + (i - m_xy) * fine_resolution, best[1] + (j - m_xy) * fine_resolution,
                      math.remainder(best[2] + (k - 4) * fine_step_t, 2 * math.pi)])
-    return CorrelativeResult(pose, float(scores[k, j, i]), rival / top if top > 0 else 1.0)
+    return CorrelativeResult(pose, float(scores[k, j, i]), rival / top if top > 0 else 1.0,
+                             axis=axis, off_axis_ambiguity=off_rival / top if top > 0 else 1.0,
+                             axis_extent=extent)
+
+
+def _rival_axis(scores: FloatArray, cells: FloatArray, i: int, j: int, far: np.ndarray,
+                top: float, separation: float, ridge_fraction: float,
+                ) -> tuple[FloatArray | None, float, float]:
+    """The axis to the best far rival, the best rival off it, and the ridge's extent along it.
+
+    ``scores`` is the coarse ``(heading, y, x)`` volume, ``cells`` the offsets of its x / y
+    steps, ``(i, j)`` the best cell, ``far`` the cells at least ``separation`` from it.
+    """
+    if not np.any(far) or top <= 0:
+        return None, 0.0, 0.0
+    spatial = scores.max(axis=0)
+    masked = np.where(far, spatial, -np.inf)
+    jr, ir = np.unravel_index(int(np.argmax(masked)), masked.shape)
+    dx = cells[None, :] - cells[i]
+    dy = cells[:, None] - cells[j]
+    norm = math.hypot(float(cells[ir] - cells[i]), float(cells[jr] - cells[j]))
+    axis = np.array([cells[ir] - cells[i], cells[jr] - cells[j]]) / norm
+    along = dx * axis[0] + dy * axis[1]
+    across = np.abs(dy * axis[0] - dx * axis[1])
+    off = far & (across > 0.5 * separation)
+    off_rival = float(spatial[off].max()) if np.any(off) else 0.0
+    ridge = (across <= 0.5 * separation) & (spatial >= ridge_fraction * top)
+    extent = float(np.abs(along[ridge]).max()) if np.any(ridge) else 0.0
+    return axis, off_rival, extent

@@ -26,10 +26,15 @@ from pulslam.errors import SlamError
 from pulslam.slam.closure_consistency import ClosureHypothesis, ConsistencyModel, ConsistencyPool
 from pulslam.slam.config import LoopClosureConfig
 from pulslam.slam.consistency import innovation_nis, relative_covariance
-from pulslam.slam.correlative import correlative_match
+from pulslam.slam.correlative import RIVAL_SEPARATION, CorrelativeResult, correlative_match
 from pulslam.slam.gtsam_keyframes import GtsamState
 from pulslam.slam.loop_closure import Candidate, Verdict
-from pulslam.slam.loop_search import WindowClosure, implied_correction
+from pulslam.slam.loop_search import (
+    WindowClosure,
+    ambiguity_verdict,
+    implied_correction,
+    widen_along_axis,
+)
 from pulslam.slam.place_recognition import PlaceIndex
 from pulslam.slam.uncertainty import se2_adjoint
 from pulslam.types import FloatArray, Pose, between, compose, inverse_pose
@@ -88,7 +93,9 @@ class ClosureSearch(GtsamState):
                      delta: Pose | None = None, ambiguity: float | None = None,
                      covariance: FloatArray | None = None, row: int | None = None,
                      fitness: float | None = None, nis: float | None = None,
-                     heading_correction: float | None = None) -> None:
+                     heading_correction: float | None = None,
+                     axial: tuple[CorrelativeResult, FloatArray | None] | None = None,
+                     ) -> None:
         rec: dict[str, object] = {"keyframe": j, "candidate": c,
                                   "row": self._keyframes[j].row if row is None else row,
                                   "candidate_row": self._keyframes[c].row, "source": source,
@@ -108,6 +115,11 @@ class ClosureSearch(GtsamState):
             rec["nis"] = round(float(nis), 4)
         if heading_correction is not None:
             rec["heading_correction_rad"] = round(float(heading_correction), 5)
+        if axial is not None and axial[1] is not None:
+            found, axis = axial
+            rec["axis"] = [round(float(v), 4) for v in axis]
+            rec["axial_extent_m"] = round(max(float(found.axis_extent), RIVAL_SEPARATION), 3)
+            rec["lateral_ambiguity"] = round(float(found.lateral_ambiguity), 4)
         self._closure_log.append(rec)
 
     def _closure_cov(self, covariance: FloatArray) -> FloatArray:
@@ -118,6 +130,25 @@ class ClosureSearch(GtsamState):
         over-confident for them (``benchmarks/nees.py``).
         """
         return self.config.loop_closure.covariance_scale * np.asarray(covariance)
+
+    def _axial_cov(self, cov: FloatArray, found: CorrelativeResult, delta: Pose, c: int,
+                   axial: bool) -> tuple[FloatArray, FloatArray | None]:
+        """An axial match's covariance widened along its axis, and the axis (world frame).
+
+        The widening is ``axial_sigma`` (large): the match does not tell where along the axis
+        the keyframe is — the ridge may reach beyond the window, and a closure weighted by the
+        ridge's extent still pulls the estimate towards the wrong door. A unique match is
+        returned unchanged, with no axis.
+        """
+        if not axial or found.axis is None:
+            return cov, None
+        widened, _ = widen_along_axis(cov, found.axis, self.config.loop_closure.axial_sigma,
+                                      delta)
+        heading = float(self._kf_poses[c][2])
+        ch, sh = math.cos(heading), math.sin(heading)
+        world = np.array([ch * found.axis[0] - sh * found.axis[1],
+                          sh * found.axis[0] + ch * found.axis[1]])
+        return widened, world
 
     def _innovation(self, c: int, j: int, predicted: Pose, measured: Pose,
                     covariance: FloatArray) -> float | None:
@@ -352,7 +383,8 @@ class ClosureSearch(GtsamState):
         w, wt = self._window.window(path, scale)
         if found.score < cfg.window_min_score:
             return 0.0
-        if self._window.ambiguous(found, predicted, extra=extra or scale > 1.0):
+        kind = self._window.verdict(found, predicted, extra=extra or scale > 1.0)
+        if kind == "ambiguous":
             self._rejected += 1
             self._log_closure(j, c, "window", "rejected", "ambiguous", 0.0, found.score,
                               ambiguity=found.ambiguity)
@@ -369,10 +401,11 @@ class ClosureSearch(GtsamState):
             self._log_closure(j, c, "window", "rejected", verdict.reason, correction,
                               found.score, ambiguity=found.ambiguity)
             return 0.0
-        cov = self._closure_cov(result.covariance)
+        cov, axis = self._axial_cov(self._closure_cov(result.covariance), found, result.delta,
+                                    c, kind == "axial")
         self._log_closure(j, c, "window", "pending", "ok", correction, found.score,
                           delta=result.delta, ambiguity=found.ambiguity, covariance=cov,
-                          heading_correction=shift[2])
+                          heading_correction=shift[2], axial=(found, axis))
         if cfg.consistency_window:
             return self._pool_closure(ClosureHypothesis(
                 j, c, result.delta, cov, float(self._odometer[j]), "window", found.score),
@@ -380,7 +413,7 @@ class ClosureSearch(GtsamState):
         closure = WindowClosure(
             keyframe=j, candidate=c, delta=result.delta, covariance=cov,
             correction=implied_correction(self._kf_poses[c], self._kf_poses[j], result.delta),
-            score=found.score)
+            score=found.score, axis=axis)
         pair = self._window.confirm(closure, self._kf_poses[j])
         if not pair:
             return 0.0
@@ -507,7 +540,8 @@ class ClosureSearch(GtsamState):
             verdict = Verdict(False, "drift", verdict.correction)
         elif verdict.accepted and abs(shift[2]) > self._place_heading_bound(c):
             verdict = Verdict(False, "heading", verdict.correction)  # a symmetric place
-        elif verdict.accepted and found.ambiguity > cfg.place_max_ambiguity:
+        kind = ambiguity_verdict(found, cfg.place_max_ambiguity, cfg.axial_closures)
+        if verdict.accepted and kind == "ambiguous":
             verdict = Verdict(False, "ambiguous", verdict.correction)  # a corridor's next door
         if not verdict.accepted:
             self._rejected += 1
@@ -515,10 +549,11 @@ class ClosureSearch(GtsamState):
                               delta=result.delta, ambiguity=found.ambiguity,
                               heading_correction=shift[2])
             return 0.0
-        cov = self._closure_cov(result.covariance)
+        cov, axis = self._axial_cov(self._closure_cov(result.covariance), found, result.delta,
+                                    c, kind == "axial")
         self._log_closure(j, c, "place", "pending", "ok", correction, distance,
                           delta=result.delta, ambiguity=found.ambiguity, covariance=cov,
-                          heading_correction=shift[2])
+                          heading_correction=shift[2], axial=(found, axis))
         return self._pool_closure(
             ClosureHypothesis(j, c, result.delta, cov, float(self._odometer[j]), "place",
                               distance), correction)

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -58,6 +59,9 @@ class WindowClosure:
         correction: ``(3,)`` world transform ``C`` with ``C ⊕ est_j = est_i ⊕ delta``: the
             rigid correction of the drift the closure implies.
         score: correlative score.
+        axis: ``(2,)`` unit vector in the world frame (as the candidate's estimate turns it)
+            along which an axial match (:func:`ambiguity_verdict`) leaves the place open;
+            ``None`` for a unique match.
     """
 
     keyframe: int
@@ -66,6 +70,41 @@ class WindowClosure:
     covariance: FloatArray
     correction: Pose
     score: float
+    axis: FloatArray | None = None
+
+
+AmbiguityVerdict = Literal["unique", "axial", "ambiguous"]
+
+
+def ambiguity_verdict(found: CorrelativeResult, limit: float, axial: bool) -> AmbiguityVerdict:
+    """Whether a correlative match is ``"unique"`` (``ambiguity ≤ limit``), ``"axial"`` or not.
+
+    ``"axial"``: a rival scores above ``limit`` of the best, but every such rival lies on the
+    line through the best pose along ``found.axis`` (``lateral_ambiguity ≤ limit``) — a
+    corridor, where the match fixes the heading and the offset across the line and the
+    closure enters with its covariance widened along it (``axial`` must allow that).
+    """
+    if found.ambiguity <= limit:
+        return "unique"
+    if axial and found.axis is not None and found.lateral_ambiguity <= limit:
+        return "axial"
+    return "ambiguous"
+
+
+def widen_along_axis(covariance: FloatArray, axis_target: FloatArray, extent: float,
+                     delta: Pose) -> tuple[FloatArray, FloatArray]:
+    """A closure's covariance widened by ``extent²`` along its axis; and that axis.
+
+    ``axis_target`` is the axis in the candidate's (target) frame; the covariance of a
+    ``delta`` (pose of the keyframe in the candidate's frame, right perturbation) lives in the
+    keyframe's frame, where the axis is ``R(θ_delta)ᵀ axis_target``.
+    """
+    c, s = math.cos(delta[2]), math.sin(delta[2])
+    u = np.array([c * axis_target[0] + s * axis_target[1],
+                  -s * axis_target[0] + c * axis_target[1]])
+    out = np.array(covariance, dtype=np.float64, copy=True)
+    out[:2, :2] += extent**2 * np.outer(u, u)
+    return out, u
 
 
 def _inverse(p: Pose) -> Pose:
@@ -175,33 +214,49 @@ class WindowSearch:
         return bool(max(abs(shift[0]), abs(shift[1])) >= w - EDGE_CELL)
 
     def ambiguous(self, found: CorrelativeResult, predicted: Pose, extra: bool = False) -> bool:
-        """Whether ``found`` is refused as ambiguous.
+        """Whether ``found`` is ambiguous by :meth:`verdict`'s limits, axial or not."""
+        return self.verdict(found, predicted, extra, axial=False) != "unique"
+
+    def verdict(self, found: CorrelativeResult, predicted: Pose, extra: bool = False,
+                axial: bool | None = None) -> AmbiguityVerdict:
+        """``"unique"``, ``"axial"`` or ``"ambiguous"`` for a window match ``found``.
 
         A match that corrects the prediction by more than ``window_ambiguity_correction``
         while a rival elsewhere in the window scores above ``window_max_ambiguity`` of it is
         not identifiable: the rival may be the true place, nearer the prediction (a corridor
         seen from inside). An ``extra`` search (after a failed gated revisit, or expanded)
         also needs ``ambiguity ≤ window_extra_max_ambiguity`` whatever its correction.
+        A match refused by those limits is ``"axial"`` when its rivals off its axis pass them
+        (:func:`ambiguity_verdict`); ``axial`` (default ``axial_closures``) allows that.
         """
         cfg = self.config
+        allow = cfg.axial_closures if axial is None else axial
         shift = between(predicted, found.pose)
-        if (found.ambiguity > cfg.window_max_ambiguity
-                and math.hypot(shift[0], shift[1]) > cfg.window_ambiguity_correction):
-            return True
-        return extra and found.ambiguity > cfg.window_extra_max_ambiguity
+        limits = []
+        if math.hypot(shift[0], shift[1]) > cfg.window_ambiguity_correction:
+            limits.append(cfg.window_max_ambiguity)
+        if extra:
+            limits.append(cfg.window_extra_max_ambiguity)
+        return ambiguity_verdict(found, min(limits, default=1.0), allow)
 
     def confirm(self, closure: WindowClosure, current_pose: Pose) -> list[WindowClosure]:
         """Both closures if ``closure`` agrees with the pending one, else ``[]`` (it waits).
 
         The corrections are compared where they act: each moves ``current_pose`` (the
-        estimate of ``closure.keyframe``); the two results must agree.
+        estimate of ``closure.keyframe``); the two results must agree. Along the axis of an
+        axial match they need not: it leaves the place along it open.
         """
         cfg = self.config
         pending = self.pending
         if pending is not None and pending.keyframe != closure.keyframe:
-            diff = between(compose(pending.correction, current_pose),
-                           compose(closure.correction, current_pose))
-            if (math.hypot(diff[0], diff[1]) <= cfg.window_confirm_distance
+            moved_a = compose(pending.correction, current_pose)
+            moved_b = compose(closure.correction, current_pose)
+            diff = between(moved_a, moved_b)
+            offset = np.array(moved_b[:2]) - np.array(moved_a[:2])  # world frame, as the axes
+            for axis in (pending.axis, closure.axis):
+                if axis is not None:
+                    offset -= float(offset @ axis) * np.asarray(axis)
+            if (math.hypot(offset[0], offset[1]) <= cfg.window_confirm_distance
                     and abs(diff[2]) <= cfg.window_confirm_rotation):
                 self.pending = None
                 return [pending, closure]
