@@ -64,7 +64,7 @@ def test_log_runs_names_files_and_refuses_bad_ones(tmp_path: Path) -> None:
     mine.write_bytes(b"")
     assert bench.log_runs(["seattle"], [mine]) == {"seattle": bench.LOGS["seattle"],
                                                   "aces": mine}
-    with pytest.raises(InvalidArgumentError, match="nothere.log: no such file"):
+    with pytest.raises(InvalidArgumentError, match=r"nothere\.log: no such file"):
         bench.log_runs(None, [tmp_path / "nothere.log"])
     twin = tmp_path / "seattle.log"
     twin.write_bytes(b"")

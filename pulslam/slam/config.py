@@ -103,6 +103,14 @@ class MatcherConfig(BaseModel):
 
     kind: Literal["kiss_icp", "open3d"] = Field("kiss_icp", description="matcher implementation")
     voxel_size: float = Field(0.1, gt=0, description="KISS-ICP voxel size, m (DESIGN: 0.4 ms)")
+    coarse_voxel: float = Field(
+        0.0, ge=0, description="a keyframe match whose odometry guess may move the scan's "
+        "points (3σ at their median range) by more than voxel_size first aligns on a map of "
+        "voxels this large (m; 0 = never): KISS-ICP pairs a point only with the 27 voxels "
+        "around it, so a heading 0.03 rad off, which moves a point 10 m away by 0.3 m, finds "
+        "no pairs where they matter and stays where it started. 1.0 suits halls (most "
+        "returns 5–20 m away) and costs accuracy in offices (docs/slam.md)",
+    )
     min_range: float = Field(0.0, ge=0, description="returns closer than this are ignored, m")
     max_range: float = Field(30.0, gt=0, description="returns farther than this are ignored, m")
     max_iterations: int = Field(50, ge=1, description="KISS-ICP iterations (in chunks of 5)")
@@ -356,6 +364,12 @@ class LoopClosureConfig(BaseModel):
         "between candidate and keyframe through the graph, m/m",
     )
     window_base: float = Field(1.0, ge=0, description="window half-width at zero travel, m")
+    window_sigmas: float = Field(
+        0.0, ge=0, description="the window is at least this many σ of the candidate's and the "
+        "current keyframe's marginals (the sum of their std, x-y and heading; x-y capped at "
+        "window_max): the travel rule is a floor, and where the graph knows the drift grew "
+        "faster the window follows it (0 = the travel rule only)",
+    )
     window_max: float = Field(
         10.0, gt=0, description="keyframes whose window would be wider are not searched, m"
     )

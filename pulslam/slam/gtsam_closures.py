@@ -131,6 +131,17 @@ class ClosureSearch(GtsamState):
         """
         return self.config.loop_closure.covariance_scale * np.asarray(covariance)
 
+    def _covariance_floor(self, c: int) -> tuple[float, float]:
+        """The window search's least half-widths from the marginals of ``c`` and the current
+        keyframe (:meth:`WindowSearch.covariance_floor`); none when ``c``'s is unavailable."""
+        if self.config.loop_closure.window_sigmas <= 0.0:
+            return (0.0, 0.0)
+        try:
+            cov_c = self._graph.marginal_covariance(c)
+        except SlamError:
+            return (0.0, 0.0)
+        return self._window.covariance_floor(cov_c, self._kf_cov)
+
     def _axial_cov(self, cov: FloatArray, found: CorrelativeResult, delta: Pose, c: int,
                    axial: bool) -> tuple[FloatArray, FloatArray | None]:
         """An axial match's covariance widened along its axis, and the axis (world frame).
@@ -373,14 +384,15 @@ class ClosureSearch(GtsamState):
         predicted = between(self._kf_poses[c], self._kf_poses[j])
         cand_points = self._candidate_points(c, cfg.window_map_keyframes)
         scale = 1.0
-        found = self._window.match(points, cand_points, predicted, path)
+        floor = self._covariance_floor(c)
+        found = self._window.match(points, cand_points, predicted, path, floor=floor)
         expand = cfg.window_failed_gate_expand if extra else cfg.window_expand
-        if expand > 1.0 and self._window.at_edge(found, predicted, path):
+        if expand > 1.0 and self._window.at_edge(found, predicted, path, floor=floor):
             # The best pose lies on the border: the peak is likely beyond it (the drift
             # outgrew its travel bound, e.g. a poor closure on the way). Search once wider.
             scale = expand
-            found = self._window.match(points, cand_points, predicted, path, scale)
-        w, wt = self._window.window(path, scale)
+            found = self._window.match(points, cand_points, predicted, path, scale, floor)
+        w, wt = self._window.window(path, scale, floor)
         if found.score < cfg.window_min_score:
             return 0.0
         kind = self._window.verdict(found, predicted, extra=extra or scale > 1.0)

@@ -72,7 +72,7 @@ class GraphKeeping(GtsamState):
         elif ref is not None:
             pred, pred_cov = self._rel.copy(), self._rel_cov  # ref is the anchor i
             target = self._local_map(ref, pg.submap_keyframes)
-            result = self._matcher.match(points, target, pred)
+            result = self._matcher.match(points, target, pred, pred_cov)
             m2, overrule = self._gate_match(result, pred, pred_cov)
             if m2 > pg.max_odometry_mahalanobis and not overrule:
                 retried = self._retry_match(points, target, pred, pred_cov)

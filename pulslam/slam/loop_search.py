@@ -3,7 +3,7 @@
 The Mahalanobis gate of :mod:`pulslam.slam.loop_closure` finds revisits only when the
 marginal covariance covers the drift. After a long loop it often does not, and ICP started
 from a prediction metres off does not converge. This search, like Karto / SLAM Toolbox and
-Cartographer, ignores the covariance:
+Cartographer, does not rely on the covariance (it may only widen the window):
 
 1. **When**: at every ``window_every``-th keyframe once ``window_min_travel`` metres have
    been driven since the last accepted closure (of any kind).
@@ -13,7 +13,10 @@ Cartographer, ignores the covariance:
    ``min(window_theta_base + window_theta_drift · s, window_theta_max)``, where ``s`` is the
    shortest travel from that keyframe to the current one through the graph (odometry links
    weigh the distance driven, closures nothing): the drift between two poses is bounded by
-   what was driven between them. A keyframe whose window would exceed ``window_max`` is not
+   what was driven between them. The graph's marginals can only widen it: both half-widths
+   are at least ``window_sigmas`` × the sum of the two keyframes' std (x-y capped at
+   ``window_max``), as the drift grows faster than ``window_drift`` where a turn was matched
+   poorly. A keyframe whose travel window would exceed ``window_max`` is not
    searched: the true match may lie outside any window affordable, and a long corridor's
    repeating doors inside it would be accepted instead.
 3. **Match**: correlative search (:mod:`pulslam.slam.correlative`) of the current scan
@@ -172,16 +175,35 @@ class WindowSearch:
         self._last_search = j
         return True
 
-    def window(self, travel: float, scale: float = 1.0) -> tuple[float, float]:
+    def window(self, travel: float, scale: float = 1.0,
+               floor: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float]:
         """``(half-width m, heading half-width rad)`` for a candidate ``travel`` m away.
 
-        ``scale`` widens both (an expanded search), the translation up to ``window_max``.
+        ``floor``: the least half-widths (the marginals' σ, :meth:`covariance_floor`); the
+        translation floor is capped at ``window_max``. ``scale`` widens both (an expanded
+        search), the translation up to ``window_max``, the heading up to ``window_theta_max``.
         """
         cfg = self.config
-        w = cfg.window_base + cfg.window_drift * travel
-        return (min(scale * w, max(w, cfg.window_max)),
-                min(scale * (cfg.window_theta_base + cfg.window_theta_drift * travel),
-                    cfg.window_theta_max))
+        w = max(cfg.window_base + cfg.window_drift * travel, min(floor[0], cfg.window_max))
+        wt = max(cfg.window_theta_base + cfg.window_theta_drift * travel, floor[1])
+        return (min(scale * w, max(w, cfg.window_max)), min(scale * wt, cfg.window_theta_max))
+
+    def covariance_floor(self, candidate: FloatArray, current: FloatArray) -> tuple[float, float]:
+        """Least window half-widths from the marginals of the candidate and current keyframe.
+
+        ``window_sigmas`` × the sum of their std (x-y: the square root of each block's
+        largest eigenvalue; heading: θ), which bounds the std of their relative pose whatever
+        their correlation. The travel rule assumes the drift grows by ``window_drift`` per
+        metre; where the graph knows it grew faster (a turn with a poor match on the way),
+        the window follows it. ``(0, 0)`` when ``window_sigmas`` is 0.
+        """
+        k = self.config.window_sigmas
+        if k <= 0.0:
+            return (0.0, 0.0)
+        c, j = np.asarray(candidate, dtype=np.float64), np.asarray(current, dtype=np.float64)
+        sxy = sum(math.sqrt(max(float(np.linalg.eigvalsh(m[:2, :2])[-1]), 0.0)) for m in (c, j))
+        sth = math.sqrt(max(float(c[2, 2]), 0.0)) + math.sqrt(max(float(j[2, 2]), 0.0))
+        return (k * sxy, k * sth)
 
     def candidate(self, j: int, pose: Pose, poses: FloatArray, eligible: FloatArray,
                   travel: FloatArray) -> tuple[int, float] | None:
@@ -201,15 +223,16 @@ class WindowSearch:
         return (k, float(travel[k])) if math.isfinite(d[k]) else None
 
     def match(self, points: FloatArray, target: FloatArray, predicted: Pose,
-              travel: float, scale: float = 1.0) -> CorrelativeResult:
+              travel: float, scale: float = 1.0,
+              floor: tuple[float, float] = (0.0, 0.0)) -> CorrelativeResult:
         """Correlative search of ``points`` against ``target`` around ``predicted``."""
-        w, wt = self.window(travel, scale)
+        w, wt = self.window(travel, scale, floor)
         return correlative_match(points, target, predicted, window_xy=w, window_theta=wt)
 
     def at_edge(self, found: CorrelativeResult, predicted: Pose, travel: float,
-                scale: float = 1.0) -> bool:
+                scale: float = 1.0, floor: tuple[float, float] = (0.0, 0.0)) -> bool:
         """Whether ``found`` lies on the translation border of its window (one coarse cell)."""
-        w, _ = self.window(travel, scale)
+        w, _ = self.window(travel, scale, floor)
         shift = between(predicted, found.pose)
         return bool(max(abs(shift[0]), abs(shift[1])) >= w - EDGE_CELL)
 

@@ -22,6 +22,7 @@ Matchers:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -79,11 +80,14 @@ class ScanMatcher(Protocol):
         ...
 
     def match(
-        self, source: FloatArray, target: FloatArray | LineTarget, initial_guess: Pose
+        self, source: FloatArray, target: FloatArray | LineTarget, initial_guess: Pose,
+        guess_covariance: FloatArray | None = None,
     ) -> MatchResult:
         """Pose of ``source``'s frame in ``target``'s frame, starting from ``initial_guess``.
 
         ``target`` is a point set ``(M, 2)`` or a :class:`LineTarget` prepared by the matcher.
+        ``guess_covariance``: ``(3, 3)`` how uncertain the guess is (a matcher may start from
+        more than one pose when it is large; ``None`` = a good guess).
         """
         ...
 
@@ -268,6 +272,7 @@ class KissIcpMatcher:
         self.range_sigma_fraction = cfg.range_sigma_fraction
         self.normal_neighbours, self.normal_radius = cfg.normal_neighbours, cfg.normal_radius
         self.max_iterations, self.chunk_tolerance = cfg.max_iterations, cfg.chunk_tolerance
+        self.coarse_voxel = cfg.coarse_voxel
         self._chunk = min(5, cfg.max_iterations)
         self._registration = Registration(
             max_num_iterations=self._chunk, convergence_criterion=cfg.convergence,
@@ -286,7 +291,8 @@ class KissIcpMatcher:
         pts3 = np.column_stack((points, np.zeros(len(points))))
         return np.asarray(voxel_down_sample(pts3, 0.5 * self.voxel_size))[:, :2].copy()
 
-    def _kiss_align(self, source: FloatArray, target: FloatArray, guess: Pose) -> Pose | None:
+    def _kiss_align(self, source: FloatArray, target: FloatArray, guess: Pose,
+                    coarse: float = 0.0) -> Pose | None:
         from kiss_icp.mapping import VoxelHashMap
         from kiss_icp.voxelization import voxel_down_sample
 
@@ -299,12 +305,35 @@ class KissIcpMatcher:
         # KISS-ICP runs to its iteration cap when its criterion is strict, so iterate in short
         # chunks and stop once a chunk barely moves the pose (most matches: one or two).
         mat = pose_to_matrix(guess)
+        if coarse > 0.0:
+            # KISS-ICP looks for a neighbour in the 27 voxels around a point only: a pose
+            # off by more than about a voxel finds no pairs. A coarse map first widens that.
+            cmap = VoxelHashMap(voxel_size=coarse, max_distance=1e9, max_points_per_voxel=20)
+            cmap.add_points(tgt3)
+            csrc = voxel_down_sample(np.column_stack((source, np.zeros(len(source)))),
+                                     0.5 * coarse)
+            cm = self._kiss_stage(csrc, cmap, mat, 3.0 * coarse, coarse)
+            if cm is not None:
+                mat = cm
+        fine = self._kiss_stage(src3, vmap, mat, self.max_correspondence, self.kernel)
+        if fine is None:
+            return None
+        mat = fine
+        # Out-of-plane motion means the 6-DoF solve left the plane: treat as diverged.
+        if abs(mat[2, 3]) > 0.05 or abs(mat[2, 2]) < np.cos(np.radians(2.0)):
+            return None
+        return matrix_to_pose(mat)
+
+    def _kiss_stage(self, src3: FloatArray, vmap: object, mat: FloatArray, max_corr: float,
+                    kernel: float) -> FloatArray | None:
+        """KISS-ICP from ``mat`` on ``vmap`` in chunks until a chunk barely moves the pose;
+        ``None`` when it leaves the finite numbers."""
         done = 0
         while done < self.max_iterations:
             prev = mat
             mat = np.asarray(self._registration.align_points_to_map(
                 points=src3, voxel_map=vmap, initial_guess=prev,
-                max_correspondance_distance=self.max_correspondence, kernel=self.kernel,
+                max_correspondance_distance=max_corr, kernel=kernel,
             ), dtype=np.float64)
             done += self._chunk
             if not np.all(np.isfinite(mat)):
@@ -313,10 +342,7 @@ class KissIcpMatcher:
             if np.hypot(step[0, 3], step[1, 3]) < self.chunk_tolerance and abs(step[1, 0]) < (
                     self.chunk_tolerance):
                 break
-        # Out-of-plane motion means the 6-DoF solve left the plane: treat as diverged.
-        if abs(mat[2, 3]) > 0.05 or abs(mat[2, 2]) < np.cos(np.radians(2.0)):
-            return None
-        return matrix_to_pose(mat)
+        return mat
 
     def prepare(self, points: FloatArray) -> LineTarget:
         """Down-sample a target point set ``(M, 2)`` and estimate its line normals.
@@ -331,9 +357,15 @@ class KissIcpMatcher:
                                    radius=self.normal_radius)
 
     def match(
-        self, source: FloatArray, target: FloatArray | LineTarget, initial_guess: Pose
+        self, source: FloatArray, target: FloatArray | LineTarget, initial_guess: Pose,
+        guess_covariance: FloatArray | None = None,
     ) -> MatchResult:
         """Register ``source`` (its frame) to ``target`` (reference frame); see module doc.
+
+        With ``coarse_voxel`` and a ``guess_covariance`` under which the guess may move the
+        source's points (3 σ at their median range) farther than the fine search reaches (one
+        ``voxel_size``), KISS-ICP first aligns on ``coarse_voxel`` voxels, then on the fine
+        ones.
 
         ``target`` is a point set ``(M, 2)`` or a prepared :class:`LineTarget`; a point set is
         taken as seen from its frame's origin (a scan in its own frame). With
@@ -353,10 +385,26 @@ class KissIcpMatcher:
             tgt = tgt[faces_viewpoint(tgt, prepared.all_normals, guess[:2], self._min_cosine)]
         if len(src) < self.min_points or len(tgt) < self.min_points:
             return _failed(guess, "too_few_points", self.max_sigma)
-        aligned = self._kiss_align(src, tgt, guess)
+        aligned = self._kiss_align(src, tgt, guess, coarse=self._coarse_size(src, guess_covariance))
         if aligned is None:
             return _failed(guess, "diverged", self.max_sigma)
         return self._finish(src, prepared, aligned)
+
+    def _coarse_size(self, src: FloatArray, guess_covariance: FloatArray | None) -> float:
+        """Voxel size of the coarse first alignment (0 = none; see :meth:`match`).
+
+        The guess may move a point at the scan's median range ``r`` by
+        ``d = 3 (σ_xy + σθ r)``; KISS-ICP finds pairs about one voxel away. When ``d`` exceeds
+        ``voxel_size``, the coarse map's voxels are ``coarse_voxel`` large.
+        """
+        if self.coarse_voxel <= 0.0 or guess_covariance is None or len(src) == 0:
+            return 0.0
+        cov = np.asarray(guess_covariance, dtype=np.float64)
+        sig_xy = math.sqrt(max(float(np.linalg.eigvalsh(cov[:2, :2])[-1]), 0.0))
+        sig_th = math.sqrt(max(float(cov[2, 2]), 0.0))
+        reach = float(np.median(np.hypot(src[:, 0], src[:, 1])))
+        shift = 3.0 * (sig_xy + sig_th * reach)
+        return self.coarse_voxel if shift > self.voxel_size else 0.0
 
     def _finish(self, src: FloatArray, line_target: LineTarget, aligned: Pose) -> MatchResult:
         # Both scans see a wall with the range noise of the source point's range: √2 σ(r).
@@ -419,9 +467,11 @@ class Open3dMatcher:
         return LineTarget(pts, np.zeros((len(pts), 2)), None, pts)
 
     def match(
-        self, source: FloatArray, target: FloatArray | LineTarget, initial_guess: Pose
+        self, source: FloatArray, target: FloatArray | LineTarget, initial_guess: Pose,
+        guess_covariance: FloatArray | None = None,
     ) -> MatchResult:
-        """Register ``source`` to ``target`` with Open3D ICP; see the class doc."""
+        """Register ``source`` to ``target`` with Open3D ICP; see the class doc
+        (``guess_covariance`` is not used)."""
         import open3d as o3d
 
         guess = np.asarray(initial_guess, dtype=np.float64)

@@ -215,3 +215,27 @@ def test_an_ambiguous_window_match_that_moves_the_estimate_far_is_refused(
     assert strict.ambiguous(found, predicted, extra=extra) is (refused or ambiguity > 0.9)
     off = WindowSearch(LoopClosureConfig(window_max_ambiguity=1.0))
     assert off.ambiguous(found, predicted, extra=extra) is (extra and ambiguity > 0.85)
+
+
+def test_the_marginals_widen_the_window_never_narrow_it() -> None:
+    ws = WindowSearch(LoopClosureConfig(window_base=1.0, window_drift=0.02, window_max=10.0,
+                                        window_theta_base=0.1, window_theta_drift=0.001,
+                                        window_theta_max=0.35))
+    assert ws.window(50.0) == pytest.approx((2.0, 0.15))  # the travel rule
+    assert ws.window(50.0, floor=(5.0, 0.3)) == pytest.approx((5.0, 0.3))
+    assert ws.window(50.0, floor=(0.5, 0.05)) == pytest.approx((2.0, 0.15))  # a floor only
+    assert ws.window(50.0, floor=(40.0, 2.0)) == pytest.approx((10.0, 0.35))  # both capped
+    assert ws.window(50.0, 2.0, floor=(3.0, 0.1)) == pytest.approx((6.0, 0.3))  # then scaled
+
+
+def test_covariance_floor_is_k_times_the_sum_of_the_two_stds() -> None:
+    cand = np.diag([0.04, 0.01, 0.0025])  # σ_xy (largest axis) 0.2 m, σθ 0.05 rad
+    cur = np.array([[0.09, 0.0, 0.0], [0.0, 0.16, 0.0], [0.0, 0.0, 0.01]])  # 0.4 m, 0.1 rad
+    floor = WindowSearch(LoopClosureConfig(window_sigmas=3.0)).covariance_floor(cand, cur)
+    assert floor == pytest.approx((3.0 * 0.6, 3.0 * 0.15))
+    # a correlated block: its largest eigenvalue, 0.04 + 0.03 for [[.04, .03], [.03, .04]]
+    tilted = np.array([[0.04, 0.03, 0.0], [0.03, 0.04, 0.0], [0.0, 0.0, 0.0]])
+    assert WindowSearch(LoopClosureConfig(window_sigmas=1.0)).covariance_floor(
+        tilted, np.zeros((3, 3)))[0] == pytest.approx(math.sqrt(0.07))
+    assert WindowSearch(LoopClosureConfig(window_sigmas=0.0)).covariance_floor(
+        cand, cur) == (0.0, 0.0)
