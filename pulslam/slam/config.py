@@ -106,10 +106,10 @@ class MatcherConfig(BaseModel):
     coarse_voxel: float = Field(
         0.0, ge=0, description="a keyframe match whose odometry guess may move the scan's "
         "points (3σ at their median range) by more than voxel_size first aligns on a map of "
-        "voxels this large (m; 0 = never): KISS-ICP pairs a point only with the 27 voxels "
-        "around it, so a heading 0.03 rad off, which moves a point 10 m away by 0.3 m, finds "
-        "no pairs where they matter and stays where it started. 1.0 suits halls (most "
-        "returns 5–20 m away) and costs accuracy in offices (docs/slam.md)",
+        "voxels this large (m; 0 = never) and keeps its heading: KISS-ICP pairs a point only "
+        "with the 27 voxels around it, so a heading 0.03 rad off, which moves a point 10 m "
+        "away by 0.3 m, finds no pairs where they matter and stays where it started "
+        "(docs/slam.md, 'Seven logs of buildings')",
     )
     min_range: float = Field(0.0, ge=0, description="returns closer than this are ignored, m")
     max_range: float = Field(30.0, gt=0, description="returns farther than this are ignored, m")

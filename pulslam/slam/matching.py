@@ -314,7 +314,11 @@ class KissIcpMatcher:
                                      0.5 * coarse)
             cm = self._kiss_stage(csrc, cmap, mat, 3.0 * coarse, coarse)
             if cm is not None:
-                mat = cm
+                # Keep its heading only: far returns fix the heading even on coarse voxels,
+                # while along a direction the walls leave flat (a corridor's axis) the coarse
+                # pass slides, and the fine pass would not bring the position back.
+                start, turned = matrix_to_pose(mat), matrix_to_pose(cm)
+                mat = pose_to_matrix(np.array([start[0], start[1], turned[2]]))
         fine = self._kiss_stage(src3, vmap, mat, self.max_correspondence, self.kernel)
         if fine is None:
             return None
@@ -364,8 +368,8 @@ class KissIcpMatcher:
 
         With ``coarse_voxel`` and a ``guess_covariance`` under which the guess may move the
         source's points (3 σ at their median range) farther than the fine search reaches (one
-        ``voxel_size``), KISS-ICP first aligns on ``coarse_voxel`` voxels, then on the fine
-        ones.
+        ``voxel_size``), KISS-ICP first aligns on ``coarse_voxel`` voxels; the fine alignment
+        starts from the guess's position and that heading.
 
         ``target`` is a point set ``(M, 2)`` or a prepared :class:`LineTarget`; a point set is
         taken as seen from its frame's origin (a scan in its own frame). With
