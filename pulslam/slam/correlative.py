@@ -163,8 +163,9 @@ def correlative_match(
     top = float(scores[k, j, i])
     cells = np.arange(-n_xy, n_xy + 1) * coarse_resolution
     far = np.hypot(cells[None, :] - cells[i], cells[:, None] - cells[j]) > separation
-    rival = float(scores[:, far].max()) if np.any(far) else 0.0
-    axis, off_rival, extent = _rival_axis(scores, cells, i, j, far, top, separation,
+    spatial = scores.max(axis=0)  # best over the headings, per cell
+    rival = float(spatial[far].max()) if np.any(far) else 0.0
+    axis, off_rival, extent = _rival_axis(spatial, cells, i, j, far, top, separation,
                                           ridge_fraction)
     best = (center[0] + (i - n_xy) * coarse_resolution, center[1] + (j - n_xy) * coarse_resolution,
             center[2] + (k - n_t) * angle_step)
@@ -181,17 +182,17 @@ def correlative_match(
                              axis_extent=extent)
 
 
-def _rival_axis(scores: FloatArray, cells: FloatArray, i: int, j: int, far: np.ndarray,
+def _rival_axis(spatial: FloatArray, cells: FloatArray, i: int, j: int, far: np.ndarray,
                 top: float, separation: float, ridge_fraction: float,
                 ) -> tuple[FloatArray | None, float, float]:
     """The axis to the best far rival, the best rival off it, and the ridge's extent along it.
 
-    ``scores`` is the coarse ``(heading, y, x)`` volume, ``cells`` the offsets of its x / y
-    steps, ``(i, j)`` the best cell, ``far`` the cells at least ``separation`` from it.
+    ``spatial`` is the coarse ``(y, x)`` score, best over the headings; ``cells`` the offsets
+    of its x / y steps, ``(i, j)`` the best cell, ``far`` the cells at least ``separation``
+    from it.
     """
     if not np.any(far) or top <= 0:
         return None, 0.0, 0.0
-    spatial = scores.max(axis=0)
     masked = np.where(far, spatial, -np.inf)
     jr, ir = np.unravel_index(int(np.argmax(masked)), masked.shape)
     dx = cells[None, :] - cells[i]

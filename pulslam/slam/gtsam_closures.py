@@ -19,8 +19,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from pulslam.errors import SlamError
 from pulslam.slam.closure_consistency import ClosureHypothesis, ConsistencyModel, ConsistencyPool
@@ -28,15 +26,17 @@ from pulslam.slam.config import LoopClosureConfig
 from pulslam.slam.consistency import innovation_nis, relative_covariance
 from pulslam.slam.correlative import RIVAL_SEPARATION, CorrelativeResult, correlative_match
 from pulslam.slam.gtsam_keyframes import GtsamState
+from pulslam.slam.line_target import rotate_vectors
 from pulslam.slam.loop_closure import Candidate, Verdict
 from pulslam.slam.loop_search import (
     WindowClosure,
     ambiguity_verdict,
+    graph_travel,
     implied_correction,
     widen_along_axis,
 )
 from pulslam.slam.place_recognition import PlaceIndex
-from pulslam.slam.uncertainty import se2_adjoint
+from pulslam.slam.uncertainty import heading_std, se2_adjoint
 from pulslam.types import FloatArray, Pose, between, compose, inverse_pose
 
 
@@ -155,11 +155,7 @@ class ClosureSearch(GtsamState):
             return cov, None
         widened, _ = widen_along_axis(cov, found.axis, self.config.loop_closure.axial_sigma,
                                       delta)
-        heading = float(self._kf_poses[c][2])
-        ch, sh = math.cos(heading), math.sin(heading)
-        world = np.array([ch * found.axis[0] - sh * found.axis[1],
-                          sh * found.axis[0] + ch * found.axis[1]])
-        return widened, world
+        return widened, rotate_vectors(float(self._kf_poses[c][2]), found.axis)[0]
 
     def _innovation(self, c: int, j: int, predicted: Pose, measured: Pose,
                     covariance: FloatArray) -> float | None:
@@ -474,17 +470,9 @@ class ClosureSearch(GtsamState):
         the drift between two keyframes is bounded by the travel that separates them.
         Unconnected keyframes (before a graph restart) are ``inf`` away.
         """
-        n = j + 1
         if self._travel_cache is not None and self._travel_cache[0] == j:
             return self._travel_cache[1]
-        links = [(a, b, w) for a, b, w in self._links if a < n and b < n]
-        if not links:
-            return np.full(n, np.inf)
-        a, b, w = (np.array(v) for v in zip(*links, strict=True))
-        # Zero-weight links would vanish from a sparse matrix: a tiny positive weight keeps them.
-        w = np.maximum(w.astype(np.float64), 1e-9)
-        graph = csr_matrix((w, (a.astype(np.int64), b.astype(np.int64))), shape=(n, n))
-        travel = np.asarray(dijkstra(graph, directed=False, indices=j), dtype=np.float64)
+        travel = graph_travel(self._links, j)
         self._travel_cache = (j, travel)
         return travel
 
@@ -584,11 +572,11 @@ class ClosureSearch(GtsamState):
         if cfg.place_heading_sigmas <= 0.0:
             return math.inf
         try:
-            sigma_c = math.sqrt(max(float(self._graph.marginal_covariance(c)[2, 2]), 0.0))
+            sigma_c = heading_std(self._graph.marginal_covariance(c))
         except SlamError:
             return math.inf
-        sigma_j = math.sqrt(max(float(self._kf_cov[2, 2]), 0.0))
-        return max(cfg.place_heading_floor, cfg.place_heading_sigmas * (sigma_j + sigma_c))
+        return max(cfg.place_heading_floor,
+                   cfg.place_heading_sigmas * (heading_std(self._kf_cov) + sigma_c))
 
     def _drop_stale(self) -> None:
         """Empty the pool if the graph was restarted under it (its keyframes left the graph)."""

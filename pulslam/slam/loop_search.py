@@ -40,9 +40,13 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from pulslam.slam.config import LoopClosureConfig
 from pulslam.slam.correlative import CorrelativeResult, correlative_match
+from pulslam.slam.line_target import rotate_vectors
+from pulslam.slam.uncertainty import heading_std, position_std
 from pulslam.types import FloatArray, Pose, between, compose
 
 EDGE_CELL = 0.2
@@ -102,12 +106,27 @@ def widen_along_axis(covariance: FloatArray, axis_target: FloatArray, extent: fl
     ``delta`` (pose of the keyframe in the candidate's frame, right perturbation) lives in the
     keyframe's frame, where the axis is ``R(θ_delta)ᵀ axis_target``.
     """
-    c, s = math.cos(delta[2]), math.sin(delta[2])
-    u = np.array([c * axis_target[0] + s * axis_target[1],
-                  -s * axis_target[0] + c * axis_target[1]])
+    u = rotate_vectors(-float(delta[2]), axis_target)[0]
     out = np.array(covariance, dtype=np.float64, copy=True)
     out[:2, :2] += extent**2 * np.outer(u, u)
     return out, u
+
+
+def graph_travel(links: list[tuple[int, int, float]], j: int) -> FloatArray:
+    """``(j+1,)`` shortest travel (m) from each keyframe ``0 … j`` to ``j`` through the graph.
+
+    ``links``: ``(a, b, metres)`` edges (links beyond ``j`` are ignored); odometry links weigh
+    the distance driven, closures nothing. Unconnected keyframes are ``inf`` away.
+    """
+    n = j + 1
+    kept = [(a, b, w) for a, b, w in links if a < n and b < n]
+    if not kept:
+        return np.full(n, np.inf)
+    a, b, w = (np.array(v) for v in zip(*kept, strict=True))
+    # Zero-weight links would vanish from a sparse matrix: a tiny positive weight keeps them.
+    w = np.maximum(w.astype(np.float64), 1e-9)
+    graph = csr_matrix((w, (a.astype(np.int64), b.astype(np.int64))), shape=(n, n))
+    return np.asarray(dijkstra(graph, directed=False, indices=j), dtype=np.float64)
 
 
 def _inverse(p: Pose) -> Pose:
@@ -200,10 +219,8 @@ class WindowSearch:
         k = self.config.window_sigmas
         if k <= 0.0:
             return (0.0, 0.0)
-        c, j = np.asarray(candidate, dtype=np.float64), np.asarray(current, dtype=np.float64)
-        sxy = sum(math.sqrt(max(float(np.linalg.eigvalsh(m[:2, :2])[-1]), 0.0)) for m in (c, j))
-        sth = math.sqrt(max(float(c[2, 2]), 0.0)) + math.sqrt(max(float(j[2, 2]), 0.0))
-        return (k * sxy, k * sth)
+        return (k * (position_std(candidate) + position_std(current)),
+                k * (heading_std(candidate) + heading_std(current)))
 
     def candidate(self, j: int, pose: Pose, poses: FloatArray, eligible: FloatArray,
                   travel: FloatArray) -> tuple[int, float] | None:
@@ -235,10 +252,6 @@ class WindowSearch:
         w, _ = self.window(travel, scale, floor)
         shift = between(predicted, found.pose)
         return bool(max(abs(shift[0]), abs(shift[1])) >= w - EDGE_CELL)
-
-    def ambiguous(self, found: CorrelativeResult, predicted: Pose, extra: bool = False) -> bool:
-        """Whether ``found`` is ambiguous by :meth:`verdict`'s limits, axial or not."""
-        return self.verdict(found, predicted, extra, axial=False) != "unique"
 
     def verdict(self, found: CorrelativeResult, predicted: Pose, extra: bool = False,
                 axial: bool | None = None) -> AmbiguityVerdict:

@@ -22,7 +22,6 @@ Matchers:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -40,6 +39,7 @@ from pulslam.slam.line_target import (
     transform_points,
     visible_neighbour,
 )
+from pulslam.slam.uncertainty import heading_std, position_std
 from pulslam.types import FloatArray, Pose, compose, wrap_angle
 
 __all__ = ["KissIcpMatcher", "LineTarget", "MatchResult", "Open3dMatcher", "ScanMatcher",
@@ -296,9 +296,9 @@ class KissIcpMatcher:
         from kiss_icp.mapping import VoxelHashMap
         from kiss_icp.voxelization import voxel_down_sample
 
-        src3 = np.column_stack((source, np.zeros(len(source))))
+        lifted = np.column_stack((source, np.zeros(len(source))))
         tgt3 = np.column_stack((target, np.zeros(len(target))))
-        src3 = voxel_down_sample(src3, 0.5 * self.voxel_size)
+        src3 = voxel_down_sample(lifted, 0.5 * self.voxel_size)
         vmap = VoxelHashMap(voxel_size=self.voxel_size, max_distance=1e9,
                             max_points_per_voxel=20)
         vmap.add_points(tgt3)
@@ -310,9 +310,8 @@ class KissIcpMatcher:
             # off by more than about a voxel finds no pairs. A coarse map first widens that.
             cmap = VoxelHashMap(voxel_size=coarse, max_distance=1e9, max_points_per_voxel=20)
             cmap.add_points(tgt3)
-            csrc = voxel_down_sample(np.column_stack((source, np.zeros(len(source)))),
-                                     0.5 * coarse)
-            cm = self._kiss_stage(csrc, cmap, mat, 3.0 * coarse, coarse)
+            cm = self._kiss_stage(voxel_down_sample(lifted, 0.5 * coarse), cmap, mat,
+                                  3.0 * coarse, coarse)
             if cm is not None:
                 # Keep its heading only: far returns fix the heading even on coarse voxels,
                 # while along a direction the walls leave flat (a corridor's axis) the coarse
@@ -403,11 +402,8 @@ class KissIcpMatcher:
         """
         if self.coarse_voxel <= 0.0 or guess_covariance is None or len(src) == 0:
             return 0.0
-        cov = np.asarray(guess_covariance, dtype=np.float64)
-        sig_xy = math.sqrt(max(float(np.linalg.eigvalsh(cov[:2, :2])[-1]), 0.0))
-        sig_th = math.sqrt(max(float(cov[2, 2]), 0.0))
         reach = float(np.median(np.hypot(src[:, 0], src[:, 1])))
-        shift = 3.0 * (sig_xy + sig_th * reach)
+        shift = 3.0 * (position_std(guess_covariance) + heading_std(guess_covariance) * reach)
         return self.coarse_voxel if shift > self.voxel_size else 0.0
 
     def _finish(self, src: FloatArray, line_target: LineTarget, aligned: Pose) -> MatchResult:

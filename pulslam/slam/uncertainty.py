@@ -110,6 +110,17 @@ def e_optimality(cov: ArrayLike) -> float:
     return float(np.linalg.eigvalsh(0.5 * (m + m.T))[-1])
 
 
+def position_std(cov: ArrayLike) -> float:
+    """Std along the largest axis of the x-y block of a pose covariance, m (0 if degenerate)."""
+    m = np.asarray(cov, dtype=np.float64)
+    return math.sqrt(max(float(np.linalg.eigvalsh(m[:2, :2])[-1]), 0.0))
+
+
+def heading_std(cov: ArrayLike) -> float:
+    """Std of the heading of a pose covariance, rad (0 if degenerate)."""
+    return math.sqrt(max(float(np.asarray(cov, dtype=np.float64)[2, 2]), 0.0))
+
+
 def graph_d_optimality(log_det_information: float, n_poses: int, dim: int = 3) -> float:
     """Whole-graph D-optimality from the log-determinant of the graph's information matrix.
 

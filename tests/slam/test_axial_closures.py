@@ -101,7 +101,7 @@ def test_window_verdict_is_axial_only_when_enabled() -> None:
     assert WindowSearch(LoopClosureConfig()).verdict(found, predicted) == "ambiguous"
     on = WindowSearch(LoopClosureConfig(axial_closures=True))
     assert on.verdict(found, predicted) == "axial"
-    assert on.ambiguous(found, predicted)  # by its limits it still is
+    assert on.verdict(found, predicted, axial=False) == "ambiguous"  # by its limits
 
 
 def test_widen_along_axis_rotates_the_axis_into_the_keyframe_frame() -> None:

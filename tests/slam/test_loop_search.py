@@ -209,12 +209,15 @@ def test_an_ambiguous_window_match_that_moves_the_estimate_far_is_refused(
     predicted = np.array([3.0, -1.0, 0.4])
     found = CorrelativeResult(compose(predicted, np.array([0.6 * shift, -0.8 * shift, 0.02])),
                               0.8, ambiguity)
-    assert WindowSearch(LoopClosureConfig()).ambiguous(found, predicted, extra=extra) is refused
+    assert (WindowSearch(LoopClosureConfig()).verdict(found, predicted, extra=extra)
+            != "unique") is refused
     # 0 m of correction threshold applies the rule to every match; ambiguity 1 never does
     strict = WindowSearch(LoopClosureConfig(window_ambiguity_correction=0.0))
-    assert strict.ambiguous(found, predicted, extra=extra) is (refused or ambiguity > 0.9)
+    assert (strict.verdict(found, predicted, extra=extra) != "unique") is (
+        refused or ambiguity > 0.9)
     off = WindowSearch(LoopClosureConfig(window_max_ambiguity=1.0))
-    assert off.ambiguous(found, predicted, extra=extra) is (extra and ambiguity > 0.85)
+    assert (off.verdict(found, predicted, extra=extra) != "unique") is (
+        extra and ambiguity > 0.85)
 
 
 def test_the_marginals_widen_the_window_never_narrow_it() -> None:
