@@ -111,6 +111,12 @@ class MatcherConfig(BaseModel):
         "away by 0.3 m, finds no pairs where they matter and stays where it started "
         "(docs/slam.md, 'Seven logs of buildings')",
     )
+    coarse_heading_sigmas: float = Field(
+        3.0, gt=0, description="the coarse alignment's heading is kept only within this many "
+        "σθ of the guess's (σθ from the guess covariance that asked for it); farther, it is "
+        "taken for an aliased fit on the coarse voxels and the fine alignment starts from the "
+        "guess",
+    )
     min_range: float = Field(0.0, ge=0, description="returns closer than this are ignored, m")
     max_range: float = Field(30.0, gt=0, description="returns farther than this are ignored, m")
     max_iterations: int = Field(50, ge=1, description="KISS-ICP iterations (in chunks of 5)")

@@ -272,7 +272,7 @@ class KissIcpMatcher:
         self.range_sigma_fraction = cfg.range_sigma_fraction
         self.normal_neighbours, self.normal_radius = cfg.normal_neighbours, cfg.normal_radius
         self.max_iterations, self.chunk_tolerance = cfg.max_iterations, cfg.chunk_tolerance
-        self.coarse_voxel = cfg.coarse_voxel
+        self.coarse_voxel, self.coarse_heading_sigmas = cfg.coarse_voxel, cfg.coarse_heading_sigmas
         self._chunk = min(5, cfg.max_iterations)
         self._registration = Registration(
             max_num_iterations=self._chunk, convergence_criterion=cfg.convergence,
@@ -292,7 +292,7 @@ class KissIcpMatcher:
         return np.asarray(voxel_down_sample(pts3, 0.5 * self.voxel_size))[:, :2].copy()
 
     def _kiss_align(self, source: FloatArray, target: FloatArray, guess: Pose,
-                    coarse: float = 0.0) -> Pose | None:
+                    coarse: float = 0.0, heading_bound: float = np.inf) -> Pose | None:
         from kiss_icp.mapping import VoxelHashMap
         from kiss_icp.voxelization import voxel_down_sample
 
@@ -316,8 +316,10 @@ class KissIcpMatcher:
                 # Keep its heading only: far returns fix the heading even on coarse voxels,
                 # while along a direction the walls leave flat (a corridor's axis) the coarse
                 # pass slides, and the fine pass would not bring the position back.
+                # A turn beyond the guess's own bound is an aliased fit on the coarse voxels.
                 start, turned = matrix_to_pose(mat), matrix_to_pose(cm)
-                mat = pose_to_matrix(np.array([start[0], start[1], turned[2]]))
+                if abs(wrap_angle(turned[2] - start[2])) <= heading_bound:
+                    mat = pose_to_matrix(np.array([start[0], start[1], turned[2]]))
         fine = self._kiss_stage(src3, vmap, mat, self.max_correspondence, self.kernel)
         if fine is None:
             return None
@@ -368,7 +370,8 @@ class KissIcpMatcher:
         With ``coarse_voxel`` and a ``guess_covariance`` under which the guess may move the
         source's points (3 σ at their median range) farther than the fine search reaches (one
         ``voxel_size``), KISS-ICP first aligns on ``coarse_voxel`` voxels; the fine alignment
-        starts from the guess's position and that heading.
+        starts from the guess's position and that heading, when it lies within
+        ``coarse_heading_sigmas`` σθ of the guess's (else from the guess).
 
         ``target`` is a point set ``(M, 2)`` or a prepared :class:`LineTarget`; a point set is
         taken as seen from its frame's origin (a scan in its own frame). With
@@ -388,7 +391,10 @@ class KissIcpMatcher:
             tgt = tgt[faces_viewpoint(tgt, prepared.all_normals, guess[:2], self._min_cosine)]
         if len(src) < self.min_points or len(tgt) < self.min_points:
             return _failed(guess, "too_few_points", self.max_sigma)
-        aligned = self._kiss_align(src, tgt, guess, coarse=self._coarse_size(src, guess_covariance))
+        coarse = self._coarse_size(src, guess_covariance)
+        bound = (self.coarse_heading_sigmas * heading_std(guess_covariance)
+                 if coarse > 0.0 and guess_covariance is not None else np.inf)
+        aligned = self._kiss_align(src, tgt, guess, coarse=coarse, heading_bound=bound)
         if aligned is None:
             return _failed(guess, "diverged", self.max_sigma)
         return self._finish(src, prepared, aligned)
