@@ -104,7 +104,7 @@ class MatcherConfig(BaseModel):
     kind: Literal["kiss_icp", "open3d"] = Field("kiss_icp", description="matcher implementation")
     voxel_size: float = Field(0.1, gt=0, description="KISS-ICP voxel size, m (DESIGN: 0.4 ms)")
     coarse_voxel: float = Field(
-        0.0, ge=0, description="a keyframe match whose odometry guess may move the scan's "
+        1.0, ge=0, description="a keyframe match whose odometry guess may move the scan's "
         "points (3σ at their median range) by more than voxel_size first aligns on a map of "
         "voxels this large (m; 0 = never) and keeps its heading: KISS-ICP pairs a point only "
         "with the 27 voxels around it, so a heading 0.03 rad off, which moves a point 10 m "

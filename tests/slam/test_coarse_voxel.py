@@ -32,7 +32,7 @@ def test_a_heading_error_stays_without_the_coarse_stage_and_goes_with_it(
         heading_off: float) -> None:
     target, source, truth = _pair()
     guess = compose(truth, np.array([0.05, -0.04, heading_off]))
-    fine = KissIcpMatcher(MatcherConfig()).match(source, target, guess, ODOMETRY_COV)
+    fine = KissIcpMatcher(MatcherConfig(coarse_voxel=0.0)).match(source, target, guess, ODOMETRY_COV)
     coarse = KissIcpMatcher(MatcherConfig(coarse_voxel=1.0)).match(source, target, guess,
                                                                    ODOMETRY_COV)
     err_fine = abs(between(truth, fine.delta)[2])
@@ -49,7 +49,7 @@ def test_a_heading_error_stays_without_the_coarse_stage_and_goes_with_it(
 def test_the_coarse_stage_keeps_a_good_guess() -> None:
     target, source, truth = _pair()
     guess = compose(truth, np.array([0.01, 0.0, 0.002]))
-    a = KissIcpMatcher(MatcherConfig()).match(source, target, guess)
+    a = KissIcpMatcher(MatcherConfig(coarse_voxel=0.0)).match(source, target, guess)
     b = KissIcpMatcher(MatcherConfig(coarse_voxel=1.0)).match(source, target, guess,
                                                               ODOMETRY_COV)
     for r in (a, b):
@@ -61,9 +61,28 @@ def test_the_coarse_stage_keeps_a_good_guess() -> None:
 def test_a_certain_guess_or_no_covariance_runs_the_fine_search_only() -> None:
     target, source, truth = _pair()
     guess = compose(truth, np.array([0.05, -0.04, -0.05]))
-    fine = KissIcpMatcher(MatcherConfig()).match(source, target, guess)
+    fine = KissIcpMatcher(MatcherConfig(coarse_voxel=0.0)).match(source, target, guess)
     matcher = KissIcpMatcher(MatcherConfig(coarse_voxel=1.0))
     # 3 (1 mm + 10 m · 0.1 mrad) = 6 mm < voxel_size: the fine search reaches
     certain = matcher.match(source, target, guess, np.diag([1e-6, 1e-6, 1e-8]))
     for r in (certain, matcher.match(source, target, guess)):
         assert r.delta == pytest.approx(fine.delta, abs=1e-12)
+
+
+def test_the_default_aligns_coarsely_first() -> None:
+    assert MatcherConfig().coarse_voxel == 1.0 and MatcherConfig().coarse_heading_sigmas == 3.0
+
+
+def test_a_coarse_turn_beyond_the_guess_bound_is_not_taken() -> None:
+    target, source, truth = _pair()
+    guess = compose(truth, np.array([0.05, -0.04, -0.07]))
+    fine = KissIcpMatcher(MatcherConfig(coarse_voxel=0.0)).match(source, target, guess)
+    # σθ 10 mrad: 3σ = 30 mrad < the 70 mrad the coarse pass turns, so it is taken for an
+    # aliased fit and the fine alignment starts from the guess (σ_xy 0.1 m still asks for it)
+    tight = np.diag([0.1**2, 0.1**2, 0.01**2])
+    bounded = KissIcpMatcher(MatcherConfig(coarse_voxel=1.0)).match(source, target, guess, tight)
+    assert bounded.delta == pytest.approx(fine.delta, abs=1e-12)
+    # with 8 σ (80 mrad) the turn is within the bound and taken
+    wide = KissIcpMatcher(MatcherConfig(coarse_voxel=1.0, coarse_heading_sigmas=8.0)).match(
+        source, target, guess, tight)
+    assert abs(between(truth, wide.delta)[2]) < 0.008
