@@ -32,7 +32,8 @@ def test_a_heading_error_stays_without_the_coarse_stage_and_goes_with_it(
         heading_off: float) -> None:
     target, source, truth = _pair()
     guess = compose(truth, np.array([0.05, -0.04, heading_off]))
-    fine = KissIcpMatcher(MatcherConfig(coarse_voxel=0.0)).match(source, target, guess, ODOMETRY_COV)
+    fine = KissIcpMatcher(MatcherConfig(coarse_voxel=0.0)).match(source, target, guess,
+                                                                 ODOMETRY_COV)
     coarse = KissIcpMatcher(MatcherConfig(coarse_voxel=1.0)).match(source, target, guess,
                                                                    ODOMETRY_COV)
     err_fine = abs(between(truth, fine.delta)[2])

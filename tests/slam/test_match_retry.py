@@ -44,6 +44,15 @@ def test_the_retried_match_keeps_the_turns(sparse_log: list[CarmenLaser]) -> Non
 
 def test_without_the_retry_the_turns_keep_the_odometrys_error(
         sparse_log: list[CarmenLaser]) -> None:
-    stats = _run(sparse_log, "slam.pose_graph.retry_sigmas=0")
+    # the coarse first alignment fixes these turns too (below): off, to see the retry's part
+    stats = _run(sparse_log, "slam.pose_graph.retry_sigmas=0", "slam.matcher.coarse_voxel=0")
     assert stats["statuses"]["matcher_diverged"] >= 3
     assert stats["ate_rmse_m"] > 0.5
+
+
+def test_the_coarse_first_alignment_alone_keeps_the_turns(
+        sparse_log: list[CarmenLaser]) -> None:
+    # a turn of ≈ 1 rad between scans, its guess 3σ wide: the coarse pass finds the heading
+    stats = _run(sparse_log, "slam.pose_graph.retry_sigmas=0")
+    assert stats["statuses"].get("matcher_diverged", 0) == 0
+    assert stats["ate_rmse_m"] <= 0.25
