@@ -109,7 +109,7 @@ class MatcherConfig(BaseModel):
         "voxels this large (m; 0 = never) and keeps its heading: KISS-ICP pairs a point only "
         "with the 27 voxels around it, so a heading 0.03 rad off, which moves a point 10 m "
         "away by 0.3 m, finds no pairs where they matter and stays where it started "
-        "(docs/slam.md, 'Seven logs of buildings')",
+        "(docs/slam.md, 'The coarse first alignment as the default')",
     )
     coarse_heading_sigmas: float = Field(
         3.0, gt=0, description="the coarse alignment's heading is kept only within this many "
