@@ -212,6 +212,13 @@ class PoseGraphConfig(BaseModel):
     retry_max_theta: float = Field(
         0.5, gt=0, description="largest heading half-width of that search, rad"
     )
+    poor_fit_min_fitness: float = Field(
+        0.0, ge=0, le=1, description="a keyframe match whose inlier fraction is below the "
+        "matcher's min_fitness but at least this (0 = never) is still used when it agrees with "
+        "the odometry prediction (within max_odometry_mahalanobis), never overrules it, and "
+        "enters with its covariance × (min_fitness / fitness)²: in a crowded hall a third of the "
+        "points may have no partner while the walls still fix the pose",
+    )
     overrule_keeps_disagreement: bool = Field(
         False, description="a match that overrules the odometry enters with Σ + ¼ d dᵀ (d = match "
         "− odometry prediction: either may have erred): a consistent covariance when the match "

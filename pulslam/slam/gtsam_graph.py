@@ -9,6 +9,7 @@ dead-reckoned and restarted at the next keyframe (see :mod:`pulslam.slam.gtsam_b
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -80,6 +81,11 @@ class GraphKeeping(GtsamState):
                     result = retried
                     m2, overrule = self._gate_match(result, pred, pred_cov)
                     extras["match_retried"] = 1.0
+            weak = self._weak_match(result)
+            if weak is not None:
+                result = weak
+                m2, overrule = self._gate_match(result, pred, pred_cov)[0], False
+                extras["match_poor_fit"] = 1.0
             extras["match_fitness"] = result.fitness
             extras["match_rmse"] = result.rmse
             if result.converged:
@@ -144,6 +150,16 @@ class GraphKeeping(GtsamState):
         if cfg.enabled and points is not None and j % cfg.every == 0:
             self._try_loop_closure(j, points)
         return status, degraded, extras, True
+
+    def _weak_match(self, result: MatchResult) -> MatchResult | None:
+        """A poor-fit keyframe match made usable at a covariance × (min_fitness / fitness)²
+        (``pose_graph.poor_fit_min_fitness``); ``None`` when it is not one or the option is off.
+        """
+        floor = self.config.pose_graph.poor_fit_min_fitness
+        if floor <= 0.0 or result.status != "poor_fit" or result.fitness < floor:
+            return None
+        scale = (self.config.matcher.min_fitness / max(result.fitness, 1e-9)) ** 2
+        return replace(result, covariance=result.covariance * scale, converged=True)
 
     def _gate_match(self, result: MatchResult, pred: Pose,
                     pred_cov: FloatArray) -> tuple[float, bool]:
