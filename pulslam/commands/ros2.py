@@ -78,13 +78,14 @@ def explore(
     cfg = load_config(config, tuple(set_ or ()))
     if out is not None and (out / "summary.json").exists() and not force:
         raise InvalidArgumentError(f"--out {out}: already holds summary.json; pass --force")
+    # A bad command line is refused before the ROS check, with or without ROS installed.
+    if backend == "oracle":
+        raise InvalidArgumentError("--backend oracle needs the simulator's true pose, which a "
+                                   "ROS topic does not carry; use gtsam or odometry")
     require_ros()
     from pulslam.sims import load_world
     from pulslam.slam.base import make_backend
 
-    if backend == "oracle":
-        raise InvalidArgumentError("--backend oracle needs the simulator's true pose, which a "
-                                   "ROS topic does not carry; use gtsam or odometry")
     floor_plan = load_world(world) if world is not None else None
     slam = make_backend(backend, cfg.slam)
     summary = run_explore_node(cfg, slam, method, backend, policy, seed, floor_plan,
