@@ -126,13 +126,19 @@ class ConsistencyPool:
         horizon: hypotheses older (in travel of their current keyframe) are dropped, m.
         dominance: the group must be at least this many times larger than the largest
             clique of the hypotheses inconsistent with it (1: merely the largest).
+        retrace_slack: with a value > 0, two hypotheses support each other only when they
+            retrace one stretch: their old keyframes lie at most this many metres of travel
+            farther apart than their current ones. Over a long chain the pairwise test
+            admits almost anything (its drift σ grows with the travel between the two
+            closures), so a local loop far from the revisited place would otherwise
+            "confirm" a place match. ``0``: off.
     """
 
     def __init__(self, model: ConsistencyModel, min_group: int, min_span: float,
-                 horizon: float, dominance: float = 1.0) -> None:
+                 horizon: float, dominance: float = 1.0, retrace_slack: float = 0.0) -> None:
         self.model, self.min_group, self.min_span, self.horizon = (
             model, min_group, min_span, horizon)
-        self.dominance = dominance
+        self.dominance, self.retrace_slack = dominance, retrace_slack
         self.pool: list[ClosureHypothesis] = []
 
     def expire(self, odometer: float) -> list[ClosureHypothesis]:
@@ -145,6 +151,15 @@ class ConsistencyPool:
         """Empty the pool (after a closure moved the estimate); returns what it held."""
         out, self.pool = self.pool, []
         return out
+
+    def _retrace(self, a: ClosureHypothesis, b: ClosureHypothesis,
+                 odometer: FloatArray) -> bool:
+        """Whether ``a`` and ``b`` retrace one stretch (always, with ``retrace_slack`` off)."""
+        if self.retrace_slack <= 0.0:
+            return True
+        old = abs(float(odometer[a.candidate]) - float(odometer[b.candidate]))
+        new = abs(float(odometer[a.keyframe]) - float(odometer[b.keyframe]))
+        return old <= new + self.retrace_slack
 
     def waiting(self) -> bool:
         """Whether hypotheses not yet in the graph wait for their group."""
@@ -167,7 +182,8 @@ class ConsistencyPool:
             for b in range(a + 1, n):
                 ok = pair_chi2(self.pool[a], self.pool[b], poses, odometer, self.model) <= (
                     self.model.chi2)
-                adj[a, b] = adj[b, a] = ok
+                adj[a, b] = adj[b, a] = ok and self._retrace(self.pool[a], self.pool[b],
+                                                             odometer)
         group = maximum_clique(adj)
         if len(group) < self.min_group or all(self.pool[g].committed for g in group):
             return [], []

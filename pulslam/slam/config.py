@@ -484,6 +484,12 @@ class LoopClosureConfig(BaseModel):
     consistency_horizon: float = Field(
         100.0, gt=0, description="closures wait for their group this far of travel, m"
     )
+    consistency_retrace_slack: float = Field(
+        0.0, ge=0, description="with a value > 0, two closures of a group support each other "
+        "only when they retrace one stretch: their old keyframes at most this many metres of "
+        "travel farther apart than their current ones (a local loop does not confirm a place "
+        "match 700 m back; 0 = off)",
+    )
 
 
 class SlamConfig(BaseModel):

@@ -39,7 +39,8 @@ def place_search_state(config: LoopClosureConfig) -> tuple[PlaceIndex, Consisten
                              sigma_drift=config.consistency_drift)
     return (PlaceIndex(config.place_rings, config.place_sectors, config.place_radius),
             ConsistencyPool(model, config.consistency_min_group, config.consistency_min_span,
-                            config.consistency_horizon, config.consistency_dominance))
+                            config.consistency_horizon, config.consistency_dominance,
+                            config.consistency_retrace_slack))
 
 
 class PlaceClosures(GtsamState):
