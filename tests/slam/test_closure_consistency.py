@@ -117,3 +117,36 @@ def test_two_explanations_of_equal_support_wait() -> None:
     group, rejected = pool.add(_closure(truth, 32, 7, odo), est, odo)
     assert sorted(h.keyframe for h in group) == [25, 27, 29, 30, 31, 32]
     assert sorted(h.keyframe for h in rejected) == [24, 26, 28]
+
+
+def test_a_local_loop_does_not_confirm_a_far_revisit_when_closures_must_retrace() -> None:
+    # One place closure back to keyframe 14 and two committed gated closures of a small
+    # local loop (back to keyframe 27). With a loose chain model (σ 1 m per metre driven,
+    # as over hundreds of metres of a real corridor) the pairwise test passes them all.
+    truth, est, odo = _corridor_revisit()
+    model = ConsistencyModel(sigma_drift=1.0)
+    place = _closure(truth, 25, 14, odo)
+    gates = [ClosureHypothesis(j, 27, between(truth[27], truth[j]), COV, float(odo[j]), "gate",
+                               0.0, committed=True) for j in (30, 31)]
+    loose = ConsistencyPool(model, min_group=3, min_span=2.0, horizon=30.0)
+    loose.add(place, est, odo)
+    loose.add(gates[0], est, odo)
+    assert loose.add(gates[1], est, odo)[0] == [place]
+    # Retracing: the old keyframes 14 and 27 lie 13 m of travel apart, the current 25 and
+    # 30 / 31 only 5 / 6 m: with 2 m of slack they are no support, and the place match waits.
+    strict = ConsistencyPool(model, min_group=3, min_span=2.0, horizon=30.0, retrace_slack=2.0)
+    strict.add(place, est, odo)
+    strict.add(gates[0], est, odo)
+    assert strict.add(gates[1], est, odo) == ([], [])
+    assert strict.waiting()
+
+
+def test_closures_of_one_revisit_retrace_it() -> None:
+    # 24 → 15, 26 → 13, 27 → 12: the old keyframes are as far apart as the current ones.
+    truth, est, odo = _corridor_revisit()
+    pool = ConsistencyPool(ConsistencyModel(), min_group=3, min_span=2.0, horizon=30.0,
+                           retrace_slack=0.5)
+    for j, i in [(24, 15), (26, 13)]:
+        assert pool.add(_closure(truth, j, i, odo), est, odo) == ([], [])
+    group, _ = pool.add(_closure(truth, 27, 12, odo), est, odo)
+    assert sorted(h.keyframe for h in group) == [24, 26, 27]
