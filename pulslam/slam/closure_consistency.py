@@ -180,10 +180,9 @@ class ConsistencyPool:
         adj = np.eye(n, dtype=bool)
         for a in range(n):
             for b in range(a + 1, n):
-                ok = pair_chi2(self.pool[a], self.pool[b], poses, odometer, self.model) <= (
-                    self.model.chi2)
-                adj[a, b] = adj[b, a] = ok and self._retrace(self.pool[a], self.pool[b],
-                                                             odometer)
+                ok = self._retrace(self.pool[a], self.pool[b], odometer) and pair_chi2(
+                    self.pool[a], self.pool[b], poses, odometer, self.model) <= self.model.chi2
+                adj[a, b] = adj[b, a] = ok
         group = maximum_clique(adj)
         if len(group) < self.min_group or all(self.pool[g].committed for g in group):
             return [], []

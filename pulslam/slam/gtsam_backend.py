@@ -49,9 +49,10 @@ import numpy as np
 from pulslam.slam.backends import propagate_covariance
 from pulslam.slam.base import Estimate, register_backend
 from pulslam.slam.config import SlamConfig
-from pulslam.slam.gtsam_closures import ClosureSearch, place_search_state
+from pulslam.slam.gtsam_closures import ClosureSearch
 from pulslam.slam.gtsam_graph import UNKNOWN_AXIS_SIGMA, GraphKeeping
 from pulslam.slam.gtsam_keyframes import Keyframe, KeyframeStore
+from pulslam.slam.gtsam_places import place_search_state
 from pulslam.slam.loop_closure import LoopClosureDetector
 from pulslam.slam.loop_search import WindowSearch
 from pulslam.slam.matching import ScanMatcher, make_matcher

@@ -24,10 +24,7 @@ import numpy as np
 from pulslam.errors import SlamError
 from pulslam.slam.closure_consistency import ClosureHypothesis
 from pulslam.slam.consistency import innovation_nis, relative_covariance
-from pulslam.slam.gtsam_places import (
-    PlaceClosures,
-    place_search_state,  # noqa: F401  (re-exported)
-)
+from pulslam.slam.gtsam_places import PlaceClosures
 from pulslam.slam.loop_closure import Candidate, Verdict
 from pulslam.slam.loop_search import WindowClosure, implied_correction
 from pulslam.slam.uncertainty import se2_adjoint

@@ -391,26 +391,29 @@ class KissIcpMatcher:
             tgt = tgt[faces_viewpoint(tgt, prepared.all_normals, guess[:2], self._min_cosine)]
         if len(src) < self.min_points or len(tgt) < self.min_points:
             return _failed(guess, "too_few_points", self.max_sigma)
-        coarse = self._coarse_size(src, guess_covariance)
-        bound = (self.coarse_heading_sigmas * heading_std(guess_covariance)
-                 if coarse > 0.0 and guess_covariance is not None else np.inf)
+        coarse, bound = self._coarse_plan(src, guess_covariance)
         aligned = self._kiss_align(src, tgt, guess, coarse=coarse, heading_bound=bound)
         if aligned is None:
             return _failed(guess, "diverged", self.max_sigma)
         return self._finish(src, prepared, aligned)
 
-    def _coarse_size(self, src: FloatArray, guess_covariance: FloatArray | None) -> float:
-        """Voxel size of the coarse first alignment (0 = none; see :meth:`match`).
+    def _coarse_plan(self, src: FloatArray,
+                     guess_covariance: FloatArray | None) -> tuple[float, float]:
+        """``(voxel size, heading bound)`` of the coarse first alignment (``(0, inf)`` = none;
+        see :meth:`match`).
 
         The guess may move a point at the scan's median range ``r`` by
         ``d = 3 (σ_xy + σθ r)``; KISS-ICP finds pairs about one voxel away. When ``d`` exceeds
-        ``voxel_size``, the coarse map's voxels are ``coarse_voxel`` large.
+        ``voxel_size``, the coarse map's voxels are ``coarse_voxel`` large, and its heading is
+        kept within ``coarse_heading_sigmas`` σθ of the guess's.
         """
         if self.coarse_voxel <= 0.0 or guess_covariance is None or len(src) == 0:
-            return 0.0
+            return 0.0, np.inf
+        sigma_theta = heading_std(guess_covariance)
         reach = float(np.median(np.hypot(src[:, 0], src[:, 1])))
-        shift = 3.0 * (position_std(guess_covariance) + heading_std(guess_covariance) * reach)
-        return self.coarse_voxel if shift > self.voxel_size else 0.0
+        if 3.0 * (position_std(guess_covariance) + sigma_theta * reach) <= self.voxel_size:
+            return 0.0, np.inf
+        return self.coarse_voxel, self.coarse_heading_sigmas * sigma_theta
 
     def _finish(self, src: FloatArray, line_target: LineTarget, aligned: Pose) -> MatchResult:
         # Both scans see a wall with the range noise of the source point's range: √2 σ(r).
