@@ -17,6 +17,13 @@ closures in the pool (exact maximum clique), has at least ``min_group`` members,
 current keyframes span at least ``min_span`` m of travel, and it is at least ``dominance``
 times larger than the largest clique of the hypotheses that contradict it (a symmetric
 corridor can offer two explanations of the same keyframes: then it waits).
+
+Over a long chain the test's drift σ admits almost any cycle: a local loop 700 m after a
+place match "agrees" with it whatever the match says. With ``informative`` on, a consistent
+pair counts as support only when the test could have refused it: when one of its closures,
+replaced by no correction at all (the current estimate's relative pose), would fail the
+test with the other. Contradiction (who is a rival, who leaves the pool) stays the plain
+test.
 """
 
 from __future__ import annotations
@@ -88,6 +95,21 @@ def pair_chi2(a: ClosureHypothesis, b: ClosureHypothesis, poses: FloatArray,
     return float(e @ np.linalg.solve(cov, e))
 
 
+def without_correction(h: ClosureHypothesis, poses: FloatArray) -> ClosureHypothesis:
+    """``h`` measuring what the estimate already says (its correction replaced by none)."""
+    return ClosureHypothesis(h.keyframe, h.candidate, between(poses[h.candidate],
+                             poses[h.keyframe]), h.covariance, h.odometer, h.source, h.score,
+                             h.committed)
+
+
+def informative_pair(a: ClosureHypothesis, b: ClosureHypothesis, poses: FloatArray,
+                     odometer: FloatArray, model: ConsistencyModel) -> bool:
+    """Whether the pair test of ``a`` and ``b`` has power: it would refuse one of them
+    replaced by no correction (:func:`without_correction`)."""
+    return (pair_chi2(without_correction(a, poses), b, poses, odometer, model) > model.chi2
+            or pair_chi2(a, without_correction(b, poses), poses, odometer, model) > model.chi2)
+
+
 def maximum_clique(adjacent: FloatArray) -> list[int]:
     """Indices of a largest clique of the symmetric boolean matrix ``adjacent`` (exact).
 
@@ -132,13 +154,17 @@ class ConsistencyPool:
             admits almost anything (its drift σ grows with the travel between the two
             closures), so a local loop far from the revisited place would otherwise
             "confirm" a place match. ``0``: off.
+        informative: consistent pairs support each other only when the test has power
+            (:func:`informative_pair`); contradiction stays the plain test.
     """
 
     def __init__(self, model: ConsistencyModel, min_group: int, min_span: float,
-                 horizon: float, dominance: float = 1.0, retrace_slack: float = 0.0) -> None:
+                 horizon: float, dominance: float = 1.0, retrace_slack: float = 0.0,
+                 informative: bool = False) -> None:
         self.model, self.min_group, self.min_span, self.horizon = (
             model, min_group, min_span, horizon)
-        self.dominance, self.retrace_slack = dominance, retrace_slack
+        self.dominance, self.retrace_slack, self.informative = (
+            dominance, retrace_slack, informative)
         self.pool: list[ClosureHypothesis] = []
 
     def expire(self, odometer: float) -> list[ClosureHypothesis]:
@@ -177,13 +203,18 @@ class ConsistencyPool:
         n = len(self.pool)
         if n < self.min_group:
             return [], []
-        adj = np.eye(n, dtype=bool)
+        adj = np.eye(n, dtype=bool)  # consistent: the plain test
+        support = np.eye(n, dtype=bool)  # consistent and, if asked, informative
         for a in range(n):
             for b in range(a + 1, n):
-                ok = self._retrace(self.pool[a], self.pool[b], odometer) and pair_chi2(
-                    self.pool[a], self.pool[b], poses, odometer, self.model) <= self.model.chi2
+                ha, hb = self.pool[a], self.pool[b]
+                ok = self._retrace(ha, hb, odometer) and pair_chi2(
+                    ha, hb, poses, odometer, self.model) <= self.model.chi2
                 adj[a, b] = adj[b, a] = ok
-        group = maximum_clique(adj)
+                support[a, b] = support[b, a] = ok and (
+                    not self.informative
+                    or informative_pair(ha, hb, poses, odometer, self.model))
+        group = maximum_clique(support)
         if len(group) < self.min_group or all(self.pool[g].committed for g in group):
             return [], []
         span = [self.pool[g].odometer for g in group]
@@ -192,7 +223,7 @@ class ConsistencyPool:
         members = set(group)
         rivals = [k for k in range(n) if k not in members and not np.all(adj[k, group])]
         if rivals and len(group) < self.dominance * len(
-                maximum_clique(adj[np.ix_(rivals, rivals)])):
+                maximum_clique(support[np.ix_(rivals, rivals)])):
             return [], []  # another explanation has nearly as much support: wait
         rejected = [self.pool[k] for k in rivals if not self.pool[k].committed]
         accepted = [self.pool[g] for g in group if not self.pool[g].committed]

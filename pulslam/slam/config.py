@@ -490,6 +490,11 @@ class LoopClosureConfig(BaseModel):
         "travel farther apart than their current ones (a local loop does not confirm a place "
         "match 700 m back; 0 = off)",
     )
+    consistency_informative: bool = Field(
+        False, description="two consistent closures support each other only when their "
+        "test has power: one of them, replaced by no correction, would fail it with the "
+        "other (over a long chain the test admits anything)",
+    )
 
 
 class SlamConfig(BaseModel):

@@ -40,7 +40,7 @@ def place_search_state(config: LoopClosureConfig) -> tuple[PlaceIndex, Consisten
     return (PlaceIndex(config.place_rings, config.place_sectors, config.place_radius),
             ConsistencyPool(model, config.consistency_min_group, config.consistency_min_span,
                             config.consistency_horizon, config.consistency_dominance,
-                            config.consistency_retrace_slack))
+                            config.consistency_retrace_slack, config.consistency_informative))
 
 
 class PlaceClosures(GtsamState):
