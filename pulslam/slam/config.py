@@ -213,7 +213,7 @@ class PoseGraphConfig(BaseModel):
         0.5, gt=0, description="largest heading half-width of that search, rad"
     )
     poor_fit_min_fitness: float = Field(
-        0.0, ge=0, le=1, description="a keyframe match whose inlier fraction is below the "
+        0.15, ge=0, le=1, description="a keyframe match whose inlier fraction is below the "
         "matcher's min_fitness but at least this (0 = never) is still used when it agrees with "
         "the odometry prediction (within max_odometry_mahalanobis), never overrules it, and "
         "enters with its covariance × (min_fitness / fitness)²: in a crowded hall a third of the "
@@ -472,7 +472,8 @@ class LoopClosureConfig(BaseModel):
         0.02, ge=0, description="translation sigma of a chain per metre driven, m/m"
     )
     consistency_min_group: int = Field(
-        3, ge=1, description="mutually consistent closures a group needs to enter the graph"
+        2, ge=1, description="mutually consistent closures a group needs to enter the graph "
+        "(2 with consistency_informative: each pair then is evidence; the plain test wants 3)"
     )
     consistency_min_span: float = Field(
         2.0, ge=0, description="travel the current keyframes of a group must span, m"
@@ -491,7 +492,7 @@ class LoopClosureConfig(BaseModel):
         "match 700 m back; 0 = off)",
     )
     consistency_informative: bool = Field(
-        False, description="two consistent closures support each other only when their "
+        True, description="two consistent closures support each other only when their "
         "test has power: one of them, replaced by no correction, would fail it with the "
         "other (over a long chain the test admits anything)",
     )

@@ -10,8 +10,10 @@ from pulslam.slam.closure_consistency import (
     ConsistencyModel,
     ConsistencyPool,
     cycle_error,
+    informative_pair,
     maximum_clique,
     pair_chi2,
+    without_correction,
 )
 from pulslam.types import between, compose
 
@@ -150,3 +152,63 @@ def test_closures_of_one_revisit_retrace_it() -> None:
         assert pool.add(_closure(truth, j, i, odo), est, odo) == ([], [])
     group, _ = pool.add(_closure(truth, 27, 12, odo), est, odo)
     assert sorted(h.keyframe for h in group) == [24, 26, 27]
+
+
+def test_without_correction_measures_what_the_estimate_says() -> None:
+    truth, est, odo = _corridor_revisit()
+    place = without_correction(_closure(truth, 25, 14, odo), est)
+    np.testing.assert_allclose(place.delta, between(est[14], est[25]), atol=1e-12)
+    assert (place.keyframe, place.candidate, place.source) == (25, 14, "place")
+
+
+def test_a_pair_is_informative_only_when_its_test_could_refuse_it() -> None:
+    truth, est, odo = _corridor_revisit()
+    model = ConsistencyModel()
+    a, b = _closure(truth, 25, 14, odo), _closure(truth, 28, 11, odo)
+    # Short chains (3 + 3 m, σ_t 0.22 m): a without its 6 m correction fails with b.
+    assert pair_chi2(without_correction(a, est), b, est, odo, model) > model.chi2
+    assert informative_pair(a, b, est, odo, model)
+    # σ 1 m per metre driven: the 6 m correction is within 3.4 σ of the cycle's 6.1 m σ.
+    loose = ConsistencyModel(sigma_drift=1.0)
+    assert pair_chi2(a, b, est, odo, loose) <= loose.chi2
+    assert not informative_pair(a, b, est, odo, loose)
+
+
+@pytest.mark.parametrize("min_group", [2, 3])
+def test_a_local_loop_is_no_support_for_a_far_revisit_when_support_must_be_informative(
+        min_group: int) -> None:
+    # The retrace scenario: a place closure and a local loop's two committed gated closures,
+    # consistent under a loose chain model only because it admits anything.
+    truth, est, odo = _corridor_revisit()
+    model = ConsistencyModel(sigma_drift=1.0)
+    place = _closure(truth, 25, 14, odo)
+    gates = [ClosureHypothesis(j, 27, between(truth[27], truth[j]), COV, float(odo[j]), "gate",
+                               0.0, committed=True) for j in (30, 31)]
+    pool = ConsistencyPool(model, min_group=min_group, min_span=2.0, horizon=30.0,
+                           informative=True)
+    pool.add(place, est, odo)
+    pool.add(gates[0], est, odo)
+    assert pool.add(gates[1], est, odo) == ([], [])
+    assert pool.waiting() and len(pool.pool) == 3  # no support, but no contradiction either
+
+
+def test_closures_of_one_revisit_are_informative_support() -> None:
+    truth, est, odo = _corridor_revisit()
+    pool = ConsistencyPool(ConsistencyModel(), min_group=3, min_span=2.0, horizon=30.0,
+                           informative=True)
+    assert pool.add(_closure(truth, 24, 15, odo), est, odo) == ([], [])
+    # An aliased closure (2.5 m along) is refused as a rival by the plain test.
+    assert pool.add(_closure(truth, 25, 14, odo, offset=2.5), est, odo) == ([], [])
+    assert pool.add(_closure(truth, 26, 13, odo), est, odo) == ([], [])
+    group, rejected = pool.add(_closure(truth, 27, 12, odo), est, odo)
+    assert sorted(h.keyframe for h in group) == [24, 26, 27]
+    assert [h.keyframe for h in rejected] == [25]
+
+
+def test_two_informative_closures_of_one_revisit_make_a_group_of_two() -> None:
+    truth, est, odo = _corridor_revisit()
+    pool = ConsistencyPool(ConsistencyModel(), min_group=2, min_span=2.0, horizon=30.0,
+                           informative=True)
+    assert pool.add(_closure(truth, 24, 15, odo), est, odo) == ([], [])
+    group, rejected = pool.add(_closure(truth, 27, 12, odo), est, odo)
+    assert sorted(h.keyframe for h in group) == [24, 27] and rejected == []

@@ -44,8 +44,10 @@ def test_the_retried_match_keeps_the_turns(sparse_log: list[CarmenLaser]) -> Non
 
 def test_without_the_retry_the_turns_keep_the_odometrys_error(
         sparse_log: list[CarmenLaser]) -> None:
-    # the coarse first alignment fixes these turns too (below): off, to see the retry's part
-    stats = _run(sparse_log, "slam.pose_graph.retry_sigmas=0", "slam.matcher.coarse_voxel=0")
+    # the coarse first alignment fixes these turns too (below), and poor-fit matches some of
+    # them: both off, to see the retry's part
+    stats = _run(sparse_log, "slam.pose_graph.retry_sigmas=0", "slam.matcher.coarse_voxel=0",
+                 "slam.pose_graph.poor_fit_min_fitness=0")
     assert stats["statuses"]["matcher_diverged"] >= 3
     assert stats["ate_rmse_m"] > 0.5
 

@@ -34,7 +34,7 @@ def test_a_poor_fit_above_the_floor_enters_weakened_by_the_fitness_ratio() -> No
 
 
 @pytest.mark.parametrize(("floor", "fitness", "status"), [
-    (0.0, 0.2, "poor_fit"),     # the option off (the default)
+    (0.0, 0.2, "poor_fit"),     # the option off
     (0.15, 0.1, "poor_fit"),    # below the floor
     (0.15, 0.2, "diverged"),    # not a poor fit: ICP left the plane or found no pairs
     (0.15, 0.5, "ok"),          # a good match is left as it is
@@ -43,5 +43,10 @@ def test_other_matches_are_left_alone(floor: float, fitness: float, status: str)
     assert _backend(floor)._weak_match(_result(fitness, status)) is None
 
 
-def test_the_default_is_off() -> None:
-    assert SlamConfig().pose_graph.poor_fit_min_fitness == 0.0
+def test_the_default_floor_and_informative_support_go_together() -> None:
+    # Poor-fit matches change the chain enough for a corridor's aliased place group to form
+    # on vacuous support; the two are measured and defaulted together (docs/slam.md).
+    cfg = SlamConfig()
+    assert cfg.pose_graph.poor_fit_min_fitness == 0.15
+    assert cfg.loop_closure.consistency_informative
+    assert cfg.loop_closure.consistency_min_group == 2
