@@ -158,7 +158,9 @@ class GraphKeeping(GtsamState):
         floor = self.config.pose_graph.poor_fit_min_fitness
         if floor <= 0.0 or result.status != "poor_fit" or result.fitness < floor:
             return None
-        scale = (self.config.matcher.min_fitness / max(result.fitness, 1e-9)) ** 2
+        # the threshold the match failed: the matcher's own (an injected one may differ)
+        threshold = float(getattr(self._matcher, "min_fitness", self.config.matcher.min_fitness))
+        scale = (threshold / max(result.fitness, 1e-9)) ** 2
         return replace(result, covariance=result.covariance * scale, converged=True)
 
     def _gate_match(self, result: MatchResult, pred: Pose,

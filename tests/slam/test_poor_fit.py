@@ -33,6 +33,17 @@ def test_a_poor_fit_above_the_floor_enters_weakened_by_the_fitness_ratio() -> No
     assert weak.fitness == 0.2
 
 
+def test_the_weakening_uses_the_threshold_of_the_matcher_in_use() -> None:
+    # an injected matcher that fails matches below 0.4 of its points partnered
+    class StrictMatcher:
+        min_fitness = 0.4
+
+    b = _backend(0.15)
+    b._matcher = StrictMatcher()  # type: ignore[assignment]
+    weak = b._weak_match(_result(0.2, "poor_fit"))
+    assert weak is not None and weak.covariance == pytest.approx(4.0 * COV)  # (0.4 / 0.2)²
+
+
 @pytest.mark.parametrize(("floor", "fitness", "status"), [
     (0.0, 0.2, "poor_fit"),     # the option off
     (0.15, 0.1, "poor_fit"),    # below the floor
