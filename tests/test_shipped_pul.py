@@ -10,7 +10,7 @@ import pytest
 from pulslam.cli import main
 
 # the pul rows of Table 2 as the README reports them (shield rules, window ambiguity refusal)
-TABLE2 = (Path(__file__).resolve().parents[1] / "results" / "table2-7c143d4"
+TABLE2 = (Path(__file__).resolve().parents[1] / "results" / "table2-4a6bb53"
           / "episodes.csv")
 
 
