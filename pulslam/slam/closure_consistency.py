@@ -29,7 +29,7 @@ test.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -83,31 +83,39 @@ def cycle_error(a: ClosureHypothesis, b: ClosureHypothesis, poses: FloatArray) -
     return e
 
 
-def pair_chi2(a: ClosureHypothesis, b: ClosureHypothesis, poses: FloatArray,
-              odometer: FloatArray, model: ConsistencyModel) -> float:
-    """Squared Mahalanobis norm of :func:`cycle_error` (see the module doc)."""
-    e = cycle_error(a, b, poses)
+def _cycle_covariance(a: ClosureHypothesis, b: ClosureHypothesis, odometer: FloatArray,
+                      model: ConsistencyModel) -> FloatArray:
+    """``(3, 3)`` covariance of :func:`cycle_error`: both closures plus the chains' drift."""
     s = abs(float(odometer[a.candidate] - odometer[b.candidate])) + abs(a.odometer - b.odometer)
     sig_t = model.sigma_base + model.sigma_drift * s
     sig_th = model.theta_base + model.theta_drift * s
-    cov = (np.asarray(a.covariance) + np.asarray(b.covariance)
-           + np.diag([sig_t**2, sig_t**2, sig_th**2]))
+    return (np.asarray(a.covariance) + np.asarray(b.covariance)
+            + np.diag([sig_t**2, sig_t**2, sig_th**2]))
+
+
+def _mahalanobis2(e: Pose, cov: FloatArray) -> float:
     return float(e @ np.linalg.solve(cov, e))
+
+
+def pair_chi2(a: ClosureHypothesis, b: ClosureHypothesis, poses: FloatArray,
+              odometer: FloatArray, model: ConsistencyModel) -> float:
+    """Squared Mahalanobis norm of :func:`cycle_error` (see the module doc)."""
+    return _mahalanobis2(cycle_error(a, b, poses), _cycle_covariance(a, b, odometer, model))
 
 
 def without_correction(h: ClosureHypothesis, poses: FloatArray) -> ClosureHypothesis:
     """``h`` measuring what the estimate already says (its correction replaced by none)."""
-    return ClosureHypothesis(h.keyframe, h.candidate, between(poses[h.candidate],
-                             poses[h.keyframe]), h.covariance, h.odometer, h.source, h.score,
-                             h.committed)
+    return replace(h, delta=between(poses[h.candidate], poses[h.keyframe]))
 
 
 def informative_pair(a: ClosureHypothesis, b: ClosureHypothesis, poses: FloatArray,
                      odometer: FloatArray, model: ConsistencyModel) -> bool:
     """Whether the pair test of ``a`` and ``b`` has power: it would refuse one of them
-    replaced by no correction (:func:`without_correction`)."""
-    return (pair_chi2(without_correction(a, poses), b, poses, odometer, model) > model.chi2
-            or pair_chi2(a, without_correction(b, poses), poses, odometer, model) > model.chi2)
+    replaced by no correction (:func:`without_correction`; its covariance is the pair's)."""
+    cov = _cycle_covariance(a, b, odometer, model)
+    return (_mahalanobis2(cycle_error(without_correction(a, poses), b, poses), cov) > model.chi2
+            or _mahalanobis2(cycle_error(a, without_correction(b, poses), poses), cov)
+            > model.chi2)
 
 
 def maximum_clique(adjacent: FloatArray) -> list[int]:
